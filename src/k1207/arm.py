@@ -1,0 +1,234 @@
+"""SEWArm: a 7-DOF arm as a Pinocchio model plus the frames whose origins are S, E, W.
+
+One evaluation per configuration: :meth:`SEWArm.state` runs Pinocchio once
+(``computeJointJacobians`` and the frame placements) and returns an immutable :class:`ArmState`
+from which every quantity (0T_ee, ^rJ_a, ψ, J^ψ, J^A, the margins) is read.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from . import elbow as _elbow
+from ._checks import index_in_range, joint_vector, unit_vector
+from .elbow import ElbowGeometry, ElbowTolerances
+from .exceptions import UnknownFrame
+
+__all__ = ["ArmState", "SEWArm"]
+
+Array = NDArray[np.float64]
+FrameRef = int | str | None
+
+
+def _omega_v(J_pinocchio: Array) -> Array:
+    """Pinocchio's [v; ω] rows reordered to the paper's [ω; v] (eq. 7). The only place this happens."""
+    return np.concatenate((J_pinocchio[..., 3:, :], J_pinocchio[..., :3, :]), axis=-2)
+
+
+def _skew(r: Array) -> Array:
+    """r̃ with r̃ y = r × y, batched over leading axes."""
+    S = np.zeros(r.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -r[..., 2], r[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = r[..., 2], -r[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -r[..., 1], r[..., 0]
+    return S
+
+
+@dataclass(frozen=True)
+class ArmState:
+    """Everything the arm computes at q (leading axis N when q was a batch).
+
+    Attributes:
+        q: the configuration(s), (…, nq).
+        frames: ^0T of every link frame, (…, F, 4, 4).
+        jacobian0: ^0J_ee, the end-effector Jacobian at O_ee in F_0, rows [ω; v], (…, 6, nv).
+        elbow: S, E, W geometry and ψ (NaN where undefined).
+        elbow_jacobian: J^ψ, (…, nv), NaN where ψ is undefined.
+    """
+
+    q: Array
+    frames: Array
+    end_effector: Array
+    jacobian0: Array
+    elbow: ElbowGeometry
+    elbow_jacobian: Array
+
+    @property
+    def batched(self) -> bool:
+        return self.q.ndim == 2
+
+
+class SEWArm:
+    """A 7-DOF serial arm with shoulder, elbow and wrist points for the elbow angle ψ.
+
+    Args:
+        model: Pinocchio model with 7 degrees of freedom.
+        shoulder, elbow, wrist: names of frames whose origins are S, E, W.
+        end_effector: name of the end-effector frame.
+        vertical: V̂, the reference direction of ψ, in the base frame (normalised here).
+        link_frames: frames that ``point``/``frame`` indices refer to; the first is the base
+            F_0. Defaults to the base plus the child frame of every joint.
+        tolerances: margins below which ψ is reported undefined.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        shoulder: str,
+        elbow: str,
+        wrist: str,
+        end_effector: str,
+        vertical: ArrayLike = (0.0, 0.0, 1.0),
+        link_frames: Sequence[str] | None = None,
+        tolerances: ElbowTolerances = ElbowTolerances(),
+    ) -> None:
+        if model.nq != 7 or model.nv != 7:
+            raise ValueError(f"SEWArm needs a 7-DOF model (nq = nv = 7), got nq = {model.nq}, nv = {model.nv}")
+        self.model = model
+        self.data = model.createData()
+        self.vertical = unit_vector(vertical)
+        self.tolerances = tolerances
+        if link_frames is None:
+            link_frames = [model.frames[0].name] + [model.frames[i].name for i in self._joint_child_frames()]
+        self.link_frame_names = tuple(link_frames)
+        self._link_ids = [self._frame_id(n, "link frame") for n in self.link_frame_names]
+        self.shoulder, self.elbow, self.wrist, self.end_effector = shoulder, elbow, wrist, end_effector
+        self._sew_ids = [self._frame_id(n, role) for n, role in ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))]
+        self._ee_id = self._frame_id(end_effector, "end_effector")
+
+    # -- frames ---------------------------------------------------------------------------------
+
+    def _joint_child_frames(self) -> list[int]:
+        ids = []
+        for joint_id in range(1, self.model.njoints):
+            bodies = [
+                i for i, f in enumerate(self.model.frames) if f.parentJoint == joint_id and f.type == pin.FrameType.BODY
+            ]
+            ids.append(bodies[0] if bodies else self.model.getFrameId(self.model.names[joint_id]))
+        return ids
+
+    def _frame_id(self, name: str, role: str) -> int:
+        if not isinstance(name, str) or not self.model.existFrame(name):
+            known = ", ".join(f.name for f in self.model.frames)
+            raise UnknownFrame(f"{role} frame {name!r} is not in the model; known frames: {known}")
+        return int(self.model.getFrameId(name))
+
+    def _link_index(self, ref: FrameRef, default: int, role: str) -> int:
+        if ref is None:
+            return default
+        if isinstance(ref, str):
+            if ref not in self.link_frame_names:
+                raise UnknownFrame(f"{role} {ref!r} is not a link frame; expected one of {self.link_frame_names}")
+            return self.link_frame_names.index(ref)
+        return index_in_range(ref, len(self.link_frame_names), role)
+
+    # -- the one evaluation ---------------------------------------------------------------------
+
+    def _evaluate(self, q: Array) -> tuple[Array, Array, Array, Array]:
+        """One Pinocchio pass: link frames, ^0T_ee, ^0J_ee [ω; v], and S/E/W points and point Jacobians."""
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        frames = np.array([data.oMf[i].homogeneous for i in self._link_ids])
+        ee = data.oMf[self._ee_id].homogeneous
+        J_ee = _omega_v(pin.getFrameJacobian(model, data, self._ee_id, pin.LOCAL_WORLD_ALIGNED))
+        sew = np.array(
+            [
+                np.column_stack(
+                    (
+                        data.oMf[i].translation,
+                        pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3],
+                    )
+                )
+                for i in self._sew_ids
+            ]
+        )  # (3 points, 3, 1 + nv): each point and its linear Jacobian (eqs. 17, 18)
+        return frames, ee, J_ee, sew
+
+    def state(self, q: ArrayLike) -> ArmState:
+        """Evaluate everything at q, shape (7,) or (N, 7)."""
+        q = joint_vector(q, self.model.nq, batch=True)
+        rows = [self._evaluate(qi) for qi in np.atleast_2d(q)]
+        frames, ee, J_ee, sew = (np.array([r[k] for r in rows]) for k in range(4))
+        if q.ndim == 1:
+            frames, ee, J_ee, sew = frames[0], ee[0], J_ee[0], sew[0]
+        points, jacobians = sew[..., 0], sew[..., 1:]
+        geometry = _elbow.elbow_geometry(
+            points[..., 0, :], points[..., 1, :], points[..., 2, :], self.vertical, self.tolerances
+        )
+        J_psi = _elbow.elbow_jacobian(geometry, jacobians[..., 0, :, :], jacobians[..., 1, :, :], jacobians[..., 2, :, :])
+        return ArmState(q, frames, ee, J_ee, geometry, J_psi)
+
+    def _defined_state(self, q: ArrayLike) -> ArmState:
+        """The state, raising ElbowAngleUndefined for a single configuration where ψ is undefined."""
+        st = self.state(q)
+        if not st.batched:
+            _elbow.raise_if_undefined(st.elbow)
+        return st
+
+    # -- quantities -----------------------------------------------------------------------------
+
+    def fk(self, q: ArrayLike) -> Array:
+        """^0T_ee, (4, 4) or (N, 4, 4)."""
+        return self.state(q).end_effector
+
+    def link_transforms(self, q: ArrayLike) -> Array:
+        """^0T_i of every link frame, (F, 4, 4) or (N, F, 4, 4)."""
+        return self.state(q).frames
+
+    def _jacobian_from(self, st: ArmState, point: FrameRef, frame: FrameRef) -> Array:
+        a = self._link_index(point, -1, "point")
+        r = self._link_index(frame, 0, "frame")
+        J = st.jacobian0
+        if point is not None:
+            offset = st.frames[..., a, :3, 3] - st.end_effector[..., :3, 3]
+            J = J.copy()
+            J[..., 3:, :] -= _skew(offset) @ J[..., :3, :]  # v_a = v_ee + ω × (O_a − O_ee), eq. 8
+        if r != 0:
+            R = np.swapaxes(st.frames[..., r, :3, :3], -1, -2)  # ^rR_0
+            J = np.concatenate((R @ J[..., :3, :], R @ J[..., 3:, :]), axis=-2)
+        return J
+
+    def jacobian(self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None) -> Array:
+        """^rJ_a, rows [ω; v] as in eq. 7 (Pinocchio orders [v; ω]), (6, 7) or (N, 6, 7).
+
+        The velocity of an end-effector-fixed frame instantaneously at the origin of link frame
+        ``point`` (default: the end effector), represented in link frame ``frame`` (default: the
+        base F_0). Both are indices into :attr:`link_frame_names` or names from it.
+        """
+        return self._jacobian_from(self.state(q), point, frame)
+
+    def elbow_angle(self, q: ArrayLike) -> Any:
+        """ψ (eq. 6) in (−π, π]: a float, or (N,) with NaN where undefined (see :meth:`margins`).
+
+        Raises :class:`k1207.ElbowAngleUndefined` for a single configuration where ψ is undefined.
+        """
+        psi = self._defined_state(q).elbow.psi
+        return float(psi) if np.ndim(psi) == 0 else psi
+
+    def elbow_jacobian(self, q: ArrayLike) -> Array:
+        """J^ψ (eq. 20), (7,) or (N, 7) with NaN rows where ψ is undefined."""
+        return self._defined_state(q).elbow_jacobian
+
+    def augmented_jacobian(self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None) -> Array:
+        """J^A = [^rJ_a; J^ψ], rows [ω; v; ψ̇], (7, 7) or (N, 7, 7); the top block as in :meth:`jacobian`."""
+        st = self._defined_state(q)
+        top = self._jacobian_from(st, point, frame)
+        return np.concatenate((top, st.elbow_jacobian[..., None, :]), axis=-2)
+
+    def margins(self, q: ArrayLike) -> dict[str, Any]:
+        """Distances to the sets where ψ is undefined.
+
+        ``p_norm`` is ‖p‖ in metres (distance of E from line SW); ``vertical_margin`` is
+        ‖ŵ × V̂‖ (sine of the angle between SW and the vertical line); ``defined`` is False
+        where either is at or below :attr:`tolerances`.
+        """
+        g = self.state(q).elbow
+        return {"p_norm": g.p_norm, "vertical_margin": g.vertical_margin, "defined": g.defined}

@@ -1,0 +1,161 @@
+"""The elbow angle ψ and its Jacobian J^ψ from points S, E, W and a vertical V̂ (eqs. 2–6, 17–20).
+
+Pure geometry: nothing here knows Pinocchio or the K-1207, so any arm can use it. Every function
+accepts leading batch axes: points (…, 3), point Jacobians (…, 3, n).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .exceptions import ElbowAngleUndefined
+
+__all__ = ["ElbowGeometry", "ElbowTolerances", "elbow_geometry", "elbow_jacobian", "raise_if_undefined"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ElbowTolerances:
+    """Below these margins ψ is reported undefined.
+
+    ``collinear`` bounds ‖p‖ in metres (the distance of E from the line SW); ``vertical`` bounds
+    ‖ŵ × V̂‖, the sine of the angle between SW and the vertical line. Rounding alone perturbs ψ by
+    about 1e-16 m / ‖p‖ and 1e-16 / ‖ŵ × V̂‖ rad, and J^ψ grows like 1/‖p‖ and 1/‖ℓ‖.
+    """
+
+    collinear: float = 1e-9
+    vertical: float = 1e-9
+
+    def __post_init__(self) -> None:
+        for name in ("collinear", "vertical"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"tolerance {name} must be a finite number >= 0, got {value!r}")
+
+
+def _cross(a: Array, b: Array) -> Array:
+    # np.cross is slow on small arrays; explicit components keep batches vectorised
+    return np.stack(
+        (
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ),
+        axis=-1,
+    )
+
+
+def _dot(a: Array, b: Array) -> Array:
+    return np.einsum("...i,...i->...", a, b)
+
+
+def _unit(v: Array, norm: Array) -> Array:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return v / norm[..., None]
+
+
+@dataclass(frozen=True)
+class ElbowGeometry:
+    """The vectors of section 2.2 and ψ, with leading batch axes (…).
+
+    ``psi`` is NaN where :attr:`defined` is False; :attr:`p_norm` and :attr:`vertical_margin` are
+    the margins to the two sets where ψ is undefined.
+    """
+
+    vertical: Array
+    w: Array
+    e: Array
+    d: Array
+    p: Array
+    ell: Array
+    w_hat: Array
+    p_hat: Array
+    ell_hat: Array
+    psi: Array
+    p_norm: Array
+    vertical_margin: Array
+    tolerances: ElbowTolerances
+
+    @property
+    def collinear(self) -> Array:
+        """True where S, E, W are (within tolerance) collinear: p = 0."""
+        return self.p_norm <= self.tolerances.collinear
+
+    @property
+    def on_vertical(self) -> Array:
+        """True where W is (within tolerance) on the vertical line through S: ℓ = 0."""
+        return self.vertical_margin <= self.tolerances.vertical
+
+    @property
+    def defined(self) -> Array:
+        return ~(self.collinear | self.on_vertical)
+
+
+def elbow_geometry(
+    S: Array, E: Array, W: Array, vertical: Array, tolerances: ElbowTolerances = ElbowTolerances()
+) -> ElbowGeometry:
+    """w, e, d, p, ℓ, their unit vectors and ψ (eq. 6) from S, E, W (…, 3) and a unit V̂ (3,)."""
+    w = W - S
+    e = E - S
+    w_norm = np.linalg.norm(w, axis=-1)
+    w_hat = _unit(w, w_norm)
+    d = w_hat * _dot(w_hat, e)[..., None]  # projection of e onto w
+    p = e - d  # (I - ŵŵᵀ) e
+    ell = _cross(_cross(w, np.broadcast_to(vertical, w.shape)), w)  # ℓ = (w × V̂) × w
+    p_norm = np.linalg.norm(p, axis=-1)
+    ell_norm = np.linalg.norm(ell, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vertical_margin = ell_norm / w_norm**2  # = ‖ŵ × V̂‖ since ‖ℓ‖ = ‖w‖² ‖ŵ × V̂‖
+    vertical_margin = np.where(w_norm > 0, vertical_margin, 0.0)
+    psi = np.arctan2(_dot(w_hat, _cross(np.broadcast_to(vertical, p.shape), p)), _dot(vertical, p))  # eq. 6
+    psi = np.where(psi == -np.pi, np.pi, psi)  # range (−π, π]
+    geometry = ElbowGeometry(
+        vertical=np.asarray(vertical, dtype=np.float64),
+        w=w,
+        e=e,
+        d=d,
+        p=p,
+        ell=ell,
+        w_hat=w_hat,
+        p_hat=_unit(p, p_norm),
+        ell_hat=_unit(ell, ell_norm),
+        psi=psi,
+        p_norm=p_norm,
+        vertical_margin=vertical_margin,
+        tolerances=tolerances,
+    )
+    object.__setattr__(geometry, "psi", np.where(geometry.defined, psi, np.nan))
+    return geometry
+
+
+def raise_if_undefined(geometry: ElbowGeometry) -> None:
+    """Raise :class:`ElbowAngleUndefined` for an unbatched geometry where ψ is undefined."""
+    tol = geometry.tolerances
+    if bool(geometry.on_vertical):
+        detail = "S, E, W are also collinear" if bool(geometry.collinear) else ""
+        raise ElbowAngleUndefined("vertical", float(geometry.vertical_margin), tol.vertical, detail)
+    if bool(geometry.collinear):
+        raise ElbowAngleUndefined("collinear", float(geometry.p_norm), tol.collinear)
+
+
+def elbow_jacobian(geometry: ElbowGeometry, J_S: Array, J_E: Array, J_W: Array) -> Array:
+    """J^ψ (eq. 20) from the linear point Jacobians of S, E, W (…, 3, n) in the frame of the points.
+
+    Eqs. 17–18 take S fixed (S = O_1 lies on joint 1's axis); for a general arm the shoulder may
+    move, so ė = (J_E − J_S) θ̇ and ẇ = (J_W − J_S) θ̇. NaN where ψ is undefined.
+    """
+    g = geometry
+    E_jac = J_E - J_S  # eq. 17 (relative to a possibly moving S)
+    W_jac = J_W - J_S  # eq. 18
+    w_norm = np.linalg.norm(g.w, axis=-1)
+    ell_norm = np.linalg.norm(g.ell, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        wxp = _cross(g.w_hat, g.p_hat) / g.p_norm[..., None]
+        wxl = _cross(g.w_hat, g.ell_hat) * (_dot(g.vertical, g.w) / ell_norm)[..., None]
+        w_row = wxl - wxp * (_dot(g.w_hat, g.e) / w_norm)[..., None]
+    jac = np.einsum("...i,...ij->...j", wxp, E_jac) + np.einsum("...i,...ij->...j", w_row, W_jac)  # eq. 20
+    return np.where(g.defined[..., None], jac, np.nan)

@@ -1,0 +1,40 @@
+"""Exceptions raised by k1207. Every one is a ``ValueError`` so callers can catch bad input in one place."""
+
+from __future__ import annotations
+
+__all__ = ["ElbowAngleUndefined", "K1207Error", "UnknownFrame"]
+
+
+class K1207Error(ValueError):
+    """Base class of every k1207-specific error."""
+
+
+class UnknownFrame(K1207Error):
+    """A point or frame index or name that the arm does not have."""
+
+
+class ElbowAngleUndefined(K1207Error):
+    """The elbow angle ψ (eq. 6) has no value at this configuration.
+
+    Attributes:
+        case: ``"vertical"`` when W lies on the vertical line through S (ℓ = 0),
+            ``"collinear"`` when S, E, W are collinear (p = 0).
+        margin: the margin that fell below its tolerance (see :class:`k1207.elbow.ElbowMargins`).
+        tolerance: the tolerance it was compared with.
+    """
+
+    def __init__(self, case: str, margin: float, tolerance: float, detail: str = "") -> None:
+        self.case = case
+        self.margin = float(margin)
+        self.tolerance = float(tolerance)
+        reasons = {
+            "vertical": "the wrist W lies on the vertical line through the shoulder S "
+            "(l = (w x V) x w = 0), so the vertical reference plane is not defined",
+            "collinear": "S, E and W are collinear (p = 0), so the plane SEW is not defined",
+        }
+        what = "|w_hat x V_hat|" if case == "vertical" else "|p| [m]"
+        message = (
+            f"elbow angle undefined: {reasons[case]}; margin {what} = {self.margin:.3e} "
+            f"is below the tolerance {self.tolerance:.1e}"
+        )
+        super().__init__(message + (f" ({detail})" if detail else ""))

@@ -1,0 +1,65 @@
+"""Text and JSON summaries of the kinematics at one configuration (used by ``k1207 fk``)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+
+from .elbow import raise_if_undefined
+from .exceptions import ElbowAngleUndefined
+from .robot import K1207
+
+__all__ = ["fk_report", "fk_summary"]
+
+
+def fk_summary(arm: K1207, q: np.ndarray) -> dict[str, Any]:
+    """0T7, ^0J7 [ω; v], ψ, J^ψ, J^A and the margins at q; ψ entries are None with a reason when undefined."""
+    st = arm.state(q)
+    summary: dict[str, Any] = {
+        "q": q.tolist(),
+        "T07": st.end_effector.tolist(),
+        "J07": arm._jacobian_from(st, 7, 0).tolist(),
+        "margins": {"p_norm": float(st.elbow.p_norm), "vertical_margin": float(st.elbow.vertical_margin)},
+    }
+    try:
+        raise_if_undefined(st.elbow)
+    except ElbowAngleUndefined as exc:
+        summary.update(psi=None, J_psi=None, J_A=None, psi_undefined=str(exc))
+    else:
+        J_A = np.vstack((summary["J07"], st.elbow_jacobian))
+        summary.update(psi=float(st.elbow.psi), J_psi=st.elbow_jacobian.tolist(), J_A=J_A.tolist())
+    return summary
+
+
+def _matrix(rows: Any, indent: str = "  ") -> str:
+    return "\n".join(indent + " ".join(f"{v:+.6f}" for v in row) for row in np.atleast_2d(rows))
+
+
+def fk_report(q: np.ndarray, zero_offset: bool = False, as_json: bool = False) -> str:
+    """The summary as JSON or as a readable table."""
+    arm = K1207(zero_offset=zero_offset)
+    s = fk_summary(arm, q)
+    if as_json:
+        return json.dumps(s, indent=2)
+    lines = [
+        f"{arm!r}",
+        "q [rad]      " + " ".join(f"{v:+.4f}" for v in s["q"]),
+        "0T7 (metres):",
+        _matrix(s["T07"]),
+        "0J7, rows [ω; v] (paper's order, eq. 7):",
+        _matrix(s["J07"]),
+        f"margins: |p| = {s['margins']['p_norm']:.6f} m, |ŵ × V̂| = {s['margins']['vertical_margin']:.6f}",
+    ]
+    if s["psi"] is None:
+        lines.append(f"ψ: undefined — {s['psi_undefined']}")
+    else:
+        lines += [
+            f"ψ = {s['psi']:+.9f} rad ({np.rad2deg(s['psi']):+.4f}°)",
+            "J^ψ (eq. 20):",
+            _matrix([s["J_psi"]]),
+            "J^A = [0J7; J^ψ]:",
+            _matrix(s["J_A"]),
+        ]
+    return "\n".join(lines)

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The test suite: system packages (when root and missing), .venv, then pytest.
+set -euo pipefail
+cd "$(dirname "$0")"
+need=()
+command -v check_urdf >/dev/null 2>&1 || need+=(liburdfdom-tools)
+if [ "${#need[@]}" -gt 0 ] && [ "$(id -u)" = 0 ]; then
+  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
+fi
+KEXTRAS="${KEXTRAS:-test}" source scripts/env.sh
+ruff check src tests
+python -m pytest "$@"
