@@ -100,7 +100,8 @@ class SEWArm:
         self.link_frame_names = tuple(link_frames)
         self._link_ids = [self._frame_id(n, "link frame") for n in self.link_frame_names]
         self.shoulder, self.elbow, self.wrist, self.end_effector = shoulder, elbow, wrist, end_effector
-        self._sew_ids = [self._frame_id(n, role) for n, role in ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))]
+        roles = ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))
+        self._sew_ids = [self._frame_id(n, role) for n, role in roles]
         self._ee_id = self._frame_id(end_effector, "end_effector")
 
     # -- frames ---------------------------------------------------------------------------------
@@ -163,7 +164,8 @@ class SEWArm:
         geometry = _elbow.elbow_geometry(
             points[..., 0, :], points[..., 1, :], points[..., 2, :], self.vertical, self.tolerances
         )
-        J_psi = _elbow.elbow_jacobian(geometry, jacobians[..., 0, :, :], jacobians[..., 1, :, :], jacobians[..., 2, :, :])
+        J_S, J_E, J_W = (jacobians[..., k, :, :] for k in range(3))
+        J_psi = _elbow.elbow_jacobian(geometry, J_S, J_E, J_W)
         return ArmState(q, frames, ee, J_ee, geometry, J_psi)
 
     def _defined_state(self, q: ArrayLike) -> ArmState:

@@ -100,7 +100,8 @@ def _add_inertial(link: ET.Element, parts: list[_Cylinder]) -> None:
     ET.SubElement(inertial, "mass", value=repr(round(mass, 9)))
     names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     entries = (inertia[0, 0], inertia[0, 1], inertia[0, 2], inertia[1, 1], inertia[1, 2], inertia[2, 2])
-    ET.SubElement(inertial, "inertia", {n: repr(round(float(v), 12) + 0.0) for n, v in zip(names, entries, strict=True)})
+    values = {n: repr(round(float(v), 12) + 0.0) for n, v in zip(names, entries, strict=True)}
+    ET.SubElement(inertial, "inertia", values)
 
 
 def _add_visual(link: ET.Element, part: _Cylinder) -> None:
