@@ -9,16 +9,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from . import elbow as _elbow
 from ._checks import index_in_range, joint_vector, unit_vector
 from .elbow import ElbowGeometry, ElbowTolerances
 from .exceptions import UnknownFrame
+from .sew import SEWAngle, StereographicGeometry, make_sew
 
 __all__ = ["ArmState", "SEWArm"]
 
@@ -48,7 +49,7 @@ class ArmState:
         q: the configuration(s), (…, nq).
         frames: ^0T of every link frame, (…, F, 4, 4).
         jacobian0: ^0J_ee, the end-effector Jacobian at O_ee in F_0, rows [ω; v], (…, 6, nv).
-        elbow: S, E, W geometry and ψ (NaN where undefined).
+        elbow: S, E, W geometry and ψ (NaN where undefined); a StereographicGeometry for that angle.
         elbow_jacobian: J^ψ, (…, nv), NaN where ψ is undefined.
     """
 
@@ -56,7 +57,7 @@ class ArmState:
     frames: Array
     end_effector: Array
     jacobian0: Array
-    elbow: ElbowGeometry
+    elbow: ElbowGeometry | StereographicGeometry
     elbow_jacobian: Array
 
     @property
@@ -73,9 +74,23 @@ class SEWArm:
         end_effector: name of the end-effector frame.
         vertical: V̂, the reference direction of ψ, in the base frame (normalised here).
         link_frames: frames that ``point``/``frame`` indices refer to; the first is the base
-            F_0. Defaults to the base plus the child frame of every joint.
+            F_0. Defaults to the base link plus the child link of every joint.
         tolerances: margins below which ψ is reported undefined.
+        sew: which SEW angle ψ is: ``"conventional"`` (eq. 6, about ``vertical``),
+            ``"stereographic"`` (Elias and Wen; singular half-line along −``vertical``), or a
+            :class:`~k1207.sew.ConventionalSEW` / :class:`~k1207.sew.StereographicSEW`.
+
+    Attributes ``urdf`` (text), ``urdf_path``, ``locked_joints`` and ``package_dirs`` describe
+    where the model came from (set by :meth:`from_urdf`; ``urdf`` also by :class:`~k1207.K1207`).
+
+    Raises :class:`~k1207.UnknownFrame` for frame names the model lacks, and ``ValueError`` for a
+    model that is not 7-DOF or S, E, W that coincide (:meth:`_check_distinct_points`).
     """
+
+    urdf: str | None = None
+    urdf_path: Path | None = None
+    locked_joints: tuple[str, ...] = ()
+    package_dirs: tuple[str, ...] = ()
 
     def __init__(
         self,
@@ -88,21 +103,74 @@ class SEWArm:
         vertical: ArrayLike = (0.0, 0.0, 1.0),
         link_frames: Sequence[str] | None = None,
         tolerances: ElbowTolerances = ElbowTolerances(),
+        sew: str | SEWAngle = "conventional",
     ) -> None:
         if model.nq != 7 or model.nv != 7:
-            raise ValueError(f"SEWArm needs a 7-DOF model (nq = nv = 7), got nq = {model.nq}, nv = {model.nv}")
+            raise ValueError(
+                f"SEWArm needs a 7-DOF model (nq = nv = 7), got nq = {model.nq}, nv = {model.nv} "
+                f"(joints: {', '.join(model.names[1:])}); lock extra joints with SEWArm.from_urdf(locked_joints=...) "
+                "or pinocchio.buildReducedModel"
+            )
         self.model = model
         self.data = model.createData()
         self.vertical = unit_vector(vertical)
         self.tolerances = tolerances
+        self.sew = make_sew(sew, self.vertical)
         if link_frames is None:
-            link_frames = [model.frames[0].name] + [model.frames[i].name for i in self._joint_child_frames()]
+            link_frames = [model.frames[self._base_frame()].name] + [
+                model.frames[i].name for i in self._joint_child_frames()
+            ]
         self.link_frame_names = tuple(link_frames)
         self._link_ids = [self._frame_id(n, "link frame") for n in self.link_frame_names]
         self.shoulder, self.elbow, self.wrist, self.end_effector = shoulder, elbow, wrist, end_effector
         roles = ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))
         self._sew_ids = [self._frame_id(n, role) for n, role in roles]
         self._ee_id = self._frame_id(end_effector, "end_effector")
+        self._check_distinct_points()
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        *,
+        shoulder: str,
+        elbow: str,
+        wrist: str,
+        end_effector: str,
+        vertical: ArrayLike = (0.0, 0.0, 1.0),
+        sew: str | SEWAngle = "conventional",
+        locked_joints: Sequence[str] = (),
+        package_dirs: Sequence[str | Path] = (),
+        **kwargs: Any,
+    ) -> SEWArm:
+        """An arm from a URDF file; S, E, W and the end effector are URDF link (or joint) names.
+
+        ``locked_joints`` are fixed at their neutral value (e.g. gripper fingers) so that 7 remain.
+        The URDF text, its path, the locked joints and ``package_dirs`` (where ``package://`` mesh
+        paths resolve) are kept as :attr:`urdf`, :attr:`urdf_path`, :attr:`locked_joints` and
+        :attr:`package_dirs` so a viewer can rebuild the visual model. Other keyword arguments
+        (``link_frames``, ``tolerances``) go to :class:`SEWArm`.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"URDF file {str(path)!r} does not exist")
+        model = pin.buildModelFromUrdf(str(path))
+        unknown = [n for n in locked_joints if not model.existJointName(n)]
+        if unknown:
+            joints = ", ".join(model.names[1:])
+            raise UnknownFrame(f"locked joints {unknown} are not in {path.name}; its joints: {joints}")
+        if locked_joints:
+            ids = [model.getJointId(n) for n in locked_joints]
+            model = pin.buildReducedModel(model, ids, pin.neutral(model))
+        arm = cls(
+            model, shoulder=shoulder, elbow=elbow, wrist=wrist, end_effector=end_effector, vertical=vertical, sew=sew,
+            **kwargs,
+        )
+        arm.urdf = path.read_text(encoding="utf-8")
+        arm.urdf_path = path
+        arm.locked_joints = tuple(locked_joints)
+        arm.package_dirs = tuple(str(p) for p in package_dirs)
+        return arm
 
     # -- frames ---------------------------------------------------------------------------------
 
@@ -115,11 +183,31 @@ class SEWArm:
             ids.append(bodies[0] if bodies else self.model.getFrameId(self.model.names[joint_id]))
         return ids
 
+    def _base_frame(self) -> int:
+        """The root link's frame (a body frame on the universe joint), else the universe frame."""
+        bodies = [i for i, f in enumerate(self.model.frames) if f.parentJoint == 0 and f.type == pin.FrameType.BODY]
+        return bodies[0] if bodies else 0
+
     def _frame_id(self, name: str, role: str) -> int:
         if not isinstance(name, str) or not self.model.existFrame(name):
-            known = ", ".join(f.name for f in self.model.frames)
-            raise UnknownFrame(f"{role} frame {name!r} is not in the model; known frames: {known}")
+            links = ", ".join(f.name for f in self.model.frames if f.type == pin.FrameType.BODY)
+            raise UnknownFrame(f"{role} frame {name!r} is not in the model; its links: {links}")
         return int(self.model.getFrameId(name))
+
+    def _check_distinct_points(self, tol: float = 1e-9) -> None:
+        """Raise if two of S, E, W coincide generically: within ``tol`` m at the neutral configuration
+        and at four seeded random ones. (Meeting at a few special configurations is allowed: ψ is then
+        undefined there, reported by the margins.)"""
+        qs = [pin.neutral(self.model), *np.random.default_rng(7).uniform(-np.pi, np.pi, (4, 7))]
+        points = np.array([self._evaluate(q)[3][[0, 1, 2, 0], :, 0] for q in qs])  # S, E, W, S per q
+        gaps = np.linalg.norm(np.diff(points, axis=1), axis=-1)  # |E − S|, |W − E|, |S − W|
+        names = ((self.shoulder, self.elbow), (self.elbow, self.wrist), (self.wrist, self.shoulder))
+        for k, (a, b) in enumerate(names):
+            if np.all(gaps[:, k] <= tol):
+                raise ValueError(
+                    f"the origins of {a!r} and {b!r} coincide (distance <= {tol:g} m at the neutral and at random "
+                    "configurations): S, E and W must be three distinct points"
+                )
 
     def _link_index(self, ref: FrameRef, default: int, role: str) -> int:
         if ref is None:
@@ -161,18 +249,16 @@ class SEWArm:
         if q.ndim == 1:
             frames, ee, J_ee, sew = frames[0], ee[0], J_ee[0], sew[0]
         points, jacobians = sew[..., 0], sew[..., 1:]
-        geometry = _elbow.elbow_geometry(
-            points[..., 0, :], points[..., 1, :], points[..., 2, :], self.vertical, self.tolerances
-        )
+        geometry = self.sew.geometry(points[..., 0, :], points[..., 1, :], points[..., 2, :], self.tolerances)
         J_S, J_E, J_W = (jacobians[..., k, :, :] for k in range(3))
-        J_psi = _elbow.elbow_jacobian(geometry, J_S, J_E, J_W)
+        J_psi = self.sew.jacobian(geometry, J_S, J_E, J_W)  # type: ignore[arg-type]
         return ArmState(q, frames, ee, J_ee, geometry, J_psi)
 
     def _defined_state(self, q: ArrayLike) -> ArmState:
         """The state, raising ElbowAngleUndefined for a single configuration where ψ is undefined."""
         st = self.state(q)
         if not st.batched:
-            _elbow.raise_if_undefined(st.elbow)
+            self.sew.raise_if_undefined(st.elbow)  # type: ignore[arg-type]
         return st
 
     # -- quantities -----------------------------------------------------------------------------
@@ -229,8 +315,8 @@ class SEWArm:
         """Distances to the sets where ψ is undefined.
 
         ``p_norm`` is ‖p‖ in metres (distance of E from line SW); ``vertical_margin`` is
-        ‖ŵ × V̂‖ (sine of the angle between SW and the vertical line); ``defined`` is False
-        where either is at or below :attr:`tolerances`.
+        ‖ŵ × V̂‖ (sine of the angle between SW and the vertical line) for the conventional angle,
+        ``singular_margin`` is ‖ŵ − ê_t‖ for the stereographic one; ``defined`` is False where
+        either is at or below :attr:`tolerances`.
         """
-        g = self.state(q).elbow
-        return {"p_norm": g.p_norm, "vertical_margin": g.vertical_margin, "defined": g.defined}
+        return self.sew.margins(self.state(q).elbow)  # type: ignore[arg-type]

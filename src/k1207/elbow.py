@@ -13,7 +13,14 @@ from numpy.typing import NDArray
 
 from .exceptions import ElbowAngleUndefined
 
-__all__ = ["ElbowGeometry", "ElbowTolerances", "elbow_geometry", "elbow_jacobian", "raise_if_undefined"]
+__all__ = [
+    "ElbowGeometry",
+    "ElbowTolerances",
+    "elbow_geometry",
+    "elbow_jacobian",
+    "elbow_plane",
+    "raise_if_undefined",
+]
 
 Array = NDArray[np.float64]
 
@@ -25,13 +32,16 @@ class ElbowTolerances:
     ``collinear`` bounds ‖p‖ in metres (the distance of E from the line SW); ``vertical`` bounds
     ‖ŵ × V̂‖, the sine of the angle between SW and the vertical line. Rounding alone perturbs ψ by
     about 1e-16 m / ‖p‖ and 1e-16 / ‖ŵ × V̂‖ rad, and J^ψ grows like 1/‖p‖ and 1/‖ℓ‖.
+    ``stereographic`` bounds ‖ŵ − ê_t‖ for the stereographic angle (:mod:`k1207.sew`), about the
+    angle between SW and its singular direction ê_t; there J^ψ grows like 4/‖ŵ − ê_t‖².
     """
 
     collinear: float = 1e-9
     vertical: float = 1e-9
+    stereographic: float = 1e-9
 
     def __post_init__(self) -> None:
-        for name in ("collinear", "vertical"):
+        for name in ("collinear", "vertical", "stereographic"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"tolerance {name} must be a finite number >= 0, got {value!r}")
@@ -95,16 +105,21 @@ class ElbowGeometry:
         return ~(self.collinear | self.on_vertical)
 
 
-def elbow_geometry(
-    S: Array, E: Array, W: Array, vertical: Array, tolerances: ElbowTolerances = ElbowTolerances()
-) -> ElbowGeometry:
-    """w, e, d, p, ℓ, their unit vectors and ψ (eq. 6) from S, E, W (…, 3) and a unit V̂ (3,)."""
+def elbow_plane(S: Array, E: Array, W: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """w = W − S, e = E − S, ‖w‖, ŵ, d = ŵ(ŵᵀe) and p = (I − ŵŵᵀ)e (section 2.2), batched."""
     w = W - S
     e = E - S
     w_norm = np.linalg.norm(w, axis=-1)
     w_hat = _unit(w, w_norm)
     d = w_hat * _dot(w_hat, e)[..., None]  # projection of e onto w
-    p = e - d  # (I - ŵŵᵀ) e
+    return w, e, w_norm, w_hat, d, e - d  # p = (I - ŵŵᵀ) e
+
+
+def elbow_geometry(
+    S: Array, E: Array, W: Array, vertical: Array, tolerances: ElbowTolerances = ElbowTolerances()
+) -> ElbowGeometry:
+    """w, e, d, p, ℓ, their unit vectors and ψ (eq. 6) from S, E, W (…, 3) and a unit V̂ (3,)."""
+    w, e, w_norm, w_hat, d, p = elbow_plane(S, E, W)
     ell = _cross(_cross(w, np.broadcast_to(vertical, w.shape)), w)  # ℓ = (w × V̂) × w
     p_norm = np.linalg.norm(p, axis=-1)
     ell_norm = np.linalg.norm(ell, axis=-1)
@@ -142,20 +157,25 @@ def raise_if_undefined(geometry: ElbowGeometry) -> None:
         raise ElbowAngleUndefined("collinear", float(geometry.p_norm), tol.collinear)
 
 
-def elbow_jacobian(geometry: ElbowGeometry, J_S: Array, J_E: Array, J_W: Array) -> Array:
+def elbow_jacobian(
+    geometry: ElbowGeometry, J_S: Array, J_E: Array, J_W: Array, reference_row: Array | None = None
+) -> Array:
     """J^ψ (eq. 20) from the linear point Jacobians of S, E, W (…, 3, n) in the frame of the points.
 
     Eqs. 17–18 take S fixed (S = O_1 lies on joint 1's axis); for a general arm the shoulder may
     move, so ė = (J_E − J_S) θ̇ and ẇ = (J_W − J_S) θ̇. NaN where ψ is undefined.
+    ``reference_row`` (…, 3) is −(ŵ × x̂)ᵀ ẋ / ‖x‖ per unit ẇ for another reference vector x
+    (eq. 19a); by default x = ℓ, giving (V̂ᵀw / ‖ℓ‖)(ŵ × ℓ̂)ᵀ as in eq. 20.
     """
     g = geometry
     E_jac = J_E - J_S  # eq. 17 (relative to a possibly moving S)
     W_jac = J_W - J_S  # eq. 18
     w_norm = np.linalg.norm(g.w, axis=-1)
-    ell_norm = np.linalg.norm(g.ell, axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         wxp = _cross(g.w_hat, g.p_hat) / g.p_norm[..., None]
-        wxl = _cross(g.w_hat, g.ell_hat) * (_dot(g.vertical, g.w) / ell_norm)[..., None]
-        w_row = wxl - wxp * (_dot(g.w_hat, g.e) / w_norm)[..., None]
+        if reference_row is None:
+            ell_norm = np.linalg.norm(g.ell, axis=-1)
+            reference_row = _cross(g.w_hat, g.ell_hat) * (_dot(g.vertical, g.w) / ell_norm)[..., None]
+        w_row = reference_row - wxp * (_dot(g.w_hat, g.e) / w_norm)[..., None]
     jac = np.einsum("...i,...ij->...j", wxp, E_jac) + np.einsum("...i,...ij->...j", w_row, W_jac)  # eq. 20
     return np.where(g.defined[..., None], jac, np.nan)

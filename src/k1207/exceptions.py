@@ -18,7 +18,8 @@ class ElbowAngleUndefined(K1207Error):
 
     Attributes:
         case: ``"vertical"`` when W lies on the vertical line through S (ℓ = 0),
-            ``"collinear"`` when S, E, W are collinear (p = 0).
+            ``"collinear"`` when S, E, W are collinear (p = 0), ``"stereographic"`` when the
+            stereographic angle's SW direction is its singular direction (ŵ = ê_t).
         margin: the margin that fell below its tolerance (see :class:`k1207.elbow.ElbowMargins`).
         tolerance: the tolerance it was compared with.
     """
@@ -31,8 +32,10 @@ class ElbowAngleUndefined(K1207Error):
             "vertical": "the wrist W lies on the vertical line through the shoulder S "
             "(l = (w x V) x w = 0), so the vertical reference plane is not defined",
             "collinear": "S, E and W are collinear (p = 0), so the plane SEW is not defined",
+            "stereographic": "the shoulder-wrist direction w_hat is the stereographic angle's singular "
+            "direction e_t, where its reference direction is not defined",
         }
-        what = "|w_hat x V_hat|" if case == "vertical" else "|p| [m]"
+        what = {"vertical": "|w_hat x V_hat|", "collinear": "|p| [m]", "stereographic": "|w_hat - e_t|"}[case]
         message = (
             f"elbow angle undefined: {reasons[case]}; margin {what} = {self.margin:.3e} "
             f"is below the tolerance {self.tolerance:.1e}"
