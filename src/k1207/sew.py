@@ -98,13 +98,14 @@ def stereographic_geometry(
     """The stereographic ψ from S, E, W (…, 3), unit ê_t and unit ê_r ⊥ ê_t (3,)."""
     t, r = np.asarray(singular_direction, np.float64), np.asarray(reference_direction, np.float64)
     w, e, _, w_hat, d, p = elbow_plane(S, E, W)
-    x = _cross(_cross(w_hat - t, np.broadcast_to(r, w.shape)), w_hat)  # k_x = ((ŵ − ê_t) × ê_r) × ŵ
-    x_norm = np.linalg.norm(x, axis=-1)  # = 1 − ê_tᵀŵ
-    x_hat = _unit(x, x_norm)
+    with np.errstate(invalid="ignore"):  # W = S: ŵ is NaN, reported undefined below
+        x = _cross(_cross(w_hat - t, np.broadcast_to(r, w.shape)), w_hat)  # k_x = ((ŵ − ê_t) × ê_r) × ŵ
+        x_norm = np.linalg.norm(x, axis=-1)  # = 1 − ê_tᵀŵ
+        x_hat = _unit(x, x_norm)
+        psi = np.arctan2(_dot(w_hat, _cross(x_hat, p)), _dot(x_hat, p))  # as eq. 3 with ℓ → x
     p_norm = np.linalg.norm(p, axis=-1)
     singular_margin = np.linalg.norm(w_hat - t, axis=-1)
     singular_margin = np.where(np.isfinite(singular_margin), singular_margin, 0.0)  # W = S: no direction
-    psi = np.arctan2(_dot(w_hat, _cross(x_hat, p)), _dot(x_hat, p))  # as eq. 3 with ℓ → x
     psi = np.where(psi == -np.pi, np.pi, psi)  # range (−π, π]
     geometry = StereographicGeometry(
         singular_direction=t,
