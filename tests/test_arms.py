@@ -1,0 +1,186 @@
+"""Any 7-DOF arm: SEWArm.from_urdf and its errors, and the Franka Panda from example-robot-data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from k1207 import K1207, ElbowAngleUndefined, SEWArm, UnknownFrame, dh
+from k1207.sew import StereographicSEW
+
+from .conftest import REPO
+from .test_sew import FD_REL_TOL, FD_STEP, _arm_fd, _wrap
+
+EXACT = 1e-12
+K1207_URDF = REPO / "urdf" / "k1207.urdf"
+K1207_FRAMES = {"shoulder": "link_1", "elbow": "link_4", "wrist": "link_7", "end_effector": "link_7"}
+
+arms = pytest.importorskip("k1207.arms")
+try:
+    PANDA_URDF = arms.panda_urdf_path()
+except ModuleNotFoundError:  # the optional extra is missing: pip install 'k1207[panda]'
+    PANDA_URDF = None
+needs_panda = pytest.mark.skipif(PANDA_URDF is None, reason="example-robot-data not installed (extra 'panda')")
+
+
+# -- from_urdf ------------------------------------------------------------------------------------
+
+
+def test_from_urdf_reproduces_the_dh_iteration(random_q):
+    arm = SEWArm.from_urdf(K1207_URDF, **K1207_FRAMES)
+    assert arm.link_frame_names == tuple(f"link_{i}" for i in range(8))  # base link, then each joint's child
+    ref = dh.link_transforms(random_q, False)
+    assert np.abs(arm.link_transforms(random_q) - ref).max() <= EXACT
+    assert np.abs(arm.elbow_angle(random_q) - K1207().elbow_angle(random_q))[~np.isnan(ref[:, 0, 0, 0])].max() <= EXACT
+    assert arm.urdf == K1207_URDF.read_text() and arm.urdf_path == K1207_URDF
+    J = arm.jacobian(random_q[:50], point="link_3", frame="link_3")
+    assert np.abs(J - dh.reference_jacobian(random_q[:50], 3, 3, False)).max() <= EXACT
+    J = arm.jacobian(random_q[:50], point=4, frame=2)
+    assert np.abs(J - dh.reference_jacobian(random_q[:50], 4, 2, False)).max() <= EXACT
+
+
+def test_unknown_frame_lists_the_links():
+    with pytest.raises(UnknownFrame, match=r"elbow frame 'link_9'.*its links: .*link_0, link_1") as exc:
+        SEWArm.from_urdf(K1207_URDF, **{**K1207_FRAMES, "elbow": "link_9"})
+    assert "joint_1" not in str(exc.value).split("its links:")[1]
+
+
+def test_bad_urdf_inputs():
+    with pytest.raises(ValueError, match="does not exist"):
+        SEWArm.from_urdf(REPO / "no_such.urdf", **K1207_FRAMES)
+    with pytest.raises(UnknownFrame, match="locked joints"):
+        SEWArm.from_urdf(K1207_URDF, locked_joints=["gripper"], **K1207_FRAMES)
+    with pytest.raises(ValueError, match="sew must be"):
+        SEWArm.from_urdf(K1207_URDF, sew="polar", **K1207_FRAMES)
+
+
+def test_coinciding_points_are_rejected():
+    with pytest.raises(ValueError, match="'link_0' and 'link_1' coincide"):
+        SEWArm.from_urdf(K1207_URDF, **{**K1207_FRAMES, "wrist": "link_0"})  # O_0 = O_1 on the base axis
+
+
+def test_not_seven_dof():
+    with pytest.raises(ValueError, match=r"7-DOF model \(nq = nv = 7\), got nq = 6"):
+        SEWArm.from_urdf(K1207_URDF, locked_joints=["joint_7"], **{**K1207_FRAMES, "wrist": "link_6"})
+
+
+# -- the Panda ------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def panda() -> SEWArm:
+    if PANDA_URDF is None:
+        pytest.skip("example-robot-data not installed (extra 'panda')")
+    return arms.panda()
+
+
+@pytest.fixture(scope="module")
+def panda_q() -> np.ndarray:
+    """1000 configurations inside the Panda's joint limits."""
+    model = arms.panda().model
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    return np.random.default_rng(7).uniform(lo, hi, size=(1000, 7))
+
+
+@needs_panda
+def test_panda_needs_its_fingers_locked():
+    with pytest.raises(ValueError, match=r"nq = 9.*panda_finger_joint1.*locked_joints"):
+        SEWArm.from_urdf(PANDA_URDF, shoulder="panda_link1", elbow="panda_link4", wrist="panda_link7",
+                         end_effector="panda_hand_tcp")
+    with pytest.raises(ValueError, match="'panda_link1' and 'panda_link2' coincide"):
+        arms.panda(elbow="panda_link2")
+
+
+@needs_panda
+def test_panda_frame_choices_sit_on_the_axes(panda, panda_q):
+    """S on axes 1, 2, 3 (the shoulder's common point), E on axis 4, W on axis 7 (README)."""
+    model, data = panda.model, panda.data
+    for q in panda_q[:100]:
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+
+        def distance(frame: str, axis: int) -> float:
+            o = data.oMf[model.getFrameId(frame)].translation  # joint `axis` turns about z of its frame
+            a, u = data.oMi[axis].translation, data.oMi[axis].rotation[:, 2]
+            return float(np.linalg.norm(np.cross(o - a, u)))
+
+        assert max(distance("panda_link1", k) for k in (1, 2, 3)) <= EXACT
+        assert distance("panda_link4", 4) <= EXACT and distance("panda_link7", 7) <= EXACT
+        assert distance("panda_link4", 3) == pytest.approx(0.0825, abs=1e-9)  # the Panda's elbow offset
+
+
+@needs_panda
+def test_panda_self_motion_moves_only_the_elbow(panda, panda_q):
+    """A null-space motion of J_ee leaves S and W fixed and changes ψ: ψ parametrises the self-motion."""
+    st_ = panda.state(panda_q)
+    ok = st_.elbow.defined & (st_.elbow.p_norm > 0.05)
+    for q, J, Jpsi in zip(panda_q[ok][:200], st_.jacobian0[ok][:200], st_.elbow_jacobian[ok][:200], strict=False):
+        n = np.linalg.svd(J)[2][-1]  # unit null vector of the 6×7 J_ee
+        frames = panda.link_transforms(q + 1e-6 * n) - panda.link_transforms(q - 1e-6 * n)
+        assert np.abs(frames[[1, 7], :3, 3]).max() <= 1e-10  # O_1 = S and O_7 = W do not move (2e-6·O(h))
+        assert abs(Jpsi @ n) > 1e-3
+    assert ok.sum() > 700
+
+
+@needs_panda
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_panda_elbow_jacobian_matches_finite_differences(panda, panda_q, sew):
+    arm = arms.panda(sew=sew)
+    st_ = arm.state(panda_q)
+    margin = st_.elbow.singular_margin if sew == "stereographic" else st_.elbow.vertical_margin
+    ok = st_.elbow.defined & (st_.elbow.p_norm > 0.1) & (margin > 0.1)
+    assert ok.sum() >= 700
+    rel = np.linalg.norm(st_.elbow_jacobian - _arm_fd(arm, panda_q), axis=1)
+    rel /= np.maximum(1.0, np.linalg.norm(st_.elbow_jacobian, axis=1))
+    assert rel[ok].max() <= FD_REL_TOL
+
+
+@needs_panda
+def test_panda_jacobian_matches_finite_differences_of_fk(panda, panda_q):
+    """^0J_ee [ω; v] against central differences of 0T_ee; named point/frame against index."""
+    for q in panda_q[:30]:
+        T = panda.fk(q)
+        cols = []
+        for k in range(7):
+            dq = np.zeros(7)
+            dq[k] = FD_STEP
+            Tp, Tm = panda.fk(q + dq), panda.fk(q - dq)
+            W = (Tp[:3, :3] - Tm[:3, :3]) / (2 * FD_STEP) @ T[:3, :3].T
+            cols.append(np.r_[W[2, 1], W[0, 2], W[1, 0], (Tp[:3, 3] - Tm[:3, 3]) / (2 * FD_STEP)])
+        np.testing.assert_allclose(panda.jacobian(q), np.array(cols).T, atol=1e-8)
+        np.testing.assert_array_equal(panda.jacobian(q, "panda_link4", "panda_link2"), panda.jacobian(q, 4, 2))
+
+
+@needs_panda
+def test_panda_stereographic_angle_with_the_wrist_straight_above_the_shoulder(panda):
+    """Tilt the straight-up Panda with q2 until W is above S: conventional ψ undefined, stereographic fine."""
+    stereo = arms.panda(sew="stereographic")
+    q = np.array([0.0, 0.0, 0.0, -0.6, 0.0, 0.6, 0.0])
+    for _ in range(20):  # Newton on q2 for w_x = 0 (w_y = 0 by symmetry with q1 = q3 = q5 = 0)
+        st_ = stereo.state(q)
+        w_x = st_.elbow.w[0]
+        dq = np.zeros(7)
+        dq[1] = 1e-7
+        slope = (stereo.state(q + dq).elbow.w[0] - w_x) / 1e-7
+        q[1] -= w_x / slope
+    g = stereo.state(q).elbow
+    assert np.linalg.norm(g.w[:2]) <= 1e-12 and g.w[2] > 0
+    assert np.isnan(panda.elbow_angle(q[None])[0])
+    with pytest.raises(ElbowAngleUndefined, match="vertical"):
+        panda.elbow_angle(q)
+    psi = stereo.elbow_angle(q)
+    # ŵ = +z = −ê_t: ψ is the angle about +z from ê_r = −x to p
+    assert psi == pytest.approx(float(_wrap(np.arctan2(g.p[1], g.p[0]) - np.pi)), abs=EXACT)
+    J = stereo.elbow_jacobian(q)
+    assert np.all(np.isfinite(J))
+    fd = _arm_fd(stereo, q[None])[0]
+    assert np.linalg.norm(J - fd) <= FD_REL_TOL * max(1.0, np.linalg.norm(J))
+
+
+@needs_panda
+def test_panda_custom_stereographic_direction(panda_q):
+    arm = arms.panda(sew=StereographicSEW(singular_direction=(0, 1, 0), reference_direction=(0, 0, 1)))
+    assert "singular_margin" in arm.margins(panda_q[0])
+    assert arm.package_dirs and arm.locked_joints == arms.PANDA_FINGER_JOINTS
+    assert arm.urdf is not None and "panda_link0" in arm.urdf
