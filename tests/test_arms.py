@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from k1207 import K1207, ElbowAngleUndefined, SEWArm, UnknownFrame, dh
+from k1207.cli import main
 from k1207.sew import StereographicSEW
 
 from .conftest import REPO
@@ -184,3 +187,38 @@ def test_panda_custom_stereographic_direction(panda_q):
     assert "singular_margin" in arm.margins(panda_q[0])
     assert arm.package_dirs and arm.locked_joints == arms.PANDA_FINGER_JOINTS
     assert arm.urdf is not None and "panda_link0" in arm.urdf
+
+
+# -- command line ---------------------------------------------------------------------------------
+
+Q_CLI = [0.1, -0.4, 0.3, -1.9, 0.2, 1.4, 0.5]
+
+
+def _fk_json(capsys, *options: str) -> dict:
+    assert main(["fk", "--q", ",".join(map(str, Q_CLI)), "--json", *options]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_cli_fk_urdf_matches_the_api(capsys):
+    frames = ["--shoulder", "link_1", "--elbow", "link_4", "--wrist", "link_7", "--end-effector", "link_7"]
+    data = _fk_json(capsys, "--urdf", str(K1207_URDF), *frames, "--sew", "stereographic")
+    arm = K1207(sew="stereographic")
+    np.testing.assert_allclose(data["T07"], arm.fk(Q_CLI), atol=1e-15)
+    assert data["psi"] == pytest.approx(arm.elbow_angle(Q_CLI), abs=1e-15)
+    assert set(data["margins"]) == {"p_norm", "singular_margin"}
+
+
+def test_cli_urdf_needs_all_frames(capsys):
+    assert main(["fk", "--urdf", str(K1207_URDF), "--shoulder", "link_1"]) == 2
+    assert "--elbow, --wrist, --end-effector" in capsys.readouterr().err
+
+
+@needs_panda
+def test_cli_fk_panda(capsys, panda):
+    data = _fk_json(capsys, "--panda")
+    np.testing.assert_allclose(data["T07"], panda.fk(Q_CLI), atol=1e-15)
+    np.testing.assert_allclose(data["J_psi"], panda.elbow_jacobian(Q_CLI), atol=1e-15)
+    urdf = ["--urdf", str(PANDA_URDF), "--lock", "panda_finger_joint1", "--lock", "panda_finger_joint2"]
+    frames = ["--shoulder", "panda_link1", "--elbow", "panda_link4", "--wrist", "panda_link7"]
+    again = _fk_json(capsys, *urdf, *frames, "--end-effector", "panda_hand_tcp")
+    assert again == data

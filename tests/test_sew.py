@@ -73,8 +73,7 @@ def _arm_fd(arm: SEWArm, Q: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def stereo_k1207() -> SEWArm:
-    model = K1207().model
-    return SEWArm(model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7", sew="stereographic")
+    return K1207(sew="stereographic")
 
 
 def test_arm_jacobian_matches_finite_differences(stereo_k1207, random_q):

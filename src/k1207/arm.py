@@ -172,6 +172,13 @@ class SEWArm:
         arm.package_dirs = tuple(str(p) for p in package_dirs)
         return arm
 
+    def __repr__(self) -> str:
+        source = f"{self.urdf_path.name!r}" if self.urdf_path is not None else f"<{self.model.name or 'model'}>"
+        return (
+            f"SEWArm({source}, shoulder={self.shoulder!r}, elbow={self.elbow!r}, wrist={self.wrist!r}, "
+            f"end_effector={self.end_effector!r}, sew={self.sew!r})"
+        )
+
     # -- frames ---------------------------------------------------------------------------------
 
     def _joint_child_frames(self) -> list[int]:

@@ -7,24 +7,28 @@ from typing import Any
 
 import numpy as np
 
-from .elbow import raise_if_undefined
+from .arm import SEWArm
 from .exceptions import ElbowAngleUndefined
 from .robot import K1207
 
 __all__ = ["fk_report", "fk_summary"]
 
 
-def fk_summary(arm: K1207, q: np.ndarray) -> dict[str, Any]:
-    """0T7, ^0J7 [ω; v], ψ, J^ψ, J^A and the margins at q; ψ entries are None with a reason when undefined."""
+def fk_summary(arm: SEWArm, q: np.ndarray) -> dict[str, Any]:
+    """0T7, ^0J7 [ω; v], ψ, J^ψ, J^A and the margins at q; ψ entries are None with a reason when undefined.
+
+    For an arm other than the K-1207, "T07" and "J07" are 0T_ee and ^0J_ee of its end-effector frame.
+    """
     st = arm.state(q)
+    margins = arm.sew.margins(st.elbow)  # type: ignore[arg-type]
     summary: dict[str, Any] = {
         "q": q.tolist(),
         "T07": st.end_effector.tolist(),
-        "J07": arm._jacobian_from(st, 7, 0).tolist(),
-        "margins": {"p_norm": float(st.elbow.p_norm), "vertical_margin": float(st.elbow.vertical_margin)},
+        "J07": arm._jacobian_from(st, None, 0).tolist(),
+        "margins": {k: float(v) for k, v in margins.items() if k != "defined"},
     }
     try:
-        raise_if_undefined(st.elbow)
+        arm.sew.raise_if_undefined(st.elbow)  # type: ignore[arg-type]
     except ElbowAngleUndefined as exc:
         summary.update(psi=None, J_psi=None, J_A=None, psi_undefined=str(exc))
     else:
@@ -37,9 +41,16 @@ def _matrix(rows: Any, indent: str = "  ") -> str:
     return "\n".join(indent + " ".join(f"{v:+.6f}" for v in row) for row in np.atleast_2d(rows))
 
 
-def fk_report(q: np.ndarray, zero_offset: bool = False, as_json: bool = False) -> str:
-    """The summary as JSON or as a readable table."""
-    arm = K1207(zero_offset=zero_offset)
+_MARGIN_LABELS = {
+    "p_norm": "|p| = {:.6f} m",
+    "vertical_margin": "|ŵ × V̂| = {:.6f}",
+    "singular_margin": "|ŵ − ê_t| = {:.6f}",
+}
+
+
+def fk_report(q: np.ndarray, zero_offset: bool = False, as_json: bool = False, arm: SEWArm | None = None) -> str:
+    """The summary as JSON or as a readable table, for ``arm`` (default: the K-1207)."""
+    arm = K1207(zero_offset=zero_offset) if arm is None else arm
     s = fk_summary(arm, q)
     if as_json:
         return json.dumps(s, indent=2)
@@ -50,7 +61,7 @@ def fk_report(q: np.ndarray, zero_offset: bool = False, as_json: bool = False) -
         _matrix(s["T07"]),
         "0J7, rows [ω; v] (paper's order, eq. 7):",
         _matrix(s["J07"]),
-        f"margins: |p| = {s['margins']['p_norm']:.6f} m, |ŵ × V̂| = {s['margins']['vertical_margin']:.6f}",
+        "margins: " + ", ".join(_MARGIN_LABELS[k].format(v) for k, v in s["margins"].items()),
     ]
     if s["psi"] is None:
         lines.append(f"ψ: undefined — {s['psi_undefined']}")

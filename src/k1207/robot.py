@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from .arm import Array, SEWArm
 from .elbow import ElbowTolerances
+from .sew import SEWAngle
 from .urdf import urdf_text
 
 __all__ = ["K1207"]
@@ -18,6 +19,7 @@ class K1207(SEWArm):
     """The K-1207 (or its zero-offset arm) with S = O_1, E = O_4, W = O_7 and end effector F_7.
 
     ``point`` and ``frame`` arguments are link indices 0 … 7: ``link_i`` is the D-H frame F_i.
+    ``sew="stereographic"`` swaps the paper's ψ for the stereographic SEW angle (:mod:`k1207.sew`).
     """
 
     def __init__(
@@ -25,6 +27,7 @@ class K1207(SEWArm):
         zero_offset: bool = False,
         vertical: ArrayLike = (0.0, 0.0, 1.0),
         tolerances: ElbowTolerances = ElbowTolerances(),
+        sew: str | SEWAngle = "conventional",
     ) -> None:
         self.zero_offset = bool(zero_offset)
         self.urdf = urdf_text(self.zero_offset)
@@ -37,6 +40,7 @@ class K1207(SEWArm):
             vertical=vertical,
             link_frames=LINK_FRAMES,
             tolerances=tolerances,
+            sew=sew,
         )
 
     def link_transforms(self, q: ArrayLike) -> Array:
@@ -52,4 +56,5 @@ class K1207(SEWArm):
         return super().jacobian(q, point, frame)
 
     def __repr__(self) -> str:
-        return f"K1207(zero_offset={self.zero_offset}, vertical={tuple(self.vertical.tolist())})"
+        sew = "" if self.sew.name == "conventional" else f", sew={self.sew!r}"
+        return f"K1207(zero_offset={self.zero_offset}, vertical={tuple(self.vertical.tolist())}{sew})"
