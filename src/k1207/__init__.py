@@ -7,17 +7,20 @@ from .dh import INCH, dh_table, link_transforms
 from .elbow import ElbowGeometry, ElbowTolerances
 from .exceptions import ElbowAngleUndefined, K1207Error, UnknownFrame
 from .robot import K1207
+from .sew import ConventionalSEW, StereographicSEW
 from .urdf import urdf_text, write_urdf
 
 __all__ = [
     "INCH",
     "ArmState",
+    "ConventionalSEW",
     "ElbowAngleUndefined",
     "ElbowGeometry",
     "ElbowTolerances",
     "K1207",
     "K1207Error",
     "SEWArm",
+    "StereographicSEW",
     "UnknownFrame",
     "dh_table",
     "link_transforms",

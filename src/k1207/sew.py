@@ -72,10 +72,7 @@ class StereographicGeometry:
     singular_margin: Array
     tolerances: ElbowTolerances
 
-    @property
-    def collinear(self) -> Array:
-        """True where S, E, W are (within tolerance) collinear: p = 0."""
-        return self.p_norm <= self.tolerances.collinear
+    collinear = ElbowGeometry.collinear  # p_norm ≤ tolerances.collinear
 
     @property
     def on_singular_half_line(self) -> Array:
