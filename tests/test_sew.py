@@ -221,3 +221,26 @@ def test_constructor_checks():
     assert abs(s.singular_direction @ s.reference_direction) <= EXACT
     assert make_sew(STEREO) is STEREO
     assert "singular_direction=(0.0, 0.0, -1.0)" in repr(make_sew("stereographic"))
+
+
+@settings(max_examples=200, deadline=None)
+@given(point)
+def test_reference_is_e_r_carried_from_minus_e_t_and_the_stereographic_pullback(u):
+    """Two independent constructions of x̂: (a) rotate ê_r along the great circle from −ê_t to ŵ;
+    (b) push the constant direction ê_r through the inverse stereographic projection from ê_t."""
+    assume(np.linalg.norm(u) > 1e-3)
+    u = u / np.linalg.norm(u)
+    t, r = STEREO.singular_direction, STEREO.reference_direction
+    assume(np.linalg.norm(u - t) > 1e-2 and np.linalg.norm(u + t) > 1e-6)
+    x_hat = STEREO.geometry(np.zeros(3), np.array([0.3, 0.1, 0.2]), u, TOL).x_hat
+    axis = np.cross(-t, u)
+    carried = _rotation(axis, np.arccos(np.clip(-t @ u, -1.0, 1.0))) @ r
+    assert np.linalg.norm(carried - x_hat) <= 1e-9
+
+    def inverse_projection(y: np.ndarray) -> np.ndarray:  # plane ⊥ ê_t through S → unit sphere
+        return (2 * y + (y @ y - 1) * t) / (y @ y + 1)
+
+    y = (u - (u @ t) * t) / (1 - u @ t)  # stereographic projection of ŵ from ê_t
+    h = 1e-6 * max(1.0, float(np.linalg.norm(y)))
+    tangent = (inverse_projection(y + h * r) - inverse_projection(y - h * r)) / (2 * h)
+    assert np.linalg.norm(tangent / np.linalg.norm(tangent) - x_hat) <= 1e-6  # central difference, h = 1e-6
