@@ -301,7 +301,8 @@ class SEWArm:
         return self._jacobian_from(self.state(q), point, frame)
 
     def elbow_angle(self, q: ArrayLike) -> Any:
-        """ψ (eq. 6) in (−π, π]: a float, or (N,) with NaN where undefined (see :meth:`margins`).
+        """ψ (eq. 6, or the stereographic angle: :attr:`sew`) in (−π, π]: a float, or (N,) with NaN
+        where undefined (see :meth:`margins`).
 
         Raises :class:`k1207.ElbowAngleUndefined` for a single configuration where ψ is undefined.
         """
@@ -309,7 +310,7 @@ class SEWArm:
         return float(psi) if np.ndim(psi) == 0 else psi
 
     def elbow_jacobian(self, q: ArrayLike) -> Array:
-        """J^ψ (eq. 20), (7,) or (N, 7) with NaN rows where ψ is undefined."""
+        """J^ψ (eq. 20 for the conventional angle), (7,) or (N, 7) with NaN rows where ψ is undefined."""
         return self._defined_state(q).elbow_jacobian
 
     def augmented_jacobian(self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None) -> Array:
