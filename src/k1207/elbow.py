@@ -82,8 +82,9 @@ class ElbowGeometry:
 
     @property
     def collinear(self) -> Array:
-        """True where S, E, W are (within tolerance) collinear: p = 0."""
-        return self.p_norm <= self.tolerances.collinear
+        """True where S, E, W are (within tolerance) collinear: p = 0, or W = S (‖w‖ = 0)."""
+        tol = self.tolerances.collinear
+        return (self.p_norm <= tol) | (np.linalg.norm(self.w, axis=-1) <= tol)
 
     @property
     def on_vertical(self) -> Array:
@@ -110,7 +111,7 @@ def elbow_geometry(
     ell_norm = np.linalg.norm(ell, axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         vertical_margin = ell_norm / w_norm**2  # = ‖ŵ × V̂‖ since ‖ℓ‖ = ‖w‖² ‖ŵ × V̂‖
-    vertical_margin = np.where(w_norm > 0, vertical_margin, 0.0)
+    vertical_margin = np.where(w_norm > tolerances.collinear, vertical_margin, 0.0)  # W = S: ℓ = 0, no line SW
     psi = np.arctan2(_dot(w_hat, _cross(np.broadcast_to(vertical, p.shape), p)), _dot(vertical, p))  # eq. 6
     psi = np.where(psi == -np.pi, np.pi, psi)  # range (−π, π]
     geometry = ElbowGeometry(
@@ -137,6 +138,9 @@ def raise_if_undefined(geometry: ElbowGeometry) -> None:
     tol = geometry.tolerances
     if bool(geometry.on_vertical):
         detail = "S, E, W are also collinear" if bool(geometry.collinear) else ""
+        w_norm = float(np.linalg.norm(geometry.w))
+        if w_norm <= tol.collinear:
+            detail = f"W coincides with S: |w| = {w_norm:.3e} m"
         raise ElbowAngleUndefined("vertical", float(geometry.vertical_margin), tol.vertical, detail)
     if bool(geometry.collinear):
         raise ElbowAngleUndefined("collinear", float(geometry.p_norm), tol.collinear)

@@ -19,7 +19,7 @@ class ElbowAngleUndefined(K1207Error):
     Attributes:
         case: ``"vertical"`` when W lies on the vertical line through S (ℓ = 0),
             ``"collinear"`` when S, E, W are collinear (p = 0).
-        margin: the margin that fell below its tolerance (see :class:`k1207.elbow.ElbowMargins`).
+        margin: the margin that fell below its tolerance (see :meth:`k1207.SEWArm.margins`).
         tolerance: the tolerance it was compared with.
     """
 
