@@ -6,6 +6,8 @@ Columns i = 1 … 7 are [^3ẑ_i; ^3ẑ_i × ^3P_{3,i}] with P_{3,i} = O_3 − O
 
 from __future__ import annotations
 
+from functools import cache
+
 import sympy as sp
 
 from k1207.dh import TABLE1_INCHES
@@ -50,6 +52,7 @@ def to_cs(expr: sp.Expr) -> sp.Expr:
     )
 
 
+@cache
 def symbolic_j33(zero_offset: bool = False) -> sp.Matrix:
     """^3J_3 (6 × 7), rows [ω; v], in q1 … q7 and the symbols a1 … a6, d3, d5."""
     cols = []
