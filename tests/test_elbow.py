@@ -13,27 +13,9 @@ from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, dh
 from k1207.cli import main
 from k1207.elbow import elbow_geometry
 
-VERTICALS = {"+z": (0.0, 0.0, 1.0), "+x": (1.0, 0.0, 0.0)}
+from .helpers import FD_REL, FD_STEP, VERTICALS, clear_for_fd, wrap
+
 EXACT = 1e-12
-
-# eq. 20 against central differences. Step FD_STEP = 3e-6 rad: the truncation error h²/6·|ψ'''| with
-# |ψ'''| ≲ L³/m³ (L ≈ 1.1 m reach, m ≥ FD_MARGIN = 0.05 m the smaller of ‖p‖, ‖w‖ and the sine margin
-# times ‖w‖) is ≲ 1.5e-12 · 1e4 ≈ 2e-8, and rounding in ψ (≈ 1e-16 · L/m ≈ 2e-15) adds ≈ 1e-9 after
-# division by 2h; both well below FD_REL = 1e-7 times ‖J^ψ‖ (≳ 1). Measured worst: a few 1e-9.
-FD_STEP = 3e-6
-FD_REL = 1e-7
-FD_MARGIN = 0.05
-FD_MIN_W = 0.1  # m: ψ's sensitivity grows like 1/‖w‖ when W nears S (J^ψ ∝ 1/‖ℓ‖, ‖ℓ‖ = ‖w‖² ‖ŵ × V̂‖)
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return np.angle(np.exp(1j * np.asarray(angle)))
-
-
-def _clear(arm: K1207, q: np.ndarray) -> np.ndarray:
-    g = arm.state(q).elbow
-    w_norm = np.linalg.norm(g.w, axis=-1)
-    return (g.p_norm > FD_MARGIN) & (g.vertical_margin > FD_MARGIN) & (w_norm > FD_MIN_W)
 
 
 # -- eq. 20 ----------------------------------------------------------------------------------------
@@ -41,9 +23,10 @@ def _clear(arm: K1207, q: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("vertical", VERTICALS.values(), ids=VERTICALS.keys())
 def test_eq20_elbow_jacobian_matches_central_differences(arm, vertical):
+    """J^ψ (eq. 20, from Pinocchio's point Jacobians) vs central differences of ψ (see tests/helpers.py)."""
     k = K1207(arm.zero_offset, vertical=vertical)
     q = np.random.default_rng(20).uniform(-np.pi, np.pi, size=(1500, 7))
-    q = q[_clear(k, q)]
+    q = q[clear_for_fd(k, q)]
     assert len(q) >= 1000
     q = q[:1000]
     J = k.elbow_jacobian(q)
@@ -51,7 +34,7 @@ def test_eq20_elbow_jacobian_matches_central_differences(arm, vertical):
     for j in range(7):
         dq = np.zeros(7)
         dq[j] = FD_STEP
-        fd[:, j] = _wrap(k.elbow_angle(q + dq) - k.elbow_angle(q - dq)) / (2 * FD_STEP)
+        fd[:, j] = wrap(k.elbow_angle(q + dq) - k.elbow_angle(q - dq)) / (2 * FD_STEP)
     rel = np.linalg.norm(fd - J, axis=1) / np.linalg.norm(J, axis=1)
     assert rel.max() <= FD_REL
 
@@ -92,7 +75,7 @@ def test_joint_1_about_a_vertical_vhat_leaves_psi_unchanged(q, delta, zero_offse
     assume(_well_defined(arm, q))
     q2 = q.copy()
     q2[0] += delta
-    assert abs(_wrap(arm.elbow_angle(q2) - arm.elbow_angle(q))) <= PROPERTY_TOL
+    assert abs(wrap(arm.elbow_angle(q2) - arm.elbow_angle(q))) <= PROPERTY_TOL
 
 
 @settings(max_examples=60, deadline=None)
@@ -103,7 +86,7 @@ def test_last_joint_never_changes_psi(q, delta, zero_offset, x_vertical):
     assume(_well_defined(arm, q))
     q2 = q.copy()
     q2[6] += delta
-    assert abs(_wrap(arm.elbow_angle(q2) - arm.elbow_angle(q))) <= PROPERTY_TOL
+    assert abs(wrap(arm.elbow_angle(q2) - arm.elbow_angle(q))) <= PROPERTY_TOL
     J = arm.elbow_jacobian(q)
     assert abs(J[6]) <= EXACT * max(1.0, np.abs(J).max())
 
@@ -145,10 +128,10 @@ def test_rigid_motion_of_the_whole_geometry_leaves_psi_unchanged(S, E, W, V, qua
     assume(g.p_norm > 1e-3 and g.vertical_margin > 1e-3 and np.linalg.norm(g.w) > 1e-2)
     R = _rotation(quaternion)
     moved = elbow_geometry(R @ S + shift, R @ E + shift, R @ W + shift, R @ V)
-    assert abs(_wrap(moved.psi - g.psi)) <= 1e-9
+    assert abs(wrap(moved.psi - g.psi)) <= 1e-9
     M = R @ np.diag([1.0, 1.0, -1.0])
     mirrored = elbow_geometry(M @ S, M @ E, M @ W, M @ V)
-    assert abs(_wrap(mirrored.psi + g.psi)) <= 1e-9
+    assert abs(wrap(mirrored.psi + g.psi)) <= 1e-9
 
 
 @settings(max_examples=100, deadline=None)
@@ -162,7 +145,7 @@ def test_turning_the_elbow_about_sw_adds_to_psi(S, E, W, delta):
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     R = np.eye(3) + np.sin(delta) * K + (1 - np.cos(delta)) * K @ K  # Rodrigues
     turned = elbow_geometry(S, S + R @ (E - S), W, V)
-    assert abs(_wrap(turned.psi - g.psi - delta)) <= 1e-9
+    assert abs(wrap(turned.psi - g.psi - delta)) <= 1e-9
 
 
 def test_psi_sign_and_range_by_hand():

@@ -12,12 +12,12 @@ import pytest
 
 from k1207 import K1207, dh
 
+from .helpers import FD_REL, FD_STEP, VERTICALS, clear_for_fd, wrap
+
 EXACT = 1e-12  # two double-precision evaluations of the same quantity
 ANGLE = 1e-11  # ψ: rounding of ~1e-16 m in points, divided by margins ‖p‖, ‖ℓ‖/‖w‖² ≥ MARGIN below
 MARGIN = 1e-3  # keep configurations this far (m, and sine) from the sets where ψ is undefined
-FD_STEP = 1e-6  # central differences: truncation ~ h² ψ''' ≈ 1e-12·(1/MARGIN)… , rounding ~ 1e-16 / h
-FD_REL = 1e-7
-VERTICALS = {"+z": (0.0, 0.0, 1.0), "+x": (1.0, 0.0, 0.0)}
+FD_POINT = 1e-8  # point Jacobians by central differences, step FD_STEP: truncation ~ h² ≈ 1e-11, rounding ~ 1e-16 / h
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -43,10 +43,6 @@ def _vectors(q: np.ndarray, zero_offset: bool, V: np.ndarray) -> dict[str, np.nd
     p = e - d
     ell = np.cross(np.cross(w, V), w)
     return {"w": w, "e": e, "w_hat": w_hat, "p": p, "ell": ell}
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return np.angle(np.exp(1j * angle))
 
 
 @pytest.fixture(scope="module")
@@ -80,8 +76,8 @@ def test_eq2_eq3_eq5_eq6_four_routes_to_psi_agree(arm, clear_q, vertical):
     np.testing.assert_allclose(c5, c2, atol=1e-9)  # α ≤ 1/MARGIN amplifies rounding
     np.testing.assert_allclose(s5, s2, atol=1e-9)
     psi6 = K1207(arm.zero_offset, vertical=vertical).elbow_angle(clear_q)  # eq. 6, Pinocchio points
-    assert np.abs(_wrap(psi3 - psi2)).max() <= ANGLE
-    assert np.abs(_wrap(psi6 - psi2)).max() <= ANGLE
+    assert np.abs(wrap(psi3 - psi2)).max() <= ANGLE
+    assert np.abs(wrap(psi6 - psi2)).max() <= ANGLE
 
 
 @pytest.mark.parametrize("vertical", VERTICALS.values(), ids=VERTICALS.keys())
@@ -182,7 +178,7 @@ def test_eq17_eq18_elbow_and_wrist_jacobians(arm, random_q, eq, link):
     formula = np.concatenate((cols, np.zeros((len(random_q), 3, 7 - last))), axis=-1)
     J_pin = _link_point_jacobian(arm, random_q, link)
     assert np.abs(formula - J_pin).max() <= EXACT
-    assert np.abs(formula[:100] - _point_jacobian_fd(random_q[:100], arm.zero_offset, link)).max() <= 1e-8
+    assert np.abs(formula[:100] - _point_jacobian_fd(random_q[:100], arm.zero_offset, link)).max() <= FD_POINT
     if link == 7:  # text after eq. 18: the v block of ^0J_7 is W
         assert np.abs(formula - arm.jacobian(random_q)[:, 3:]).max() <= EXACT
     flipped = np.cross(z[:, :last], O[:, :last] - T[:, link, None, :3, 3]).swapaxes(-1, -2)  # "P_{i,j} = O_j − O_i"
@@ -192,11 +188,12 @@ def test_eq17_eq18_elbow_and_wrist_jacobians(arm, random_q, eq, link):
 @pytest.mark.parametrize("vertical", VERTICALS.values(), ids=VERTICALS.keys())
 def test_eq19a_eq19b_agree_with_finite_differences(arm, clear_q, vertical):
     """ψ̇ along a random θ̇: eq. 19a (ṗ, ℓ̇ by central differences), eq. 19b (E, W from Pinocchio) and
-    central differences of ψ agree to FD_REL relative error."""
+    central differences of ψ agree to FD_REL relative error (step and tolerance: tests/helpers.py);
+    eq. 19b and the package's eq. 20 agree to rounding."""
     V = np.array(vertical)
     k = K1207(arm.zero_offset, vertical=vertical)
     rng = np.random.default_rng(19)
-    q = clear_q[:300]
+    q = clear_q[clear_for_fd(k, clear_q)][:300]
     qdot = rng.normal(size=q.shape)
     v = _vectors(q, arm.zero_offset, V)
     plus, minus = (_vectors(q + sgn * FD_STEP * qdot, arm.zero_offset, V) for sgn in (1, -1))
@@ -212,8 +209,9 @@ def test_eq19a_eq19b_agree_with_finite_differences(arm, clear_q, vertical):
     psi_dot_b = _dot(wxp, e_dot - (_dot(w_hat, e) / w_n)[:, None] * w_dot) / p_n + (_dot(V, w) / ell_n) * _dot(
         wxl, w_dot
     )  # eq. 19b
-    psi_fd = _wrap(k.elbow_angle(q + FD_STEP * qdot) - k.elbow_angle(q - FD_STEP * qdot)) / (2 * FD_STEP)
+    psi_fd = wrap(k.elbow_angle(q + FD_STEP * qdot) - k.elbow_angle(q - FD_STEP * qdot)) / (2 * FD_STEP)
     scale = np.maximum(1.0, np.abs(psi_fd))
     assert np.all(np.abs(psi_dot_a - psi_fd) <= FD_REL * scale)
     assert np.all(np.abs(psi_dot_b - psi_fd) <= FD_REL * scale)
+    # same formula, different order of operations: rounding ≈ 1e-16 · (terms up to 1/FD_MARGIN)
     assert np.all(np.abs(psi_dot_b - np.einsum("nj,nj->n", st.elbow_jacobian, qdot)) <= EXACT * scale)
