@@ -98,7 +98,8 @@ def test_eq12_printed_entries_against_derivation(derived):
 
 
 def test_eq16_printed_is_the_zero_offset_derivation(derived):
-    """Eq. (16) as printed equals the symbolic zero-offset ^3J_3 (and eq. 12 with a1 … a6 = 0)."""
+    """The derivation with a1 … a6 = 0 is the zero-offset derivation (symbolically), and eq. (16) as
+    printed equals it (numerically, at 50 random configurations, to rounding)."""
     table = dh.dh_table(zero_offset=True)
     reduced = derived[False].subs({LENGTHS[k]: 0 for k in ("a1", "a2", "a3", "a4", "a5", "a6")})
     assert all(_zero(x) for x in (reduced - derived[True]))

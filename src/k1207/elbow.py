@@ -22,7 +22,8 @@ Array = NDArray[np.float64]
 class ElbowTolerances:
     """Below these margins ψ is reported undefined.
 
-    ``collinear`` bounds ‖p‖ in metres (the distance of E from the line SW); ``vertical`` bounds
+    ``collinear`` bounds ‖p‖ in metres (the distance of E from the line SW), and ‖w‖ (W = S leaves
+    no line SW, reported as the vertical case since then ℓ = 0); ``vertical`` bounds
     ‖ŵ × V̂‖, the sine of the angle between SW and the vertical line. Rounding alone perturbs ψ by
     about 1e-16 m / ‖p‖ and 1e-16 / ‖ŵ × V̂‖ rad, and J^ψ grows like 1/‖p‖ and 1/‖ℓ‖.
     """
@@ -111,7 +112,7 @@ def elbow_geometry(
     ell_norm = np.linalg.norm(ell, axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         vertical_margin = ell_norm / w_norm**2  # = ‖ŵ × V̂‖ since ‖ℓ‖ = ‖w‖² ‖ŵ × V̂‖
-    vertical_margin = np.where(w_norm > tolerances.collinear, vertical_margin, 0.0)  # W = S: ℓ = 0, no line SW
+    vertical_margin = np.where(w_norm > tolerances.collinear, vertical_margin, 0.0)[()]  # W = S: ℓ = 0, no line SW
     psi = np.arctan2(_dot(w_hat, _cross(np.broadcast_to(vertical, p.shape), p)), _dot(vertical, p))  # eq. 6
     psi = np.where(psi == -np.pi, np.pi, psi)  # range (−π, π]
     geometry = ElbowGeometry(
