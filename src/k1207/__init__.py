@@ -5,7 +5,7 @@ from __future__ import annotations
 from .arm import ArmState, SEWArm
 from .dh import INCH, dh_table, link_transforms
 from .elbow import ElbowGeometry, ElbowTolerances
-from .exceptions import ElbowAngleUndefined, K1207Error, UnknownFrame
+from .exceptions import ElbowAngleUndefined, K1207Error, SelfMotionDiscontinuity, UnknownFrame
 from .robot import K1207
 from .urdf import urdf_text, write_urdf
 
@@ -18,6 +18,7 @@ __all__ = [
     "K1207",
     "K1207Error",
     "SEWArm",
+    "SelfMotionDiscontinuity",
     "UnknownFrame",
     "dh_table",
     "link_transforms",

@@ -232,3 +232,23 @@ class SEWArm:
         """
         g = self.state(q).elbow
         return {"p_norm": g.p_norm, "vertical_margin": g.vertical_margin, "defined": g.defined}
+
+    # -- redundancy resolution (k1207.ik) -------------------------------------------------------
+
+    def ik(self, T: ArrayLike, psi: float, q0: ArrayLike | None = None, tol: float = 1e-12, **kwargs: Any) -> Any:
+        """q with 0T_ee(q) = T and ψ(q) = psi: :func:`k1207.ik.solve_ik` (returns an ``IKResult``)."""
+        from . import ik
+
+        return ik.solve_ik(self, T, psi, q0=q0, tol=tol, **kwargs)
+
+    def self_motion(self, q: ArrayLike, psis: ArrayLike, **kwargs: Any) -> Array:
+        """Configurations along the self-motion of 0T_ee(q) at each ψ: :func:`k1207.ik.self_motion`."""
+        from . import ik
+
+        return ik.self_motion(self, q, psis, **kwargs)
+
+    def singularities(self, q: ArrayLike, **kwargs: Any) -> Any:
+        """Manipulability, σ_min of J^ee and J^A, margins, classification: :func:`k1207.ik.singularities`."""
+        from . import ik
+
+        return ik.singularities(self, q, **kwargs)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ElbowAngleUndefined", "K1207Error", "UnknownFrame"]
+__all__ = ["ElbowAngleUndefined", "K1207Error", "SelfMotionDiscontinuity", "UnknownFrame"]
 
 
 class K1207Error(ValueError):
@@ -38,3 +38,21 @@ class ElbowAngleUndefined(K1207Error):
             f"is below the tolerance {self.tolerance:.1e}"
         )
         super().__init__(message + (f" ({detail})" if detail else ""))
+
+
+class SelfMotionDiscontinuity(K1207Error):
+    """Continuation along a self-motion manifold cannot reach the requested ψ on the same branch.
+
+    Attributes:
+        psi_reached: the last ψ [rad] reached on the branch.
+        q_reached: the configuration there, (7,).
+        rows: the configurations for the requested ψ values completed before the stop, (k, 7).
+    """
+
+    def __init__(self, message: str, psi_reached: float, q_reached: object, rows: object) -> None:
+        import numpy as np
+
+        self.psi_reached = float(psi_reached)
+        self.q_reached = np.asarray(q_reached, dtype=np.float64)
+        self.rows = np.asarray(rows, dtype=np.float64).reshape(-1, self.q_reached.shape[-1])
+        super().__init__(f"self-motion stopped: {message}")

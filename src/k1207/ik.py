@@ -1,0 +1,595 @@
+"""Redundancy resolution with the augmented Jacobian: IK for (0T7, ψ), self-motion, singularities.
+
+Everything takes an :class:`~k1207.arm.SEWArm` and uses only its public API plus the joint limits
+of ``arm.model``, so it serves the K-1207 and any other SEW arm.
+
+The task error at q for a target (R_t, p_t, ψ_t) is the 7-vector, in the rows of J^A = [ω; v; ψ̇]
+(all in F_0, velocity point O_ee):
+
+    e = [log(R_t R(q)ᵀ); p_t − p(q); wrap(ψ_t − ψ(q))]
+
+with log the rotation-vector log map (accurate near 0 and π) and wrap into (−π, π]. Its norms
+are the residuals: orientation [rad], position [m], ψ [rad].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from ._checks import joint_vector
+from .exceptions import SelfMotionDiscontinuity
+
+if TYPE_CHECKING:
+    from .arm import ArmState, SEWArm
+
+__all__ = [
+    "IKResult",
+    "SingularityReport",
+    "reach_bound",
+    "rigid_transform",
+    "self_motion",
+    "singularities",
+    "solve_ik",
+    "task_error",
+]
+
+Array = NDArray[np.float64]
+
+RIGID_TOL = 1e-9  # max |RᵀR − I|, |det R − 1| and |bottom row − (0,0,0,1)| accepted for a target T
+MAX_STEP = 0.5  # rad: largest joint step of one LM iteration (keeps the linearisation meaningful)
+SLOW_WINDOW = 10  # a run stops when its squared error has not halved over this many iterations
+N_SEEDS = 24  # seeds tried when q0 is None (the first is the middle of the limits)
+RANK_TOL = 1e-9  # σ_min/σ_max at or below which a Jacobian counts as rank-deficient
+GAIN_TOL = 1e-9  # |J^ψ n| [rad/rad] at or below which the ψ task is dependent (algorithmic)
+
+
+# -- input and small geometry ----------------------------------------------------------------------
+
+
+def rigid_transform(T: ArrayLike, name: str = "T") -> Array:
+    """Return T as a (4, 4) rigid transform with its rotation projected exactly onto SO(3).
+
+    Raises ``ValueError`` unless T is a finite 4×4 matrix with bottom row (0, 0, 0, 1) and a
+    rotation block orthonormal with det +1, each within :data:`RIGID_TOL`. The projection (polar
+    decomposition) moves R by at most about that tolerance; IK residuals are measured against the
+    projected R, which :attr:`IKResult.target` holds.
+    """
+    raw = np.asarray(T)
+    if raw.dtype.kind not in "biuf" or raw.shape != (4, 4):
+        raise ValueError(
+            f"{name} must be a 4x4 homogeneous transform (metres), got shape {raw.shape}, dtype {raw.dtype}"
+        )
+    M = raw.astype(np.float64)
+    if not np.all(np.isfinite(M)):
+        raise ValueError(f"{name} must be finite; NaN or inf at {np.argwhere(~np.isfinite(M)).tolist()[:5]}")
+    if np.max(np.abs(M[3] - (0.0, 0.0, 0.0, 1.0))) > RIGID_TOL:
+        raise ValueError(f"{name} must have bottom row (0, 0, 0, 1), got {M[3].tolist()}")
+    R = M[:3, :3]
+    ortho = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    det = float(np.linalg.det(R))
+    if ortho > RIGID_TOL or abs(det - 1.0) > RIGID_TOL:
+        raise ValueError(
+            f"{name}[:3, :3] must be a rotation (RᵀR = I, det R = +1 within {RIGID_TOL:g}); "
+            f"got max|RᵀR − I| = {ortho:.2e}, det R = {det:.9f}"
+        )
+    U, _, Vt = np.linalg.svd(R)
+    out = np.eye(4)
+    out[:3, :3] = U @ Vt
+    out[:3, 3] = M[:3, 3]
+    return out
+
+
+def _psi_value(psi: Any) -> float:
+    try:
+        value = float(psi)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"psi must be a real number (elbow angle in radians), got {psi!r}") from exc
+    if not math.isfinite(value):
+        raise ValueError(f"psi must be finite (elbow angle in radians), got {psi!r}")
+    return _wrap(value)
+
+
+def _wrap(angle: float) -> float:
+    """angle wrapped into (−π, π]."""
+    w = math.remainder(angle, 2 * math.pi)
+    return math.pi if w == -math.pi else w
+
+
+def task_error(st: ArmState, target: Array, psi: float) -> Array:
+    """e = [log(R_t Rᵀ); p_t − p; wrap(ψ_t − ψ)] in the rows [ω; v; ψ̇] of J^A (NaN ψ row if undefined)."""
+    T = st.end_effector
+    e = np.empty(7)
+    e[:3] = pin.log3(target[:3, :3] @ T[:3, :3].T)  # rotation vector in F_0, accurate near 0
+    e[3:6] = target[:3, 3] - T[:3, 3]
+    e[6] = _wrap(psi - float(st.elbow.psi)) if np.isfinite(st.elbow.psi) else np.nan
+    return e
+
+
+def _residuals(e: Array) -> tuple[float, float, float]:
+    """(position [m], orientation [rad], ψ [rad]) from a task error."""
+    return float(np.linalg.norm(e[3:6])), float(np.linalg.norm(e[:3])), float(abs(e[6]))
+
+
+def _augmented(st: ArmState) -> Array:
+    """J^A = [^0J_ee; J^ψ], rows [ω; v; ψ̇], from an evaluated state."""
+    return np.vstack((st.jacobian0, st.elbow_jacobian))
+
+
+def _error_jacobian(st: ArmState, target: Array) -> Array:
+    """−de/dq: J^A with the ω rows mapped by the log's Jacobian (= J^A at the solution, e = 0).
+
+    With M = R_t Rᵀ and Ṙ = ω̃ R, Ṁ = −M ω̃, so d log M / dt = −J_log(M) ω (right Jacobian inverse).
+    """
+    J = _augmented(st)
+    M = target[:3, :3] @ st.end_effector[:3, :3].T
+    J[:3] = pin.Jlog3(M) @ J[:3]
+    return J
+
+
+def reach_bound(arm: SEWArm) -> tuple[Array, float]:
+    """(O, r): every end-effector position lies within r metres of O, the origin of the first joint.
+
+    p_ee = O + R_1 t_2 + … + R_7 t_ee with t_i the fixed joint-to-joint translations of the model,
+    so ‖p_ee − O‖ ≤ Σ‖t_i‖ (triangle inequality). A rigorous, not tight, bound.
+    """
+    model = arm.model
+    origin = model.jointPlacements[1].translation.copy()
+    total = sum(float(np.linalg.norm(model.jointPlacements[j].translation)) for j in range(2, model.njoints))
+    ee = model.frames[model.getFrameId(arm.end_effector)]
+    total += float(np.linalg.norm(ee.placement.translation))
+    return origin, total
+
+
+# -- joint limits ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Limits:
+    lower: Array
+    upper: Array
+    wrap: NDArray[np.bool_]  # revolute with a range ≥ 2π: wrap into [lower, lower + 2π)
+    clamp: NDArray[np.bool_]  # finite range otherwise: clamp
+
+    @classmethod
+    def of(cls, arm: SEWArm) -> _Limits:
+        model = arm.model
+        lo = np.array(model.lowerPositionLimit, dtype=np.float64)
+        hi = np.array(model.upperPositionLimit, dtype=np.float64)
+        finite = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e300)
+        revolute = np.zeros(7, dtype=bool)
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            name = joint.shortname()
+            if joint.nq == 1 and name.startswith("JointModelR") and "Unbounded" not in name:
+                revolute[joint.idx_q] = True
+        wrap = finite & revolute & (hi - lo >= 2 * np.pi - 1e-12)
+        return cls(lo, hi, wrap, finite & ~wrap)
+
+    def project(self, q: Array) -> Array:
+        q = q.copy()
+        w = self.wrap
+        q[w] = self.lower[w] + np.mod(q[w] - self.lower[w], 2 * np.pi)
+        c = self.clamp
+        q[c] = np.clip(q[c], self.lower[c], self.upper[c])
+        return q
+
+    def seeds(self, count: int) -> Array:
+        lo = np.where(self.wrap | self.clamp, self.lower, -np.pi)
+        hi = np.where(self.wrap | self.clamp, self.upper, np.pi)
+        rng = np.random.default_rng(1207)  # deterministic seeds
+        first = self.project(0.5 * (lo + hi))
+        return np.vstack((first, rng.uniform(lo, hi, size=(count - 1, 7))))
+
+
+# -- IK --------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Outcome of :func:`solve_ik`.
+
+    ``success`` is True only when every residual is ≤ ``tol``; otherwise ``q`` is the best
+    configuration found (or None when none could be evaluated) and ``reason`` says why.
+    Residuals: position [m], orientation [rad] (angle of R_t R(q)ᵀ), ψ [rad]; inf when unknown.
+    """
+
+    q: Array | None
+    success: bool
+    iterations: int
+    position_residual: float
+    orientation_residual: float
+    psi_residual: float
+    reason: str
+    tol: float
+    target: Array = field(repr=False)
+    psi: float = 0.0
+    seeds_tried: int = 0
+
+    @property
+    def max_residual(self) -> float:
+        return max(self.position_residual, self.orientation_residual, self.psi_residual)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "q": None if self.q is None else self.q.tolist(),
+            "success": self.success,
+            "iterations": self.iterations,
+            "position_residual": self.position_residual,
+            "orientation_residual": self.orientation_residual,
+            "psi_residual": self.psi_residual,
+            "reason": self.reason,
+            "tol": self.tol,
+            "psi": self.psi,
+            "seeds_tried": self.seeds_tried,
+        }
+
+
+@dataclass
+class _Run:
+    q: Array | None
+    e: Array
+    iterations: int
+    reason: str
+
+    @property
+    def merit(self) -> float:
+        return float(self.e @ self.e) if np.all(np.isfinite(self.e)) else math.inf
+
+
+def _valid(st: ArmState) -> bool:
+    return bool(np.isfinite(st.elbow.psi)) and bool(np.all(np.isfinite(st.elbow_jacobian)))
+
+
+def _converged(e: Array, tol: float) -> bool:
+    return bool(np.all(np.isfinite(e))) and max(_residuals(e)) <= tol
+
+
+def _polish(arm: SEWArm, run: _Run, target: Array, psi: float, project: Any) -> _Run:
+    """One more Newton step after convergence, kept only if it lowers the error (to rounding level)."""
+    assert run.q is not None
+    try:
+        st = arm.state(run.q)
+        q = project(run.q + np.linalg.solve(_error_jacobian(st, target), run.e))
+    except np.linalg.LinAlgError:
+        return run
+    st = arm.state(q)
+    if not _valid(st):
+        return run
+    e = task_error(st, target, psi)
+    return _Run(q, e, run.iterations + 1, run.reason) if float(e @ e) < run.merit else run
+
+
+def _lm(arm: SEWArm, q: Array, target: Array, psi: float, tol: float, max_iter: int, limits: _Limits | None) -> _Run:
+    """Levenberg–Marquardt on J^A dq = e from q (projected onto the limits when given)."""
+    project = limits.project if limits is not None else (lambda x: x)
+    q = project(q)
+    st = arm.state(q)
+    if not _valid(st):
+        return _Run(None, np.full(7, np.nan), 0, "psi undefined at the seed")
+    e = task_error(st, target, psi)
+    f = float(e @ e)
+    mu = 0.0  # Marquardt damping (added to σ²); 0 = Newton
+    stall = 0
+    history = [f]
+    for it in range(1, max_iter + 1):
+        if _converged(e, tol):
+            return _polish(arm, _Run(q, e, it - 1, "converged"), target, psi, project)
+        U, s, Vt = np.linalg.svd(_error_jacobian(st, target))
+        floor = (1e-6 * s[0]) ** 2 if s[-1] < RANK_TOL * s[0] else 0.0  # singular J^A: never divide by ~0
+        accepted = False
+        while not accepted:
+            damp = mu + floor
+            dq = Vt.T @ ((s / (s * s + damp)) * (U.T @ e))
+            norm = float(np.max(np.abs(dq)))
+            if norm > MAX_STEP:
+                dq *= MAX_STEP / norm
+            q_try = project(q + dq)
+            st_try = arm.state(q_try)
+            e_try = task_error(st_try, target, psi) if _valid(st_try) else np.full(7, np.nan)
+            f_try = float(e_try @ e_try) if np.all(np.isfinite(e_try)) else math.inf
+            if f_try < f or (f_try == f and _converged(e_try, tol)):
+                accepted = True
+                stall = stall + 1 if f - f_try <= 1e-12 * f else 0
+                q, st, e, f = q_try, st_try, e_try, f_try
+                mu = 0.0 if mu < 1e-12 else mu / 10
+            else:
+                mu = max(10 * mu, 1e-9 * s[0] ** 2)
+                if mu > 1e6 * s[0] ** 2:
+                    reason = "converged" if _converged(e, tol) else "stalled: no step reduces the error (local minimum)"
+                    return _Run(q, e, it, reason)
+        history.append(f)
+        slow = it >= SLOW_WINDOW and f > 0.5 * history[-SLOW_WINDOW - 1]
+        if (stall >= 5 or slow) and not _converged(e, tol):
+            return _Run(q, e, it, "stalled: the error stopped decreasing (local minimum)")
+    return _Run(q, e, max_iter, "converged" if _converged(e, tol) else f"no convergence in max_iter = {max_iter}")
+
+
+def solve_ik(
+    arm: SEWArm,
+    T: ArrayLike,
+    psi: float,
+    q0: ArrayLike | None = None,
+    tol: float = 1e-12,
+    max_iter: int = 50,
+    seeds: int = N_SEEDS,
+    restarts: bool = True,
+) -> IKResult:
+    """Joint angles q with 0T_ee(q) = T and ψ(q) = psi: Levenberg–Marquardt on the 7×7 J^A.
+
+    Args:
+        T: target 0T_ee, (4, 4) in metres (see :func:`rigid_transform` for what is accepted).
+        psi: target elbow angle [rad] (wrapped into (−π, π]).
+        q0: initial guess (7,). When it fails (a local minimum) and ``restarts`` is True, the
+            ``seeds`` deterministic seeds follow; None tries only those. The best run is kept.
+        tol: success threshold for each residual (m, rad, rad).
+        max_iter: LM iterations per seed.
+        seeds: number of deterministic seeds (the middle of the limits, then uniform draws).
+
+    Joint limits of ``arm.model`` are honoured where finite: revolute joints whose range spans
+    ≥ 2π are wrapped into it, other joints clamped. Never raises for an unreachable target:
+    ``success`` is False and ``reason`` says why. Raises ``ValueError`` for malformed input.
+    """
+    target = rigid_transform(T)
+    psi_t = _psi_value(psi)
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be a positive finite number, got {tol!r}")
+    if not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
+        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
+    if not (isinstance(seeds, (int, np.integer)) and seeds >= 1):
+        raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
+    limits = _Limits.of(arm)
+    if q0 is None:
+        starts = limits.seeds(int(seeds))
+    else:
+        starts = joint_vector(q0, 7, name="q0")[None, :]
+        if restarts:
+            starts = np.vstack((starts, limits.seeds(int(seeds))))
+
+    def result(run: _Run | None, reason: str, iterations: int, tried: int) -> IKResult:
+        e = run.e if run is not None else np.full(7, np.inf)
+        res = tuple(r if math.isfinite(r) else math.inf for r in _residuals(e))
+        ok = run is not None and run.q is not None and max(res) <= tol
+        return IKResult(
+            q=None if run is None else run.q,
+            success=bool(ok),
+            iterations=iterations,
+            position_residual=res[0],
+            orientation_residual=res[1],
+            psi_residual=res[2],
+            reason="converged" if ok else reason,
+            tol=float(tol),
+            target=target,
+            psi=psi_t,
+            seeds_tried=tried,
+        )
+
+    origin, reach = reach_bound(arm)
+    distance = float(np.linalg.norm(target[:3, 3] - origin))
+    if distance > reach:
+        return result(
+            None,
+            f"unreachable: the target position is {distance:.6f} m from the first joint's origin, "
+            f"beyond the arm's reach bound {reach:.6f} m",
+            0,
+            0,
+        )
+    best: _Run | None = None
+    total = 0
+    for k, start in enumerate(starts, 1):
+        run = _lm(arm, start, target, psi_t, tol, max_iter, limits)
+        total += run.iterations
+        if run.q is not None and (best is None or run.merit < best.merit):
+            best = run
+        if best is not None and _converged(best.e, tol):
+            return result(best, "converged", total, k)
+    if best is None:
+        return result(None, "psi is undefined at every seed", total, len(starts))
+    pos, ori, dpsi = _residuals(best.e)
+    if max(pos, ori) <= tol:
+        why = (
+            f"the pose was reached but not psi = {psi_t:.6f} rad (closest |dpsi| = {dpsi:.3e} rad): "
+            "psi is likely outside the range the self-motion manifold (within the joint limits) reaches"
+        )
+    else:
+        why = (
+            f"no configuration found within tol = {tol:g} from {len(starts)} seed(s); best: {best.reason}; "
+            "the target is probably outside the workspace within the joint limits (or needs another seed)"
+        )
+    return result(best, why, total, len(starts))
+
+
+# -- self-motion -------------------------------------------------------------------------------------
+
+
+def _null_direction(J: Array) -> tuple[Array, float]:
+    """Unit n with J n = 0 for a 6×7 J, and σ_6/σ_1 (0 when J is rank-deficient)."""
+    _, s, Vt = np.linalg.svd(J)
+    return Vt[-1], float(s[-1] / s[0])
+
+
+def _correct(arm: SEWArm, q: Array, target: Array, psi: float, tol: float) -> tuple[Array, bool]:
+    """A few undamped Newton steps on J^A towards (target, ψ); no limits (continuation stays continuous)."""
+    for _ in range(12):
+        st = arm.state(q)
+        if not _valid(st):
+            return q, False
+        e = task_error(st, target, psi)
+        if _converged(e, tol):
+            return q, True
+        try:
+            q = q + np.linalg.solve(_error_jacobian(st, target), e)
+        except np.linalg.LinAlgError:
+            return q, False
+    return q, False
+
+
+def self_motion(
+    arm: SEWArm,
+    q: ArrayLike,
+    psis: ArrayLike,
+    max_step: float = 0.05,
+    tol: float = 1e-12,
+) -> Array:
+    """Follow the self-motion manifold of 0T_ee(q) by continuation to each ψ in ``psis``, in order.
+
+    Each target is reached from the previous one (the first from q) the short way round,
+    |Δψ| ≤ π, in steps of at most ``max_step`` rad in joint space: predictor along the null space
+    of J^ee, corrector Newton on J^A. Returns (len(psis), 7) continuous joint angles (not wrapped
+    into the limits), every row with the same 0T_ee as q and the requested ψ within ``tol``
+    (position m, orientation rad, ψ rad).
+
+    Raises :class:`k1207.SelfMotionDiscontinuity` (rows reached so far attached) instead of
+    jumping branches: at a turning point of ψ along the manifold (an algorithmic singularity,
+    J^ψ n → 0), a kinematic singularity (J^ee loses rank), ψ undefined on the way, a clamped joint
+    limit crossed, or a corrector that fails even at tiny steps. ``ElbowAngleUndefined`` when ψ(q)
+    itself is undefined.
+    """
+    q = joint_vector(q, 7)
+    psis_arr = np.asarray(psis, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(psis_arr)):
+        raise ValueError("psis must be finite elbow angles in radians")
+    if not (math.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be a positive number of radians, got {max_step!r}")
+    limits = _Limits.of(arm)
+    target = arm.fk(q)
+    psi_cur = arm.elbow_angle(q)  # raises ElbowAngleUndefined when ψ(q) is undefined
+    rows: list[Array] = []
+    tangent: Array | None = None  # unit joint-space direction of the last step
+    heading = 1.0  # sign of dψ along the path so far
+    h_min = 1e-7 * max_step
+
+    def stop(reason: str) -> SelfMotionDiscontinuity:
+        return SelfMotionDiscontinuity(reason, psi_reached=psi_cur, q_reached=q.copy(), rows=np.array(rows))
+
+    for psi_goal in psis_arr:
+        remaining = _wrap(float(psi_goal) - psi_cur)
+        h = max_step
+        if tangent is not None and remaining != 0.0 and math.copysign(1.0, remaining) != heading:
+            tangent = -tangent  # ψ reverses on purpose: walk the manifold backwards
+        heading = math.copysign(1.0, remaining) if remaining != 0.0 else heading
+        while remaining != 0.0:
+            st = arm.state(q)
+            n, rank = _null_direction(st.jacobian0)
+            if rank <= RANK_TOL:
+                raise stop(f"kinematic singularity at psi = {psi_cur:.6f} rad (J^ee rank-deficient)")
+            if tangent is not None and n @ tangent < 0:
+                n = -n  # keep the orientation of the path in joint space continuous
+            gain = float(st.elbow_jacobian @ n)  # dψ/ds along the unit null direction
+            direction = math.copysign(1.0, remaining)
+            if abs(gain) <= GAIN_TOL:
+                raise stop(
+                    f"psi has a turning point on the self-motion manifold at psi = {psi_cur:.9f} rad "
+                    f"(algorithmic singularity, |J^psi n| = {abs(gain):.2e}); "
+                    f"psi = {float(psi_goal):.6f} rad is not reachable on this branch by continuation"
+                )
+            if tangent is not None and gain * direction < 0 and n @ tangent > 0:
+                raise stop(
+                    f"psi turned back along the manifold near psi = {psi_cur:.9f} rad (algorithmic singularity "
+                    f"crossed); psi = {float(psi_goal):.6f} rad is not reachable on this branch by continuation"
+                )
+            t = n * math.copysign(1.0, gain * direction)  # unit tangent along which ψ moves towards the goal
+            dpsi = direction * min(abs(remaining), h * abs(gain))
+            q_pred = q + t * (abs(dpsi) / abs(gain))
+            psi_next = _wrap(psi_cur + dpsi)
+            q_new, ok = _correct(arm, q_pred, target, psi_next, tol)
+            if ok:
+                n_new, _ = _null_direction(arm.state(q_new).jacobian0)
+                ok = np.linalg.norm(q_new - q_pred) <= 0.5 * h and abs(n_new @ t) > 0.5
+            if not ok:
+                h /= 2
+                if h < h_min:
+                    raise stop(f"continuation failed near psi = {psi_cur:.9f} rad even with joint steps of {h:.1e} rad")
+                continue
+            if np.any(limits.clamp & ((q_new < limits.lower) | (q_new > limits.upper))):
+                raise stop(f"a joint limit is crossed at psi = {psi_next:.6f} rad")
+            q, psi_cur, tangent = q_new, psi_next, t
+            remaining = 0.0 if abs(dpsi) == abs(remaining) else remaining - dpsi
+            h = min(1.5 * h, max_step)
+        rows.append(q.copy())
+    return np.array(rows).reshape(len(psis_arr), 7)
+
+
+# -- singularities -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SingularityReport:
+    """Singularity measures at q.
+
+    ``manipulability`` = √det(J Jᵀ) of J^ee (eq. 9: independent of velocity point and frame).
+    ``sigma_min_ee`` / ``sigma_min_augmented``: smallest singular values of ^0J_ee [ω; v] and of
+    J^A = [^0J_ee; J^ψ] (these depend on the point and frame; mixed units rad/rad and m/rad).
+    ``psi_gain`` = |J^ψ n|, n the unit null vector of J^ee: the ψ rate per unit self-motion speed
+    (rad/rad); |det J^A| = psi_gain · manipulability.
+    Classification, first that applies: ``"kinematic"`` when σ_min/σ_max of J^ee ≤ ``rank_tol``;
+    ``"psi_undefined"`` when ψ is undefined (margins below ``arm.tolerances``); ``"algorithmic"``
+    when psi_gain ≤ ``gain_tol`` (J^A singular with J^ee of full rank); else ``"regular"``.
+    """
+
+    q: Array
+    manipulability: float
+    sigma_min_ee: float
+    sigma_min_augmented: float
+    psi_gain: float
+    margins: dict[str, float]
+    psi_defined: bool
+    kinematic: bool
+    algorithmic: bool
+    classification: str
+    rank_tol: float
+    gain_tol: float
+
+    def as_dict(self) -> dict[str, Any]:
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        out["q"] = self.q.tolist()
+        return out
+
+
+def singularities(
+    arm: SEWArm, q: ArrayLike, rank_tol: float = RANK_TOL, gain_tol: float = GAIN_TOL
+) -> SingularityReport:
+    """Manipulability, σ_min of J^ee and J^A, ψ margins and a classification at q (7,)."""
+    q = joint_vector(q, 7)
+    st = arm.state(q)
+    J = st.jacobian0
+    s = np.linalg.svd(J, compute_uv=False)
+    manipulability = float(np.prod(s))  # eq. 9: √det(J Jᵀ) = σ_1 ⋯ σ_6, accurate also near 0
+    kinematic = bool(s[-1] <= rank_tol * s[0])
+    g = st.elbow
+    margins = {"p_norm": float(g.p_norm), "vertical_margin": float(g.vertical_margin)}
+    defined = _valid(st)
+    if defined:
+        sigma_a = float(np.linalg.svd(_augmented(st), compute_uv=False)[-1])
+        n, _ = _null_direction(J)
+        gain = float(abs(st.elbow_jacobian @ n))
+    else:
+        sigma_a = gain = math.nan
+    algorithmic = bool(defined and not kinematic and gain <= gain_tol)
+    if kinematic:
+        label = "kinematic"
+    elif not defined:
+        label = "psi_undefined"
+    elif algorithmic:
+        label = "algorithmic"
+    else:
+        label = "regular"
+    return SingularityReport(
+        q=q,
+        manipulability=manipulability,
+        sigma_min_ee=float(s[-1]),
+        sigma_min_augmented=sigma_a,
+        psi_gain=gain,
+        margins=margins,
+        psi_defined=defined,
+        kinematic=kinematic,
+        algorithmic=algorithmic,
+        classification=label,
+        rank_tol=rank_tol,
+        gain_tol=gain_tol,
+    )

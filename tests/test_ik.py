@@ -1,0 +1,307 @@
+"""Redundancy resolution (k1207.ik): IK round trips, self-motion, singularity classification.
+
+Independent checks: poses and ψ are recomputed from the reference D-H iteration (k1207.dh, not
+Pinocchio) with ψ from eq. 6 written out here; ranks from the reference Jacobian (eq. 7).
+Tolerances: IK/self-motion results must match to 1e-12 / 1e-10 (the brief's targets) plus the
+~1e-15 rounding difference between the two FK implementations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from k1207 import K1207, ElbowAngleUndefined, SelfMotionDiscontinuity, SEWArm
+from k1207.dh import link_transforms, reference_jacobian
+from k1207.ik import IKResult, rigid_transform, self_motion, singularities, solve_ik
+from k1207.robot import LINK_FRAMES
+from k1207.urdf import urdf_text
+
+ROUNDING = 1e-14  # Pinocchio vs reference iteration on 0T7 entries (metres / unitless)
+
+
+def _reference(q: np.ndarray, zero_offset: bool) -> tuple[np.ndarray, float]:
+    """0T7 and ψ (eq. 6) from the reference iteration, V̂ = +z."""
+    T = link_transforms(q, zero_offset)
+    S, E, W = T[1, :3, 3], T[4, :3, 3], T[7, :3, 3]
+    w_hat = (W - S) / np.linalg.norm(W - S)
+    p = (E - S) - w_hat * (w_hat @ (E - S))
+    V = np.array([0.0, 0.0, 1.0])
+    return T[7], float(np.arctan2(w_hat @ np.cross(V, p), V @ p))
+
+
+def _angle_between(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    """Rotation angle of Ra Rbᵀ from the chord ‖Ra − Rb‖_F = 2√2 sin(θ/2) (no log map)."""
+    return float(2 * np.arcsin(min(1.0, np.linalg.norm(Ra - Rb) / (2 * np.sqrt(2)))))
+
+
+def _wrapped(a: float) -> float:
+    return float(abs(np.angle(np.exp(1j * a))))
+
+
+def _check_solution(arm: K1207, r: IKResult, T: np.ndarray, psi: float, tol: float = 1e-12) -> None:
+    assert r.success, r.reason
+    T_ref, psi_ref = _reference(r.q, arm.zero_offset)
+    pos = np.linalg.norm(T_ref[:3, 3] - T[:3, 3])
+    ori = _angle_between(T_ref[:3, :3], T[:3, :3])
+    assert pos <= tol + ROUNDING and ori <= tol + ROUNDING and _wrapped(psi_ref - psi) <= tol + ROUNDING
+    assert max(r.position_residual, r.orientation_residual, r.psi_residual) <= tol
+    # the reported residuals are the true ones (within FK rounding)
+    assert abs(r.position_residual - pos) <= ROUNDING and abs(r.orientation_residual - ori) <= 1e-8
+    assert np.all(r.q >= -np.pi) and np.all(r.q <= np.pi)  # ±π limits: angles wrapped into range
+
+
+def _targets(arm: K1207, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    q = np.random.default_rng(seed).uniform(-np.pi, np.pi, (n, 7))
+    return q, arm.fk(q), arm.state(q).elbow.psi
+
+
+# -- IK ----------------------------------------------------------------------------------------------
+
+
+def test_round_trip_from_no_seed(arm):
+    _, Ts, psis = _targets(arm, 15, 1)
+    for T, psi in zip(Ts, psis, strict=True):
+        _check_solution(arm, solve_ik(arm, T, psi), T, psi)
+
+
+def test_round_trip_from_perturbed_seed(arm):
+    q, Ts, psis = _targets(arm, 25, 2)
+    noise = np.random.default_rng(3).normal(0, 0.4, q.shape)
+    for qi, T, psi, dq in zip(q, Ts, psis, noise, strict=True):
+        r = arm.ik(T, psi, q0=qi + dq)
+        _check_solution(arm, r, T, psi)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.floats(-np.pi, np.pi), min_size=7, max_size=7))
+def test_round_trip_property(q):
+    arm = K1207()
+    q = np.array(q)
+    if not arm.margins(q)["defined"] or arm.margins(q)["p_norm"] < 1e-3:
+        return  # ψ (nearly) undefined: not a valid (0T7, ψ) target
+    T, psi = arm.fk(q), arm.elbow_angle(q)
+    _check_solution(arm, arm.ik(T, psi, q0=q + 0.1), T, psi)
+
+
+def test_a_looser_tol_is_honoured_and_never_lies(offset_arm):
+    q, Ts, psis = _targets(offset_arm, 1, 4)
+    r = solve_ik(offset_arm, Ts[0], psis[0], q0=q[0] + 0.5, tol=1e-3, restarts=False)
+    assert r.success and r.max_residual <= 1e-3
+    # one iteration from far away cannot converge: success False, residuals those of the q returned
+    r = solve_ik(offset_arm, Ts[0], psis[0], q0=q[0] + 1.0, max_iter=1, restarts=False)
+    assert not r.success and r.reason != "converged"
+    T_ref, psi_ref = _reference(r.q, False)
+    assert r.position_residual == pytest.approx(np.linalg.norm(T_ref[:3, 3] - Ts[0][:3, 3]), abs=1e-13)
+    assert r.psi_residual == pytest.approx(_wrapped(psi_ref - psis[0]), abs=1e-12)
+
+
+def test_unreachable_position_is_flagged_without_iterating(arm):
+    T = np.eye(4)
+    T[:3, 3] = (2.0, 0.5, 0.3)  # 2.1 m away: the arm spans about 1.3 m
+    r = solve_ik(arm, T, 0.3)
+    assert not r.success and r.q is None and r.iterations == 0
+    assert "unreachable" in r.reason and "reach bound" in r.reason
+    assert np.isinf(r.position_residual)
+
+
+def _limited_arm(centre: np.ndarray, half_width: float) -> SEWArm:
+    """The K-1207 with clamped joint limits centre ± half_width (a generic SEWArm, not K1207)."""
+    model = pin.buildModelFromXML(urdf_text())
+    model.lowerPositionLimit = centre - half_width
+    model.upperPositionLimit = centre + half_width
+    return SEWArm(
+        model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7", link_frames=LINK_FRAMES
+    )
+
+
+def test_psi_outside_the_limited_self_motion_is_flagged():
+    q_star = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    arm = _limited_arm(q_star, 0.3)
+    T, psi = arm.fk(q_star), arm.elbow_angle(q_star)
+    near = arm.ik(T, psi + 0.1)  # a small elbow swing fits inside the limits
+    assert near.success and np.all(np.abs(near.q - q_star) <= 0.3 + 1e-15)
+    # swinging the elbow by π moves joint 1 by several radians (see the self-motion test): impossible here
+    far = arm.ik(T, psi + np.pi)
+    assert not far.success and far.q is not None
+    assert np.all(far.q >= arm.model.lowerPositionLimit) and np.all(far.q <= arm.model.upperPositionLimit)
+    assert "no configuration" in far.reason or "pose was reached" in far.reason
+
+
+@pytest.mark.parametrize(
+    "T, message",
+    [
+        (np.eye(3), "4x4"),
+        (np.full((4, 4), np.nan), "finite"),
+        (np.diag([2.0, 1.0, 1.0, 1.0]), "rotation"),
+        (np.diag([1.0, 1.0, -1.0, 1.0]), "rotation"),
+        (np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]]), "bottom row"),
+        ([["a"] * 4] * 4, "4x4"),
+    ],
+)
+def test_bad_target_transform(offset_arm, T, message):
+    with pytest.raises(ValueError, match=message):
+        solve_ik(offset_arm, T, 0.0)
+
+
+@pytest.mark.parametrize("psi", [np.nan, np.inf, "left", None])
+def test_bad_psi(offset_arm, psi):
+    with pytest.raises(ValueError, match="psi"):
+        offset_arm.ik(np.eye(4), psi)
+
+
+def test_bad_seed_and_options(offset_arm):
+    T = offset_arm.fk(np.full(7, 0.3))
+    with pytest.raises(ValueError, match="q0"):
+        offset_arm.ik(T, 0.0, q0=[0.0] * 6)
+    with pytest.raises(ValueError, match="tol"):
+        offset_arm.ik(T, 0.0, tol=-1.0)
+    with pytest.raises(ValueError, match="max_iter"):
+        offset_arm.ik(T, 0.0, max_iter=0)
+
+
+def test_rigid_transform_projects_rotation_exactly():
+    R = pin.exp3(np.array([0.3, -0.2, 0.9]))
+    T = np.eye(4)
+    T[:3, :3] = R * (1 + 1e-10)  # within RIGID_TOL
+    out = rigid_transform(T)
+    assert np.max(np.abs(out[:3, :3].T @ out[:3, :3] - np.eye(3))) < 1e-15
+    assert np.max(np.abs(out[:3, :3] - R)) < 1e-15
+
+
+# -- self-motion -----------------------------------------------------------------------------------
+
+
+SAMPLE_Q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+
+
+def test_self_motion_keeps_the_pose_and_hits_every_psi(arm):
+    psis = np.linspace(-np.pi, np.pi, 37)
+    rows = arm.self_motion(SAMPLE_Q, psis)
+    assert rows.shape == (37, 7)
+    T0 = link_transforms(SAMPLE_Q, arm.zero_offset)[7]
+    for row, psi in zip(rows, psis, strict=True):
+        T, psi_ref = _reference(row, arm.zero_offset)
+        assert np.max(np.abs(T - T0)) <= 1e-10 and _wrapped(psi_ref - psi) <= 1e-10
+    # one branch: consecutive rows 10° of ψ apart are close in joint space (no jump)
+    assert np.max(np.abs(np.diff(rows, axis=0))) < 0.6
+
+
+def test_self_motion_full_turn_returns_to_start(offset_arm):
+    psi0 = offset_arm.elbow_angle(SAMPLE_Q)
+    rows = offset_arm.self_motion(SAMPLE_Q, psi0 + np.linspace(0, 2 * np.pi, 61)[1:])
+    # the manifold of this pose is a closed loop met once per turn of ψ: back at q (mod 2π)
+    assert np.max(np.abs(np.angle(np.exp(1j * (rows[-1] - SAMPLE_Q))))) <= 1e-9
+
+
+def test_self_motion_bad_input(offset_arm):
+    with pytest.raises(ValueError, match="psis"):
+        self_motion(offset_arm, SAMPLE_Q, [0.0, np.nan])
+    stretched_vertical = np.zeros(7)  # zero-offset arm at q = 0: S, E, W on the vertical line
+    with pytest.raises(ElbowAngleUndefined):
+        K1207(zero_offset=True).self_motion(stretched_vertical, [0.0])
+
+
+# -- singularities -----------------------------------------------------------------------------------
+
+
+def _sigma_min_reference(q: np.ndarray, zero_offset: bool) -> float:
+    return float(np.linalg.svd(reference_jacobian(q, 3, 3, zero_offset), compute_uv=False)[-1])
+
+
+@pytest.fixture(scope="module")
+def algorithmic_q(offset_arm) -> np.ndarray:
+    """An algorithmic singularity of the offset arm: det J^A changes sign on a segment; bisect it.
+
+    det J^A = ±(J^ψ n)·√det(J Jᵀ) (n the null vector of J^ee), so where J^ee keeps full rank a sign
+    change of det J^A is a zero of J^ψ n: ψ stops changing along the self-motion.
+    """
+    qa = np.array([0.1, 0.1, 1.3, -0.4, -2.4, -0.6, 0.8])
+    qb = np.array([0.0, 0.05, 1.25, -0.5, -2.3, -0.6, 0.8])
+    det = lambda t: np.linalg.det(offset_arm.augmented_jacobian(qa + t * (qb - qa)))  # noqa: E731
+    a, b = 0.0, 1.0
+    assert np.sign(det(a)) != np.sign(det(b))
+    for _ in range(60):
+        m = 0.5 * (a + b)
+        a, b = (m, b) if np.sign(det(m)) == np.sign(det(a)) else (a, m)
+    return qa + a * (qb - qa)
+
+
+def _psi_rate_along_null(q: np.ndarray, h: float = 1e-6) -> float:
+    """dψ/ds along the unit null vector of the reference J^ee, by central differences (error ~h²)."""
+    n = np.linalg.svd(reference_jacobian(q, 7, 0, False))[2][-1]
+    return (_reference(q + h * n, False)[1] - _reference(q - h * n, False)[1]) / (2 * h)
+
+
+def test_algorithmic_singularity(offset_arm, algorithmic_q):
+    q = algorithmic_q
+    assert _sigma_min_reference(q, False) > 1e-3  # J^ee has full rank …
+    assert abs(_psi_rate_along_null(q)) < 1e-6  # … but the self-motion does not move ψ
+    assert abs(_psi_rate_along_null(SAMPLE_Q)) > 0.1
+    rep = offset_arm.singularities(q)
+    assert rep.classification == "algorithmic" and rep.algorithmic and not rep.kinematic
+    assert rep.sigma_min_augmented < 1e-12 * np.linalg.norm(offset_arm.augmented_jacobian(q), 2)
+    assert rep.psi_gain < 1e-9 and rep.sigma_min_ee > 1e-3
+    assert offset_arm.singularities(SAMPLE_Q).classification == "regular"
+
+
+def test_self_motion_reports_the_fold_instead_of_jumping(offset_arm, algorithmic_q):
+    q_fold = algorithmic_q
+    T, psi_fold = offset_arm.fk(q_fold), offset_arm.elbow_angle(q_fold)
+    n = np.linalg.svd(offset_arm.jacobian(q_fold))[2][-1]
+    # ψ is extremal at the fold: both directions along the manifold move ψ the same way
+    side = np.sign(offset_arm.elbow_angle(q_fold + 0.02 * n) - psi_fold)
+    assert side == np.sign(offset_arm.elbow_angle(q_fold - 0.02 * n) - psi_fold) != 0
+    # the fold is flat (ψ − ψ_fold ≈ −0.05 s²): 5e-4 rad of ψ is about 0.06 rad along the manifold
+    start = offset_arm.ik(T, psi_fold + side * 5e-4, q0=q_fold + 0.02 * n, restarts=False)
+    offset = start.q - q_fold
+    assert start.success and np.linalg.norm(offset) < 0.1 and abs(offset @ n) > 0.99 * np.linalg.norm(offset)
+    with pytest.raises(SelfMotionDiscontinuity, match="psi") as info:
+        offset_arm.self_motion(start.q, [psi_fold + side * 2.5e-4, psi_fold - side * 0.01])
+    assert info.value.rows.shape == (1, 7)  # the first ψ is on this branch, the second is past the fold
+    assert abs(info.value.psi_reached - psi_fold) < 1e-6
+
+
+def test_kinematic_singularities_zero_offset():
+    arm = K1207(zero_offset=True)
+    shoulder_wrist = np.array([0.3, 0.0, 0.4, 0.9, -0.5, 0.0, 0.2])  # z1 ∥ z3 and z5 ∥ z7: rank 5
+    stretched = np.array([0.3, 0.7, 0.4, 0.0, -0.5, 0.6, 0.2])  # q4 = 0: S, E, W collinear
+    for q in (shoulder_wrist, stretched):
+        assert _sigma_min_reference(q, True) < 1e-12
+        rep = arm.singularities(q)
+        assert rep.classification == "kinematic" and rep.kinematic
+        assert rep.manipulability < 1e-12
+    assert arm.singularities(shoulder_wrist).psi_defined
+    assert not arm.singularities(stretched).psi_defined and np.isnan(arm.singularities(stretched).psi_gain)
+
+
+def test_psi_undefined_but_regular(offset_arm):
+    """Newton on (q2, q4) puts W on the vertical through S: ψ undefined, J^ee full rank."""
+    q = SAMPLE_Q.copy()
+
+    def horizontal(x: np.ndarray) -> np.ndarray:
+        qq = q.copy()
+        qq[[1, 3]] = x
+        T = link_transforms(qq, False)
+        return (T[7, :3, 3] - T[1, :3, 3])[:2]
+
+    x = q[[1, 3]].copy()
+    for _ in range(30):
+        J = np.column_stack([(horizontal(x + h) - horizontal(x - h)) / 2e-7 for h in np.eye(2) * 1e-7])
+        x = x - np.linalg.solve(J, horizontal(x))
+    q[[1, 3]] = x
+    assert np.linalg.norm(horizontal(x)) < 1e-12
+    rep = offset_arm.singularities(q)
+    assert rep.classification == "psi_undefined" and not rep.psi_defined
+    assert rep.margins["vertical_margin"] < 1e-9 and rep.sigma_min_ee > 1e-3
+
+
+def test_manipulability_is_eq9(arm, random_q):
+    for q in random_q[:20]:
+        J = reference_jacobian(q, 3, 3, arm.zero_offset)  # another point and frame: same Gram determinant
+        rep = singularities(arm, q)
+        assert rep.manipulability == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-9)
+        assert rep.sigma_min_ee == pytest.approx(np.linalg.svd(arm.jacobian(q), compute_uv=False)[-1], rel=1e-12)
