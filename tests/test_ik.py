@@ -8,6 +8,8 @@ Tolerances: IK/self-motion results must match to 1e-12 / 1e-10 (the brief's targ
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -15,6 +17,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from k1207 import K1207, ElbowAngleUndefined, SelfMotionDiscontinuity, SEWArm
+from k1207.cli import SAMPLE_Q as SAMPLE_CLI_Q
+from k1207.cli import main
 from k1207.dh import link_transforms, reference_jacobian
 from k1207.ik import IKResult, rigid_transform, self_motion, singularities, solve_ik
 from k1207.robot import LINK_FRAMES
@@ -305,3 +309,55 @@ def test_manipulability_is_eq9(arm, random_q):
         rep = singularities(arm, q)
         assert rep.manipulability == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-9)
         assert rep.sigma_min_ee == pytest.approx(np.linalg.svd(arm.jacobian(q), compute_uv=False)[-1], rel=1e-12)
+
+
+# -- command line ------------------------------------------------------------------------------------
+
+
+def test_cli_ik_json_round_trip(capsys):
+    arm = K1207()
+    T, psi = arm.fk(SAMPLE_Q), arm.elbow_angle(SAMPLE_Q)
+    argv = ["ik", "--T=" + ",".join(map(repr, T.reshape(-1).tolist())), "--psi", repr(float(psi)), "--json"]
+    assert main(argv) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["success"] and data["position_residual"] <= 1e-12
+    T_ref, psi_ref = _reference(np.array(data["q"]), False)
+    assert np.max(np.abs(T_ref - T)) <= 1e-12 + ROUNDING and _wrapped(psi_ref - psi) <= 1e-12 + ROUNDING
+
+
+def test_cli_ik_text_degrees_and_failure(capsys):
+    arm = K1207(zero_offset=True)
+    T, psi = arm.fk(SAMPLE_Q), arm.elbow_angle(SAMPLE_Q)
+    text_T = ",".join(map(repr, T.reshape(-1).tolist()))
+    q0 = ",".join(map(repr, np.rad2deg(SAMPLE_Q + 0.1).tolist()))
+    psi_deg = float(np.rad2deg(psi))
+    assert main(["ik", f"--T={text_T}", f"--psi={psi_deg!r}", "--deg", f"--q0={q0}", "--zero-offset"]) == 0
+    out = capsys.readouterr().out
+    assert "success: True" in out and "q [deg]" in out and "residuals: position" in out
+    far = np.eye(4)
+    far[:3, 3] = (3.0, 0.0, 0.0)
+    assert main(["ik", "--T", ",".join(map(str, far.reshape(-1))), "--psi", "0"]) == 1
+    assert "unreachable" in capsys.readouterr().out
+
+
+def test_cli_ik_bad_T(capsys):
+    with pytest.raises(SystemExit):
+        main(["ik", "--T", "1,2,3", "--psi", "0"])
+    assert "16 comma-separated numbers" in capsys.readouterr().err
+    assert main(["ik", "--T", ",".join(["2"] * 16), "--psi", "0"]) == 2
+    assert "bottom row (0, 0, 0, 1)" in capsys.readouterr().err
+
+
+def test_cli_self_motion_json_and_plot(capsys, tmp_path):
+    png = tmp_path / "sm.png"
+    assert main(["self-motion", "--n", "25", "--json", "--plot", str(png)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    rows = np.array(data["q"], dtype=float)
+    assert rows.shape == (25, 7) and np.all(np.isfinite(rows)) and data["stopped"] == []
+    T0 = link_transforms(np.array(SAMPLE_CLI_Q), False)[7]
+    for row, psi in zip(rows, data["psis"], strict=True):
+        T, psi_ref = _reference(row, False)
+        assert np.max(np.abs(T - T0)) <= 1e-10 and _wrapped(psi_ref - psi) <= 1e-10
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert main(["self-motion", "--n", "13", "--zero-offset"]) == 0
+    assert "manipul." in capsys.readouterr().out
