@@ -267,35 +267,54 @@ def _polish(arm: SEWArm, run: _Run, target: Array, psi: float, project: Any) -> 
     return _Run(q, e, run.iterations + 1, run.reason) if float(e @ e) < run.merit else run
 
 
-def _lm(arm: SEWArm, q: Array, target: Array, psi: float, tol: float, max_iter: int, limits: _Limits | None) -> _Run:
-    """Levenberg–Marquardt on J^A dq = e from q (projected onto the limits when given)."""
+def _lm(
+    arm: SEWArm,
+    q: Array,
+    target: Array,
+    psi: float,
+    tol: float,
+    max_iter: int,
+    limits: _Limits | None,
+    pose_only: bool = False,
+) -> _Run:
+    """Levenberg–Marquardt on J^A dq = e from q (projected onto the limits when given).
+
+    ``pose_only`` drops the ψ row: the 6×7 pose task alone (minimum-norm steps), whose basins of
+    convergence are wider; :func:`_pose_then_psi` then reaches ψ along the self-motion.
+    """
+    m = 6 if pose_only else 7
     project = limits.project if limits is not None else (lambda x: x)
+
+    def done(e: Array) -> bool:
+        return _converged(e, tol) if not pose_only else max(_residuals(e)[:2]) <= tol
+
     q = project(q)
     st = arm.state(q)
     if not _valid(st):
         return _Run(None, np.full(7, np.nan), 0, "psi undefined at the seed")
     e = task_error(st, target, psi)
-    f = float(e @ e)
+    f = float(e[:m] @ e[:m])
     mu = 0.0  # Marquardt damping (added to σ²); 0 = Newton
     stall = 0
     history = [f]
     for it in range(1, max_iter + 1):
-        if _converged(e, tol):
-            return _polish(arm, _Run(q, e, it - 1, "converged"), target, psi, project)
-        U, s, Vt = np.linalg.svd(_error_jacobian(st, target))
+        if done(e):
+            run = _Run(q, e, it - 1, "converged")
+            return run if pose_only else _polish(arm, run, target, psi, project)
+        U, s, Vt = np.linalg.svd(_error_jacobian(st, target)[:m], full_matrices=False)
         floor = (1e-6 * s[0]) ** 2 if s[-1] < RANK_TOL * s[0] else 0.0  # singular J^A: never divide by ~0
         accepted = False
         while not accepted:
             damp = mu + floor
-            dq = Vt.T @ ((s / (s * s + damp)) * (U.T @ e))
+            dq = Vt.T @ ((s / (s * s + damp)) * (U.T @ e[:m]))
             norm = float(np.max(np.abs(dq)))
             if norm > MAX_STEP:
                 dq *= MAX_STEP / norm
             q_try = project(q + dq)
             st_try = arm.state(q_try)
             e_try = task_error(st_try, target, psi) if _valid(st_try) else np.full(7, np.nan)
-            f_try = float(e_try @ e_try) if np.all(np.isfinite(e_try)) else math.inf
-            if f_try < f or (f_try == f and _converged(e_try, tol)):
+            f_try = float(e_try[:m] @ e_try[:m]) if np.all(np.isfinite(e_try)) else math.inf
+            if f_try < f or (f_try == f and done(e_try)):
                 accepted = True
                 stall = stall + 1 if f - f_try <= 1e-12 * f else 0
                 q, st, e, f = q_try, st_try, e_try, f_try
@@ -303,13 +322,29 @@ def _lm(arm: SEWArm, q: Array, target: Array, psi: float, tol: float, max_iter: 
             else:
                 mu = max(10 * mu, 1e-9 * s[0] ** 2)
                 if mu > 1e6 * s[0] ** 2:
-                    reason = "converged" if _converged(e, tol) else "stalled: no step reduces the error (local minimum)"
+                    reason = "converged" if done(e) else "stalled: no step reduces the error (local minimum)"
                     return _Run(q, e, it, reason)
         history.append(f)
         slow = it >= SLOW_WINDOW and f > 0.5 * history[-SLOW_WINDOW - 1]
-        if (stall >= 5 or slow) and not _converged(e, tol):
+        if (stall >= 5 or slow) and not done(e):
             return _Run(q, e, it, "stalled: the error stopped decreasing (local minimum)")
-    return _Run(q, e, max_iter, "converged" if _converged(e, tol) else f"no convergence in max_iter = {max_iter}")
+    return _Run(q, e, max_iter, "converged" if done(e) else f"no convergence in max_iter = {max_iter}")
+
+
+def _pose_then_psi(
+    arm: SEWArm, q: Array, target: Array, psi: float, tol: float, max_iter: int, limits: _Limits
+) -> _Run:
+    """Second strategy: solve the pose alone, then continue along its self-motion to ψ, then polish."""
+    pose = _lm(arm, q, target, psi, tol, max_iter, limits, pose_only=True)
+    if pose.q is None or pose.reason != "converged":
+        return pose
+    try:
+        on_manifold = self_motion(arm, pose.q, [psi], max_step=0.1, tol=tol)[0]
+    except SelfMotionDiscontinuity as exc:
+        e = task_error(arm.state(exc.q_reached), target, psi)
+        return _Run(limits.project(exc.q_reached), e, pose.iterations, f"pose reached; {exc}")
+    final = _lm(arm, on_manifold, target, psi, tol, 5, limits)
+    return _Run(final.q, final.e, pose.iterations + final.iterations, final.reason)
 
 
 def solve_ik(
@@ -384,12 +419,13 @@ def solve_ik(
     best: _Run | None = None
     total = 0
     for k, start in enumerate(starts, 1):
-        run = _lm(arm, start, target, psi_t, tol, max_iter, limits)
-        total += run.iterations
-        if run.q is not None and (best is None or run.merit < best.merit):
-            best = run
-        if best is not None and _converged(best.e, tol):
-            return result(best, "converged", total, k)
+        for strategy in (_lm, _pose_then_psi):
+            run = strategy(arm, start, target, psi_t, tol, max_iter, limits)
+            total += run.iterations
+            if run.q is not None and (best is None or run.merit < best.merit):
+                best = run
+            if best is not None and _converged(best.e, tol):
+                return result(best, "converged", total, k)
     if best is None:
         return result(None, "psi is undefined at every seed", total, len(starts))
     pos, ori, dpsi = _residuals(best.e)
