@@ -132,7 +132,8 @@ def test_psi_outside_the_limited_self_motion_is_flagged():
     far = arm.ik(T, psi + np.pi)
     assert not far.success and far.q is not None
     assert np.all(far.q >= arm.model.lowerPositionLimit) and np.all(far.q <= arm.model.upperPositionLimit)
-    assert "no configuration" in far.reason or "pose was reached" in far.reason
+    assert "pose was reached but not psi" in far.reason and "joint limit" in far.reason
+    assert far.position_residual <= 1e-12 and far.orientation_residual <= 1e-12 and far.psi_residual > 0.1
 
 
 @pytest.mark.parametrize(

@@ -244,6 +244,12 @@ class _Run:
         return float(self.e @ self.e) if np.all(np.isfinite(self.e)) else math.inf
 
 
+def _rank(run: _Run, tol: float) -> tuple[bool, float]:
+    """Order of preference among failed runs: the pose reached first, then the smaller error."""
+    pose_missed = not (np.all(np.isfinite(run.e)) and max(_residuals(run.e)[:2]) <= tol)
+    return pose_missed, run.merit
+
+
 def _valid(st: ArmState) -> bool:
     return bool(np.isfinite(st.elbow.psi)) and bool(np.all(np.isfinite(st.elbow_jacobian)))
 
@@ -422,7 +428,7 @@ def solve_ik(
         for strategy in (_lm, _pose_then_psi):
             run = strategy(arm, start, target, psi_t, tol, max_iter, limits)
             total += run.iterations
-            if run.q is not None and (best is None or run.merit < best.merit):
+            if run.q is not None and (best is None or _rank(run, tol) < _rank(best, tol)):
                 best = run
             if best is not None and _converged(best.e, tol):
                 return result(best, "converged", total, k)
@@ -432,7 +438,8 @@ def solve_ik(
     if max(pos, ori) <= tol:
         why = (
             f"the pose was reached but not psi = {psi_t:.6f} rad (closest |dpsi| = {dpsi:.3e} rad): "
-            "psi is likely outside the range the self-motion manifold (within the joint limits) reaches"
+            "psi is likely outside the range the self-motion manifold (within the joint limits) reaches; "
+            f"best: {best.reason}"
         )
     else:
         why = (
