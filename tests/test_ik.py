@@ -136,6 +136,20 @@ def test_psi_outside_the_limited_self_motion_is_flagged():
     assert far.position_residual <= 1e-12 and far.orientation_residual <= 1e-12 and far.psi_residual > 0.1
 
 
+def test_round_trip_on_a_generic_arm_with_clamped_limits():
+    centre = np.array([0.2, -0.4, 0.3, 1.0, -0.3, 0.6, 0.1])
+    arm = _limited_arm(centre, 1.0)
+    lo, hi = arm.model.lowerPositionLimit, arm.model.upperPositionLimit
+    rng = np.random.default_rng(5)
+    for q in rng.uniform(lo, hi, (10, 7)):
+        T, psi = arm.fk(q), arm.elbow_angle(q)
+        r = arm.ik(T, psi)
+        assert r.success, r.reason
+        assert np.all(r.q >= lo) and np.all(r.q <= hi)
+        T_ref, psi_ref = _reference(r.q, False)
+        assert np.max(np.abs(T_ref - T)) <= 1e-12 + ROUNDING and _wrapped(psi_ref - psi) <= 1e-12 + ROUNDING
+
+
 @pytest.mark.parametrize(
     "T, message",
     [
@@ -200,6 +214,13 @@ def test_self_motion_full_turn_returns_to_start(offset_arm):
     rows = offset_arm.self_motion(SAMPLE_Q, psi0 + np.linspace(0, 2 * np.pi, 61)[1:])
     # the manifold of this pose is a closed loop met once per turn of ψ: back at q (mod 2π)
     assert np.max(np.abs(np.angle(np.exp(1j * (rows[-1] - SAMPLE_Q))))) <= 1e-9
+
+
+def test_self_motion_reverses_on_the_same_branch(offset_arm):
+    psi0 = offset_arm.elbow_angle(SAMPLE_Q)
+    rows = offset_arm.self_motion(SAMPLE_Q, [psi0 + 0.8, psi0 - 0.8, psi0])
+    assert np.max(np.abs(rows[2] - SAMPLE_Q)) <= 1e-9  # back at the start: no branch was changed
+    assert offset_arm.self_motion(SAMPLE_Q, []).shape == (0, 7)
 
 
 def test_self_motion_bad_input(offset_arm):
