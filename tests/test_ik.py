@@ -112,6 +112,13 @@ def test_unreachable_position_is_flagged_without_iterating(arm):
     assert np.isinf(r.position_residual)
 
 
+def test_target_where_psi_is_undefined_is_flagged(offset_arm):
+    T = np.eye(4)
+    T[:3, 3] = (0.0, 0.0, 0.9)  # W = O_7 straight above S = O_1: no vertical plane, no ψ
+    r = offset_arm.ik(T, 0.3)
+    assert not r.success and "psi is nearly undefined" in r.reason
+
+
 def _limited_arm(centre: np.ndarray, half_width: float) -> SEWArm:
     """The K-1207 with clamped joint limits centre ± half_width (a generic SEWArm, not K1207)."""
     model = pin.buildModelFromXML(urdf_text())

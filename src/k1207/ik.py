@@ -47,6 +47,7 @@ RIGID_TOL = 1e-9  # max |RᵀR − I|, |det R − 1| and |bottom row − (0,0,0,
 MAX_STEP = 0.5  # rad: largest joint step of one LM iteration (keeps the linearisation meaningful)
 SLOW_WINDOW = 10  # a run stops when its squared error has not halved over this many iterations
 N_SEEDS = 24  # seeds tried when q0 is None (the first is the middle of the limits)
+UNDEFINED_NEAR = 1e-5  # margins below this at a failed IK's best q: the reason says ψ is nearly undefined
 RANK_TOL = 1e-9  # σ_min/σ_max at or below which a Jacobian counts as rank-deficient
 GAIN_TOL = 1e-9  # |J^ψ n| [rad/rad] at or below which the ψ task is dependent (algorithmic)
 
@@ -445,6 +446,13 @@ def solve_ik(
         why = (
             f"no configuration found within tol = {tol:g} from {len(starts)} seed(s); best: {best.reason}; "
             "the target is probably outside the workspace within the joint limits (or needs another seed)"
+        )
+    assert best.q is not None
+    g = arm.state(best.q).elbow
+    if float(g.vertical_margin) < UNDEFINED_NEAR or float(g.p_norm) < UNDEFINED_NEAR:
+        why += (
+            f"; psi is nearly undefined at the best configuration (|w_hat x V_hat| = {float(g.vertical_margin):.1e}, "
+            f"|p| = {float(g.p_norm):.1e} m): W on the vertical through S or S, E, W collinear has no psi"
         )
     return result(best, why, total, len(starts))
 
