@@ -171,14 +171,14 @@ class _Limits:
             name = joint.shortname()
             if joint.nq == 1 and name.startswith("JointModelR") and "Unbounded" not in name:
                 revolute[joint.idx_q] = True
-        wrap = finite & revolute & (hi - lo >= 2 * np.pi - 1e-12)
+        wrap = finite & revolute & (hi - lo >= 2 * np.pi - 1e-3)  # ±π, also when written with few digits
         return cls(lo, hi, wrap, finite & ~wrap)
 
     def project(self, q: Array) -> Array:
         q = q.copy()
         w = self.wrap
         q[w] = self.lower[w] + np.mod(q[w] - self.lower[w], 2 * np.pi)
-        c = self.clamp
+        c = self.clamp | self.wrap  # clip after wrapping too: a range just short of 2π loses a sliver
         q[c] = np.clip(q[c], self.lower[c], self.upper[c])
         return q
 
