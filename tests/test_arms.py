@@ -222,3 +222,63 @@ def test_cli_fk_panda(capsys, panda):
     frames = ["--shoulder", "panda_link1", "--elbow", "panda_link4", "--wrist", "panda_link7"]
     again = _fk_json(capsys, *urdf, *frames, "--end-effector", "panda_hand_tcp")
     assert again == data
+
+
+# -- inverse kinematics on the Panda (k1207.ik) ---------------------------------------------------
+
+
+def _rotation_angle(R: np.ndarray) -> float:
+    """Angle of R from atan2(sin, cos): accurate near 0, unlike arccos of the trace."""
+    A = R - R.T
+    return float(np.arctan2(np.linalg.norm([A[2, 1], A[0, 2], A[1, 0]]) / 2, (np.trace(R) - 1) / 2))
+
+
+@needs_panda
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_panda_ik_round_trips(panda_q, sew):
+    """Targets (0T_ee(q), ψ(q)) from random q inside the limits, seeds q + N(0, 0.4 rad) clipped;
+    each success is re-checked with fk/elbow_angle (1e-12 m, 1e-12 rad) and lies within the limits."""
+    arm = arms.panda(sew=sew)
+    lo, hi = arm.model.lowerPositionLimit, arm.model.upperPositionLimit
+    rng = np.random.default_rng(11)
+    solved = 0
+    for q in panda_q[:10]:
+        T, psi = arm.fk(q), arm.elbow_angle(q)
+        r = arm.ik(T, psi, q0=np.clip(q + rng.normal(0.0, 0.4, 7), lo, hi))
+        if not r.success:
+            assert r.reason
+            continue
+        solved += 1
+        T_q = arm.fk(r.q)
+        assert np.linalg.norm(T_q[:3, 3] - T[:3, 3]) <= 1e-12
+        assert _rotation_angle(T_q[:3, :3].T @ T[:3, :3]) <= 1e-12
+        assert abs(_wrap(arm.elbow_angle(r.q) - psi)) <= 1e-12
+        assert np.all(r.q >= lo - 1e-12) and np.all(r.q <= hi + 1e-12)
+    assert solved >= 8
+
+
+@needs_panda
+def test_panda_ik_with_the_wrist_straight_above_the_shoulder(panda):
+    """The stereographic ψ makes this target solvable; the conventional ψ has no value there."""
+    stereo = arms.panda(sew="stereographic")
+    q = np.array([0.0, 0.0, 0.0, -0.6, 0.0, 0.6, 0.0])
+    for _ in range(20):  # as above: Newton on q2 for w_x = 0
+        dq = np.zeros(7)
+        dq[1] = 1e-7
+        w_x = stereo.state(q).elbow.w[0]
+        q[1] -= w_x / ((stereo.state(q + dq).elbow.w[0] - w_x) / 1e-7)
+    T, psi = stereo.fk(q), stereo.elbow_angle(q)
+    r = stereo.ik(T, psi, q0=q + np.array([0.1, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1]))
+    assert r.success and r.max_residual <= 1e-12
+    assert np.linalg.norm(stereo.fk(r.q)[:3, 3] - T[:3, 3]) <= 1e-12
+    assert abs(_wrap(stereo.elbow_angle(r.q) - psi)) <= 1e-12
+    assert np.isnan(panda.elbow_angle(r.q[None])[0])  # the conventional angle is undefined at the solution
+
+
+@needs_panda
+def test_panda_singularity_report_uses_the_arms_margins(panda_q):
+    stereo = arms.panda(sew="stereographic")
+    rep = stereo.singularities(panda_q[0])
+    assert set(rep.margins) == {"p_norm", "singular_margin"}
+    assert rep.margins["singular_margin"] == pytest.approx(float(stereo.state(panda_q[0]).elbow.singular_margin))
+    assert rep.classification in {"regular", "algorithmic", "kinematic", "psi_undefined"}

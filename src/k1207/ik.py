@@ -251,6 +251,11 @@ def _rank(run: _Run, tol: float) -> tuple[bool, float]:
     return pose_missed, run.merit
 
 
+def _margins(arm: SEWArm, g: Any) -> dict[str, float]:
+    """The ψ margins of ``arm.sew`` as floats, without the ``defined`` flag."""
+    return {k: float(v) for k, v in arm.sew.margins(g).items() if k != "defined"}
+
+
 def _valid(st: ArmState) -> bool:
     return bool(np.isfinite(st.elbow.psi)) and bool(np.all(np.isfinite(st.elbow_jacobian)))
 
@@ -449,10 +454,12 @@ def solve_ik(
         )
     assert best.q is not None
     g = arm.state(best.q).elbow
-    if float(g.vertical_margin) < UNDEFINED_NEAR or float(g.p_norm) < UNDEFINED_NEAR:
+    margins = _margins(arm, g)  # p_norm and vertical_margin (conventional) or singular_margin (stereographic)
+    if min(margins.values()) < UNDEFINED_NEAR:
+        shown = ", ".join(f"{k} = {v:.1e}" for k, v in margins.items())
         why += (
-            f"; psi is nearly undefined at the best configuration (|w_hat x V_hat| = {float(g.vertical_margin):.1e}, "
-            f"|p| = {float(g.p_norm):.1e} m): W on the vertical through S or S, E, W collinear has no psi"
+            f"; psi is nearly undefined at the best configuration ({shown}): S, E, W collinear or W on the "
+            "SEW angle's singular set (the vertical through S, or the stereographic singular half-line) has no psi"
         )
     return result(best, why, total, len(starts))
 
@@ -615,7 +622,7 @@ def singularities(
     manipulability = float(np.prod(s))  # eq. 9: √det(J Jᵀ) = σ_1 ⋯ σ_6, accurate also near 0
     kinematic = bool(s[-1] <= rank_tol * s[0])
     g = st.elbow
-    margins = {"p_norm": float(g.p_norm), "vertical_margin": float(g.vertical_margin)}
+    margins = _margins(arm, g)
     defined = _valid(st)
     if defined:
         sigma_a = float(np.linalg.svd(_augmented(st), compute_uv=False)[-1])
