@@ -244,3 +244,10 @@ def test_reference_is_e_r_carried_from_minus_e_t_and_the_stereographic_pullback(
     h = 1e-6 * max(1.0, float(np.linalg.norm(y)))
     tangent = (inverse_projection(y + h * r) - inverse_projection(y - h * r)) / (2 * h)
     assert np.linalg.norm(tangent / np.linalg.norm(tangent) - x_hat) <= 1e-6  # central difference, h = 1e-6
+
+
+def test_conventional_names_alias_the_stereographic_reference():
+    g = STEREO.geometry(np.zeros(3), np.array([0.3, 0.2, 0.5]), np.array([0.2, 0.1, 1.0]), TOL)
+    assert g.ell is g.x and g.ell_hat is g.x_hat and bool(g.on_vertical) == bool(g.on_singular_half_line)
+    np.testing.assert_array_equal(g.vertical, [0.0, 0.0, 1.0])
+    assert abs(g.ell_hat @ g.w_hat) <= EXACT

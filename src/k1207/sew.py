@@ -83,6 +83,24 @@ class StereographicGeometry:
     def defined(self) -> Array:
         return ~(self.collinear | self.on_singular_half_line)
 
+    # The names of ElbowGeometry, so code drawing the conventional reference (ℓ̂, the plane through
+    # SW containing V̂, "up") draws the stereographic one: x̂, the plane spanned by ŵ and x̂, −ê_t.
+    @property
+    def ell(self) -> Array:
+        return self.x
+
+    @property
+    def ell_hat(self) -> Array:
+        return self.x_hat
+
+    @property
+    def on_vertical(self) -> Array:
+        return self.on_singular_half_line
+
+    @property
+    def vertical(self) -> Array:
+        return 0.0 - self.singular_direction
+
 
 def stereographic_geometry(
     S: Array,
