@@ -164,7 +164,7 @@ def _perp(v: np.ndarray) -> np.ndarray:
 def test_rigid_motions_of_everything_leave_psi_unchanged(S, E, W, axis, angle, spin):
     assume(np.linalg.norm(axis) > 1e-3)
     g = STEREO.geometry(S, E, W, TOL)
-    assume(float(g.p_norm) > 1e-3 and float(g.singular_margin) > 1e-3)
+    assume(float(g.p_norm) > 1e-3 and float(g.singular_margin) > 1e-3 and np.linalg.norm(W - S) > 1e-3)
     R = _rotation(axis, angle)
     moved = StereographicSEW(R @ STEREO.singular_direction, R @ STEREO.reference_direction)
     shift = np.array([spin, -spin, 0.5])
@@ -176,7 +176,7 @@ def test_rigid_motions_of_everything_leave_psi_unchanged(S, E, W, axis, angle, s
 @given(point, point, point, st.floats(-np.pi, np.pi), st.floats(0.1, 10.0), st.floats(-2.0, 2.0))
 def test_rotating_the_elbow_about_sw_adds_the_rotation(S, E, W, delta, scale, slide):
     g = STEREO.geometry(S, E, W, TOL)
-    assume(float(g.p_norm) > 1e-3 and float(g.singular_margin) > 1e-3)
+    assume(float(g.p_norm) > 1e-3 and float(g.singular_margin) > 1e-3 and np.linalg.norm(W - S) > 1e-3)
     R = _rotation(W - S, delta)
     assert abs(_wrap(_psi(S, S + R @ (E - S), W) - g.psi - delta)) <= 1e-9
     # ψ depends on the direction of SW and on E only through p: scale w, slide E along SW
