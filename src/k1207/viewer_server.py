@@ -1,0 +1,90 @@
+"""A meshcat server bound to 127.0.0.1 only.
+
+meshcat 0.3.2's own server binds its ZeroMQ socket to 127.0.0.1 but its web server (tornado
+``Application.listen(port)``) to every interface. This one passes ``address="127.0.0.1"`` to the
+web server too; otherwise it is meshcat's ``ZMQWebSocketBridge``, run as a subprocess the way
+``meshcat.Visualizer()`` runs its own (``python -m k1207.viewer_server``).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import subprocess
+import sys
+from dataclasses import dataclass
+
+__all__ = ["HOST", "LocalServer", "main", "start_local_server"]
+
+HOST = "127.0.0.1"
+
+
+@dataclass
+class LocalServer:
+    """A running server subprocess: ``zmq_url`` for ``meshcat.Visualizer(zmq_url=...)``, ``web_url`` for a browser."""
+
+    process: subprocess.Popen
+    zmq_url: str
+    web_url: str
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+
+
+def _bridge():  # type: ignore[no-untyped-def]
+    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+    class LocalBridge(ZMQWebSocketBridge):
+        def make_app(self):  # type: ignore[no-untyped-def]
+            app = super().make_app()
+            app.listen = functools.partial(app.listen, address=HOST)
+            return app
+
+    return LocalBridge(host=HOST)
+
+
+def start_local_server(timeout: float = 30.0) -> LocalServer:
+    """Start the server as a subprocess (stopped at exit) and wait for its URLs."""
+    import atexit
+
+    from meshcat.servers.zmqserver import match_web_url, match_zmq_url
+
+    proc = subprocess.Popen(
+        [sys.executable, "-u", "-m", "k1207.viewer_server"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        env=dict(os.environ),
+        start_new_session=True,  # Ctrl-C in a notebook or terminal reaches us, not the server
+        text=True,
+    )
+    lines = []
+    while len(lines) < 2:
+        line = proc.stdout.readline() if proc.stdout else ""
+        if not line:
+            proc.wait(timeout=timeout)
+            raise RuntimeError(f"the meshcat server exited with code {proc.returncode} before printing its URLs")
+        if line.startswith(("zmq_url=", "web_url=")):
+            lines.append(line.strip())
+    server = LocalServer(proc, match_zmq_url(lines[0]), match_web_url(lines[1]))
+    atexit.register(server.close)
+    return server
+
+
+def main() -> None:
+    bridge = _bridge()
+    print(f"zmq_url={bridge.zmq_url}")
+    print(f"web_url={bridge.web_url}")
+    try:
+        bridge.run()
+    except KeyboardInterrupt:
+        pass
+
+
+if __name__ == "__main__":
+    main()
