@@ -274,13 +274,16 @@ class RecordingWindow:
     def get_scene(self) -> str:
         """The standalone page: meshcat's viewer script and every recorded drawing command."""
         from meshcat.servers.tree import walk
-        from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
+
+        from .viewer_server import zmqserver
+
+        server = zmqserver()
 
         commands = []
         for node in walk(self.tree):
             blobs = [node.object, *node.properties, node.transform, node.animation]
-            commands.extend(create_command(b) for b in blobs if b is not None)
-        script = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
+            commands.extend(server.create_command(b) for b in blobs if b is not None)
+        script = (Path(server.VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
         return _PAGE.format(mainminjs=script, commands="".join(commands))
 
     def open(self) -> RecordingWindow:
@@ -337,7 +340,7 @@ LEGEND = (
 )
 
 
-def caption_html(title: str, caption: str) -> str:
+def caption_html(title: str, caption: str, note: str = "") -> str:
     """A fixed box with the title, ψ (or why it is undefined) and the colour legend."""
     rows = "".join(
         f'<div><span style="display:inline-block;width:12px;height:12px;margin-right:6px;'
@@ -345,10 +348,12 @@ def caption_html(title: str, caption: str) -> str:
         for c, text in LEGEND
     )
     return (
-        '<div id="k1207-caption" style="position:fixed;left:8px;bottom:8px;max-width:46em;padding:6px 10px;'
+        '<div id="k1207-caption" style="position:fixed;left:8px;top:8px;max-width:40em;padding:6px 10px;'
         "font:13px sans-serif;background:rgba(255,255,255,0.85);border:1px solid #999;z-index:10\">"
         f'<div style="font-weight:bold">{_html.escape(title)}</div>'
-        f'<div id="k1207-psi">{_html.escape(caption)}</div>{rows}</div>'
+        f'<div id="k1207-psi">{_html.escape(caption)}</div>'
+        + (f"<div>{_html.escape(note)}</div>" if note else "")
+        + f"{rows}</div>"
     )
 
 
@@ -376,8 +381,11 @@ class SEWScene:
         title: str | None = None,
         grid: bool = True,
     ) -> None:
-        import meshcat
         import pinocchio as pin
+
+        from .viewer_server import import_meshcat
+
+        meshcat = import_meshcat()
         from pinocchio.visualize import MeshcatVisualizer
 
         if not isinstance(arm, SEWArm):
@@ -410,6 +418,7 @@ class SEWScene:
         self._visible: dict[str, bool] = {}
         self._scale: float | None = None
         self.pose: ScenePose | None = None
+        self.note = ""  # shown under ψ in the caption (set by animate)
         self._load_overlays()
         if not grid:
             viewer["/Grid"].set_property("visible", False)
@@ -528,6 +537,13 @@ class SEWScene:
                 self.viewer[path].set_property("visible", True)
                 self._visible[path] = True
         self.viewer.set_animation(anim, play=play, repetitions=repetitions)
+        psis = np.degrees([p.psi for p in poses])
+        defined = psis[np.isfinite(psis)]
+        span = f"ψ from {defined.min():+.1f}° to {defined.max():+.1f}°" if defined.size else "ψ undefined throughout"
+        undefined = int(np.sum(~np.isfinite(psis)))
+        self.note = f"animation of {len(poses)} frames at {fps:g} fps: {span}" + (
+            f" (undefined in {undefined} frames)" if undefined else ""
+        )
         return poses
 
     def look_at(self, target: ArrayLike, position: ArrayLike) -> None:
@@ -585,7 +601,7 @@ class SEWScene:
         """meshcat's standalone page of the current scene, with the caption (ψ, legend) added."""
         page = self.viewer.static_html()
         caption = self.pose.caption if self.pose is not None else "no configuration shown yet"
-        box = caption_html(self.title, caption)
+        box = caption_html(self.title, caption, self.note)
         at = page.rfind("</body>")
         return page[:at] + box + page[at:] if at >= 0 else page + box
 

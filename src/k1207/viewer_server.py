@@ -12,9 +12,11 @@ import functools
 import os
 import subprocess
 import sys
+import warnings
 from dataclasses import dataclass
+from types import ModuleType
 
-__all__ = ["HOST", "LocalServer", "main", "start_local_server"]
+__all__ = ["HOST", "LocalServer", "import_meshcat", "main", "start_local_server", "zmqserver"]
 
 HOST = "127.0.0.1"
 
@@ -37,10 +39,25 @@ class LocalServer:
                 self.process.wait()
 
 
-def _bridge():  # type: ignore[no-untyped-def]
-    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+def import_meshcat() -> ModuleType:
+    """``import meshcat`` without its warning: meshcat 0.3.2 imports zmq.eventloop.ioloop, deprecated in pyzmq 17."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        try:
+            import meshcat
+            import meshcat.servers.zmqserver
+        except ImportError as exc:  # pragma: no cover - meshcat is a dependency
+            raise ImportError("the viewer needs meshcat: pip install 'meshcat>=0.3.2'") from exc
+    return meshcat
 
-    class LocalBridge(ZMQWebSocketBridge):
+
+def zmqserver() -> ModuleType:
+    """meshcat's server module (for its page template helpers and bridge)."""
+    return import_meshcat().servers.zmqserver
+
+
+def _bridge():  # type: ignore[no-untyped-def]
+    class LocalBridge(zmqserver().ZMQWebSocketBridge):
         def make_app(self):  # type: ignore[no-untyped-def]
             app = super().make_app()
             app.listen = functools.partial(app.listen, address=HOST)
@@ -53,8 +70,7 @@ def start_local_server(timeout: float = 30.0) -> LocalServer:
     """Start the server as a subprocess (stopped at exit) and wait for its URLs."""
     import atexit
 
-    from meshcat.servers.zmqserver import match_web_url, match_zmq_url
-
+    server_module = zmqserver()
     proc = subprocess.Popen(
         [sys.executable, "-u", "-m", "k1207.viewer_server"],
         stdout=subprocess.PIPE,
@@ -71,7 +87,7 @@ def start_local_server(timeout: float = 30.0) -> LocalServer:
             raise RuntimeError(f"the meshcat server exited with code {proc.returncode} before printing its URLs")
         if line.startswith(("zmq_url=", "web_url=")):
             lines.append(line.strip())
-    server = LocalServer(proc, match_zmq_url(lines[0]), match_web_url(lines[1]))
+    server = LocalServer(proc, server_module.match_zmq_url(lines[0]), server_module.match_web_url(lines[1]))
     atexit.register(server.close)
     return server
 
