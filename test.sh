@@ -4,6 +4,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 need=()
 command -v check_urdf >/dev/null 2>&1 || need+=(liburdfdom-tools)
+command -v chromium >/dev/null 2>&1 || need+=(chromium)  # the viewer's browser test (headless, SwiftShader WebGL)
 if [ "${#need[@]}" -gt 0 ] && [ "$(id -u)" = 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
 fi

@@ -238,6 +238,9 @@ class RecordingWindow:
     web_url = None
 
     def __init__(self) -> None:
+        from .viewer_server import import_meshcat
+
+        import_meshcat()
         from meshcat.servers.tree import SceneTree
 
         self.commands: list[dict[str, Any]] = []
