@@ -72,7 +72,7 @@ def start_local_server(timeout: float = 30.0) -> LocalServer:
 
     server_module = zmqserver()
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-m", "k1207.viewer_server"],
+        [sys.executable, "-u", "-m", "k1207.viewer_server", str(os.getpid())],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         env=dict(os.environ),
@@ -92,10 +92,22 @@ def start_local_server(timeout: float = 30.0) -> LocalServer:
     return server
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    """Serve until interrupted, or until the process given as the first argument has gone."""
+    import tornado.ioloop
+
+    argv = sys.argv[1:] if argv is None else argv
     bridge = _bridge()
     print(f"zmq_url={bridge.zmq_url}")
     print(f"web_url={bridge.web_url}")
+    if argv:
+        parent = int(argv[0])
+
+        def stop_if_orphaned() -> None:  # the parent may die without running atexit (SIGTERM, SIGKILL)
+            if os.getppid() != parent:
+                bridge.ioloop.stop()
+
+        tornado.ioloop.PeriodicCallback(stop_if_orphaned, 1000).start()
     try:
         bridge.run()
     except KeyboardInterrupt:
