@@ -21,6 +21,7 @@ from k1207.cli import SAMPLE_Q, main
 from k1207.dh import link_transforms
 from k1207.viewer import (
     ARC_PATHS,
+    LABEL_PATH,
     PLANE_OPACITY,
     PLANE_PATHS,
     POINT_PATHS,
@@ -200,7 +201,7 @@ def test_undefined_psi_shows_arm_and_points_and_says_why():
     for name in "SEW":
         assert visible(window, POINT_PATHS[name])
         np.testing.assert_allclose(transform(window, POINT_PATHS[name])[:3, 3], X[name], atol=TOL)
-    for path in (*PLANE_PATHS.values(), *ARC_PATHS, *VECTOR_PATHS["p"], *VECTOR_PATHS["ell_hat"]):
+    for path in (*PLANE_PATHS.values(), *ARC_PATHS, *VECTOR_PATHS["p"], *VECTOR_PATHS["ell_hat"], LABEL_PATH):
         assert not visible(window, path), path
     for path in window.commands:
         if path["type"] == "set_transform":
@@ -318,3 +319,32 @@ def test_live_server_listens_on_loopback_only(capsys):
     finally:
         scene.close()
     assert scene.server is None
+
+
+def test_psi_label_follows(recorded):
+    scene, window = recorded
+    pose = scene.show(Q2)
+    assert pose.label == f"ψ = {np.degrees(pose.psi):+.1f}°"
+    labels = [c for c in window.commands if c["type"] == "set_object" and c["path"] == full(LABEL_PATH)]
+    assert labels and labels[-1]["object"]["textures"], "the label carries its text as a texture"
+    assert visible(window, LABEL_PATH)
+    X = sew_points(Q2)
+    assert np.linalg.norm(transform(window, LABEL_PATH)[:3, 3] - X["S"]) < 2 * np.linalg.norm(X["W"] - X["S"])
+    n = len(labels)
+    scene.show(Q2)  # same text: no new texture
+    assert len([c for c in window.commands if c["type"] == "set_object" and c["path"] == full(LABEL_PATH)]) == n
+
+
+def test_animation_shows_one_label_per_frame(recorded):
+    scene, window = recorded
+    qs = np.array([SAMPLE_Q, Q2, SAMPLE_Q])
+    scene.animate(qs)
+    (cmd,) = [c for c in window.commands if c["type"] == "set_animation"]
+    clips = {a["path"]: a["clip"] for a in cmd["animations"]}
+    shown = np.zeros((len(qs), len(qs) + 1), dtype=bool)  # frame × label (last column: the still label)
+    for j, path in enumerate([*(f"k1207/sew/labels/{i:04d}" for i in range(len(qs))), LABEL_PATH]):
+        keys = {t["name"]: t for t in clips[full(path)]["tracks"]}[".visible"]["keys"]
+        for frame in range(len(qs)):
+            before = [k["value"] for k in keys if k["time"] <= frame]  # discrete track: last key so far
+            shown[frame, j] = before[-1]
+    np.testing.assert_array_equal(shown, np.c_[np.eye(len(qs), dtype=bool), np.zeros(len(qs), dtype=bool)])

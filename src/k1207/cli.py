@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import tempfile
 import time
@@ -86,6 +87,11 @@ def _cmd_view(args: argparse.Namespace) -> int:
         return 0
     scene = _view_scene(args, None)
     print(f"meshcat viewer (127.0.0.1 only): {scene.url()}")
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt  # SIGTERM stops the server as Ctrl-C does
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
     try:
         if not args.no_wait:
             print("serving until Ctrl-C")
@@ -94,6 +100,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     finally:
+        signal.signal(signal.SIGTERM, previous)
         scene.close()
     return 0
 

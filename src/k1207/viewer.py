@@ -24,6 +24,7 @@ from .exceptions import ElbowAngleUndefined
 __all__ = [
     "ARC_COLOUR",
     "BACKGROUND_COLOUR",
+    "LABEL_PATH",
     "PLANE_OPACITY",
     "POINT_COLOUR",
     "SEW_PLANE_COLOUR",
@@ -75,6 +76,13 @@ PLANE_PATHS = {"sew": _path(OVERLAY_ROOT, "planes", "sew"), "vertical": _path(OV
 POINT_PATHS = {n: _path(OVERLAY_ROOT, "points", n) for n in POINTS}
 VECTOR_PATHS = {n: tuple(_path(OVERLAY_ROOT, "vectors", n, part) for part in ("shaft", "head")) for n in VECTORS}
 ARC_PATHS = tuple(_path(OVERLAY_ROOT, "arc", f"{k:02d}") for k in range(ARC_SEGMENTS))
+LABEL_PATH = _path(OVERLAY_ROOT, "label")  # "ψ = …°" next to the arc, facing the camera
+_LABEL_HEIGHT = 0.05  # m: height of the label's text box
+
+
+def _frame_label_path(i: int) -> str:
+    """The label of animation frame i (visible only during that frame)."""
+    return _path(OVERLAY_ROOT, "labels", f"{i:04d}")
 
 # The unit square [0, 1]² in the local x-y plane: a plane patch is this square under one transform.
 UNIT_SQUARE = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
@@ -122,6 +130,44 @@ def _patch(origin: Array, x_axis: Array, width: float, y_axis: Array, height: fl
     return T
 
 
+def _billboard(at: Array, facing: ArrayLike, up: Array) -> Array:
+    """Local z onto the unit ``facing``, local y as close to ``up`` as that allows, origin at ``at``."""
+    z = np.asarray(facing, dtype=np.float64)
+    z = z / np.linalg.norm(z)
+    y = up - (up @ z) * z
+    y = y / np.linalg.norm(y) if np.linalg.norm(y) > 1e-6 else _complete_basis(z)[0]
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack((np.cross(y, z), y, z))
+    T[:3, 3] = at
+    return T
+
+
+def _label_object(text: str) -> Any:
+    """A thin box showing ``text`` (black on translucent white) on its +z face, _LABEL_HEIGHT high."""
+    import io
+
+    import meshcat.geometry as mg
+    from PIL import Image, ImageDraw, ImageFont
+
+    try:
+        font = ImageFont.truetype("DejaVuSans.ttf", 64)
+    except OSError:  # no DejaVu: Pillow's own font, which may lack ψ and °
+        font = ImageFont.load_default(size=64)
+        text = text.replace("ψ", "psi").replace("°", " deg")
+    left, top, right, bottom = font.getbbox(text)
+    pad = 8
+    backing = (255, 255, 255, 170)  # translucent white keeps the text readable over the planes
+    image = Image.new("RGBA", (right - left + 2 * pad, bottom - top + 2 * pad), backing)
+    ImageDraw.Draw(image).text((pad - left, pad - top), text, font=font, fill=(0, 0, 0, 255))
+    png = io.BytesIO()
+    image.save(png, format="PNG")
+    texture = mg.ImageTexture(image=mg.PngImage(png.getvalue()))
+    # front side only (no mirrored text from behind), over everything else
+    material = mg.MeshBasicMaterial(color=0xFFFFFF, map=texture, transparent=True, depthTest=False, side=0)
+    width = _LABEL_HEIGHT * image.width / image.height
+    return mg.Mesh(mg.Box([width, _LABEL_HEIGHT, 1e-5]), material)
+
+
 def _decompose(T: Array) -> tuple[Array, Array, Array]:
     """Translation, unit rotation and per-axis scale of T = [R diag(s), t] (the only form used here)."""
     s = np.linalg.norm(T[:3, :3], axis=0)
@@ -161,17 +207,23 @@ class ScenePose:
     reason: str
 
     @property
+    def label(self) -> str:
+        """The text drawn next to the arc ("" where ψ is undefined)."""
+        return "" if self.reason else f"ψ = {np.degrees(self.psi):+.1f}°"
+
+    @property
     def caption(self) -> str:
         if self.reason:
             return f"ψ undefined: {self.reason}"
         return f"ψ = {np.degrees(self.psi):+.3f}° ({self.psi:+.6f} rad)"
 
 
-def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float) -> ScenePose:
+def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: ArrayLike = (1.0, 0.0, 0.0)) -> ScenePose:
     """Transforms of every overlay for S (F_0, m) and one unbatched elbow geometry.
 
     ``scale`` (m) sizes what has no length of its own: V̂ is drawn 0.25·scale long. Parts that
-    need p̂ (SEW patch, p, arc) or ℓ̂ (vertical patch, ℓ̂, arc) are hidden where those are undefined.
+    need p̂ (SEW patch, p, arc, label) or ℓ̂ (vertical patch, ℓ̂, arc, label) are hidden where those
+    are undefined. The label's text faces ``facing`` (F_0, towards the camera), upright along V̂.
     """
     g = geometry
     S = np.asarray(S, dtype=np.float64)
@@ -216,6 +268,7 @@ def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float) -> ScenePo
     for k, path in enumerate(ARC_PATHS):
         a, b = arc[k], arc[k + 1]
         put(path, _along(a, b) if psi_ok and np.linalg.norm(b - a) > _TINY else None)
+    put(LABEL_PATH, _billboard(D + 1.6 * (arc[ARC_SEGMENTS // 2] - D), facing, g.vertical) if psi_ok else None)
     reason = ""
     try:
         raise_if_undefined(g)
@@ -231,13 +284,13 @@ class RecordingWindow:
     """Stands in for meshcat's ``ViewerWindow``: records every command and keeps the scene tree.
 
     ``meshcat.Visualizer(window=RecordingWindow())`` needs no server. :attr:`commands` holds the
-    lowered commands (dicts) in order; :meth:`get_scene` returns the standalone page exactly as
-    meshcat's server builds it for ``Visualizer.static_html()``.
+    lowered commands (dicts) in order; :meth:`get_scene` returns the standalone page as meshcat's
+    server builds it for ``Visualizer.static_html()`` (animations last, see there). With
+    ``forward=`` a live window, every command is also passed on to it.
     """
 
-    web_url = None
-
-    def __init__(self) -> None:
+    def __init__(self, forward: Any = None) -> None:
+        self.forward = forward
         from .viewer_server import import_meshcat
 
         import_meshcat()
@@ -246,8 +299,15 @@ class RecordingWindow:
         self.commands: list[dict[str, Any]] = []
         self.tree = SceneTree()
 
+    @property
+    def web_url(self) -> str | None:
+        return getattr(self.forward, "web_url", None)
+
     def send(self, command: Any) -> None:
         import umsgpack
+
+        if self.forward is not None:
+            self.forward.send(command)
         from meshcat.servers.tree import SceneTree, find_node
 
         data = command.lower()
@@ -282,18 +342,25 @@ class RecordingWindow:
 
         server = zmqserver()
 
-        commands = []
+        # as meshcat's server does, except that animations come last (the server sends the root's
+        # first): an animation set before the objects and properties it drives does not drive them
+        # all (a static "visible" sent after it wins in Chromium), and last is the order they were sent
+        blobs = []
         for node in walk(self.tree):
-            blobs = [node.object, *node.properties, node.transform, node.animation]
-            commands.extend(server.create_command(b) for b in blobs if b is not None)
+            blobs += [b for b in (node.object, *node.properties, node.transform) if b is not None]
+        blobs += [node.animation for node in walk(self.tree) if node.animation is not None]
+        commands = [server.create_command(b) for b in blobs]
         script = (Path(server.VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
         return _PAGE.format(mainminjs=script, commands="".join(commands))
 
     def open(self) -> RecordingWindow:
+        if self.forward is not None:
+            self.forward.open()
         return self
 
     def close(self) -> None:
-        pass
+        if self.forward is not None:
+            self.forward.close()
 
 
 # meshcat 0.3.2's get_scene page (zmqserver.py), unchanged
@@ -369,7 +436,8 @@ class SEWScene:
     Args:
         arm: any :class:`~k1207.arm.SEWArm`.
         viewer: a ``meshcat.Visualizer``, a :class:`RecordingWindow` (no server), or None to start
-            a meshcat server bound to 127.0.0.1 only (see :mod:`k1207.viewer_server`).
+            a meshcat server bound to 127.0.0.1 only (see :mod:`k1207.viewer_server`). A live
+            viewer's commands are also recorded, so :meth:`static_html` never asks the server.
         visual_model: Pinocchio visual ``GeometryModel`` of the arm; by default built from
             ``arm.urdf`` (URDF text) when the arm has one.
         title: heading of the caption in :meth:`static_html`.
@@ -410,8 +478,12 @@ class SEWScene:
 
             self.server = start_local_server()
             viewer = meshcat.Visualizer(zmq_url=self.server.zmq_url)
-        elif isinstance(viewer, RecordingWindow):
+        if isinstance(viewer, RecordingWindow):
             viewer = meshcat.Visualizer(window=viewer)
+        elif not isinstance(viewer.window, RecordingWindow):
+            path = viewer.path
+            viewer = meshcat.Visualizer(window=RecordingWindow(forward=viewer.window))
+            viewer.path = path
         self.viewer = viewer
         self._pin = pin
         self._viz = MeshcatVisualizer(arm.model, None, visual_model)
@@ -419,6 +491,9 @@ class SEWScene:
         self._viz.loadViewerModel(rootNodeName=ARM_ROOT)
         self._shoulder_id = arm.model.getFrameId(arm.shoulder)
         self._visible: dict[str, bool] = {}
+        self._label = ""
+        self._facing = np.array([1.0, 0.6, 0.35]) / np.linalg.norm([1.0, 0.6, 0.35])  # towards the camera
+        self._q: Array | None = None
         self._scale: float | None = None
         self.pose: ScenePose | None = None
         self.note = ""  # shown under ψ in the caption (set by animate)
@@ -491,7 +566,7 @@ class SEWScene:
         S = self._viz.data.oMf[self._shoulder_id].translation.copy()
         if self._scale is None:
             self._scale = float(np.linalg.norm(st.elbow.w)) or 1.0
-        return arm_nodes, overlay_pose(S, st.elbow, self._scale)
+        return arm_nodes, overlay_pose(S, st.elbow, self._scale, self._facing)
 
     def show(self, q: ArrayLike) -> ScenePose:
         """Move the arm and every overlay to q; returns the pose (``.caption`` says ψ or why not)."""
@@ -499,6 +574,9 @@ class SEWScene:
         vis = self.viewer
         for path, T in arm_nodes.items():
             vis[path].set_transform(T)
+        if pose.label and pose.label != self._label:
+            vis[LABEL_PATH].set_object(_label_object(pose.label))
+            self._label = pose.label
         for path, (T, visible) in pose.nodes.items():
             vis[path].set_transform(T)
             if self._visible.get(path) is not visible:
@@ -521,24 +599,25 @@ class SEWScene:
         if not (np.isfinite(fps) and fps > 0):
             raise ValueError(f"fps must be a positive number, got {fps!r}")
         anim = Animation(default_framerate=fps)
-        poses = []
+        poses, last = [], len(qs) - 1
         for i, q in enumerate(qs):
             arm_nodes, pose = self.pose_at(q)
             frame = anim.at_frame(self.viewer, i)
             nodes = {**{p: (T, True) for p, T in arm_nodes.items()}, **pose.nodes}
+            label_T, label_visible = nodes.pop(LABEL_PATH)
+            nodes[LABEL_PATH] = (label_T, False)  # while playing, each frame shows its own label
             for path, (T, visible) in nodes.items():
-                t, R, s = _decompose(T)
-                node = frame[path]
-                node.set_property("position", "vector3", t.tolist())
-                node.set_property("quaternion", "quaternion", _js_quaternion(R))
-                node.set_property("scale", "vector3", s.tolist())
-                node.set_property("visible", "boolean", visible)
+                _key(frame[path], T, visible)
+            # frame i's label: keyed at i only (shown), and hidden at 0, i + 1 and the last frame
+            label = _frame_label_path(i)
+            self.viewer[label].set_object(_label_object(pose.label or "ψ undefined"))
+            self.viewer[label].set_property("visible", False)
+            _key(frame[label], label_T, label_visible)
+            for j in {0, i + 1, last} - {i}:
+                if j <= last:
+                    anim.at_frame(self.viewer, j)[label].set_property("visible", "boolean", False)
             poses.append(pose)
-        self.show(qs[0])
-        for path in poses[0].nodes:  # animated nodes start visible; the tracks hide them per frame
-            if not self._visible.get(path, True):
-                self.viewer[path].set_property("visible", True)
-                self._visible[path] = True
+        self.show(qs[0])  # the still scene (before and after playing) is the first frame
         self.viewer.set_animation(anim, play=play, repetitions=repetitions)
         psis = np.degrees([p.psi for p in poses])
         defined = psis[np.isfinite(psis)]
@@ -566,6 +645,10 @@ class SEWScene:
         # the camera sits in /Cameras/default/rotated, which meshcat turns by +90° about x (y up)
         local = [float(offset[0]), float(offset[2]), float(-offset[1])]
         self.viewer["/Cameras/default/rotated/<object>"].set_property("position", local)
+        if np.linalg.norm(offset) > 0:
+            self._facing = offset / np.linalg.norm(offset)
+            if self._q is not None:
+                self.show(self._q)  # turn the label to the new camera
 
     def fit_camera(self, direction: ArrayLike | None = None, margin: float = 1.1) -> None:
         """Aim the camera at the arm and overlays as shown by :meth:`show`.
@@ -614,6 +697,15 @@ class SEWScene:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(self.static_html(), encoding="utf-8")
         return out
+
+
+def _key(node: Any, T: Array, visible: bool) -> None:
+    """Key-frame T = [R diag(s), t] and visibility on an animation frame node."""
+    t, R, s = _decompose(T)
+    node.set_property("position", "vector3", t.tolist())
+    node.set_property("quaternion", "quaternion", _js_quaternion(R))
+    node.set_property("scale", "vector3", s.tolist())
+    node.set_property("visible", "boolean", visible)
 
 
 def _js_quaternion(R: Array) -> list[float]:

@@ -57,11 +57,26 @@ def zmqserver() -> ModuleType:
 
 
 def _bridge():  # type: ignore[no-untyped-def]
+    from meshcat.servers.tree import walk
+
     class LocalBridge(zmqserver().ZMQWebSocketBridge):
         def make_app(self):  # type: ignore[no-untyped-def]
             app = super().make_app()
             app.listen = functools.partial(app.listen, address=HOST)
             return app
+
+        def send_scene(self, websocket):  # type: ignore[no-untyped-def]
+            # meshcat's replay to a new page sends the root's animation first; an animation set
+            # before the objects and properties it drives loses to them, so send it last
+            animations = []
+            for node in walk(self.tree):
+                for blob in (node.object, *node.properties, node.transform):
+                    if blob is not None:
+                        websocket.write_message(blob, binary=True)
+                if node.animation is not None:
+                    animations.append(node.animation)
+            for blob in animations:
+                websocket.write_message(blob, binary=True)
 
     return LocalBridge(host=HOST)
 
