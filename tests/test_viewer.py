@@ -348,3 +348,9 @@ def test_animation_shows_one_label_per_frame(recorded):
             before = [k["value"] for k in keys if k["time"] <= frame]  # discrete track: last key so far
             shown[frame, j] = before[-1]
     np.testing.assert_array_equal(shown, np.c_[np.eye(len(qs), dtype=bool), np.zeros(len(qs), dtype=bool)])
+
+
+def test_cli_live_no_wait(capsys):
+    assert main(["view", "--no-wait", "--q", "10,20,30,40,50,60,70", "--deg"]) == 0
+    out = capsys.readouterr().out
+    assert "meshcat viewer (127.0.0.1 only): http://127.0.0.1:" in out and "ψ = " in out
