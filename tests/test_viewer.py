@@ -201,11 +201,12 @@ def test_undefined_psi_shows_arm_and_points_and_says_why():
     for name in "SEW":
         assert visible(window, POINT_PATHS[name])
         np.testing.assert_allclose(transform(window, POINT_PATHS[name])[:3, 3], X[name], atol=TOL)
-    for path in (*PLANE_PATHS.values(), *ARC_PATHS, *VECTOR_PATHS["p"], *VECTOR_PATHS["ell_hat"], LABEL_PATH):
+    for path in (*PLANE_PATHS.values(), *ARC_PATHS, *VECTOR_PATHS["p"], *VECTOR_PATHS["ell_hat"]):
         assert not visible(window, path), path
     for path in window.commands:
         if path["type"] == "set_transform":
             assert np.all(np.isfinite(path["matrix"]))
+    assert pose.label == "ψ undefined: W on the vertical through S" and visible(window, LABEL_PATH)
     page = scene.static_html()
     assert html.escape(str(info.value)) in page
     # defined again: the hidden parts come back

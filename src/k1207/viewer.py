@@ -77,7 +77,7 @@ POINT_PATHS = {n: _path(OVERLAY_ROOT, "points", n) for n in POINTS}
 VECTOR_PATHS = {n: tuple(_path(OVERLAY_ROOT, "vectors", n, part) for part in ("shaft", "head")) for n in VECTORS}
 ARC_PATHS = tuple(_path(OVERLAY_ROOT, "arc", f"{k:02d}") for k in range(ARC_SEGMENTS))
 LABEL_PATH = _path(OVERLAY_ROOT, "label")  # "ψ = …°" next to the arc, facing the camera
-_LABEL_HEIGHT = 0.05  # m: height of the label's text box
+_LABEL_HEIGHT = 0.04  # m: height of the label's text box
 
 
 def _frame_label_path(i: int) -> str:
@@ -199,23 +199,30 @@ class ScenePose:
         points: S, E, W in F_0 (m), as drawn.
         psi: ψ in rad, NaN where undefined.
         reason: why ψ is undefined (the :class:`~k1207.ElbowAngleUndefined` message), "" when defined.
+        case: ``ElbowAngleUndefined.case`` ("vertical" or "collinear"), "" when defined.
     """
 
     nodes: dict[str, tuple[Array, bool]]
     points: dict[str, Array]
     psi: float
     reason: str
+    case: str = ""
 
     @property
     def label(self) -> str:
-        """The text drawn next to the arc ("" where ψ is undefined)."""
-        return "" if self.reason else f"ψ = {np.degrees(self.psi):+.1f}°"
+        """The text drawn in the scene: ψ next to the arc, or in short why it is undefined."""
+        if self.case:
+            return "ψ undefined: " + _SHORT_REASONS[self.case]
+        return f"ψ = {np.degrees(self.psi):+.1f}°"
 
     @property
     def caption(self) -> str:
         if self.reason:
             return f"ψ undefined: {self.reason}"
         return f"ψ = {np.degrees(self.psi):+.3f}° ({self.psi:+.6f} rad)"
+
+
+_SHORT_REASONS = {"vertical": "W on the vertical through S", "collinear": "S, E, W collinear"}
 
 
 def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: ArrayLike = (1.0, 0.0, 0.0)) -> ScenePose:
@@ -268,13 +275,15 @@ def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: Ar
     for k, path in enumerate(ARC_PATHS):
         a, b = arc[k], arc[k + 1]
         put(path, _along(a, b) if psi_ok and np.linalg.norm(b - a) > _TINY else None)
-    put(LABEL_PATH, _billboard(D + 1.6 * (arc[ARC_SEGMENTS // 2] - D), facing, g.vertical) if psi_ok else None)
-    reason = ""
+    # the label: by the middle of the arc, or (ψ undefined) beside W
+    label_at = D + 1.6 * (arc[ARC_SEGMENTS // 2] - D) if psi_ok else W + 0.12 * scale * g.vertical
+    put(LABEL_PATH, _billboard(label_at, facing, g.vertical))
+    reason, case = "", ""
     try:
         raise_if_undefined(g)
     except ElbowAngleUndefined as exc:
-        reason = str(exc)
-    return ScenePose(nodes, points, float(g.psi), reason)
+        reason, case = str(exc), exc.case
+    return ScenePose(nodes, points, float(g.psi), reason, case)
 
 
 # -- a window with no server ----------------------------------------------------------------------
@@ -418,7 +427,7 @@ def caption_html(title: str, caption: str, note: str = "") -> str:
         for c, text in LEGEND
     )
     return (
-        '<div id="k1207-caption" style="position:fixed;left:8px;top:8px;max-width:40em;padding:6px 10px;'
+        '<div id="k1207-caption" style="position:fixed;left:8px;bottom:8px;max-width:40em;padding:6px 10px;'
         "font:13px sans-serif;background:rgba(255,255,255,0.85);border:1px solid #999;z-index:10\">"
         f'<div style="font-weight:bold">{_html.escape(title)}</div>'
         f'<div id="k1207-psi">{_html.escape(caption)}</div>'
@@ -574,9 +583,10 @@ class SEWScene:
         vis = self.viewer
         for path, T in arm_nodes.items():
             vis[path].set_transform(T)
-        if pose.label and pose.label != self._label:
+        if pose.label != self._label:
             vis[LABEL_PATH].set_object(_label_object(pose.label))
             self._label = pose.label
+            self._visible.pop(LABEL_PATH, None)  # a new object drops the node's properties: resend
         for path, (T, visible) in pose.nodes.items():
             vis[path].set_transform(T)
             if self._visible.get(path) is not visible:
@@ -610,7 +620,7 @@ class SEWScene:
                 _key(frame[path], T, visible)
             # frame i's label: keyed at i only (shown), and hidden at 0, i + 1 and the last frame
             label = _frame_label_path(i)
-            self.viewer[label].set_object(_label_object(pose.label or "ψ undefined"))
+            self.viewer[label].set_object(_label_object(pose.label))
             self.viewer[label].set_property("visible", False)
             _key(frame[label], label_T, label_visible)
             for j in {0, i + 1, last} - {i}:
@@ -650,8 +660,8 @@ class SEWScene:
             if self._q is not None:
                 self.show(self._q)  # turn the label to the new camera
 
-    def fit_camera(self, direction: ArrayLike | None = None, margin: float = 1.1) -> None:
-        """Aim the camera at the arm and overlays as shown by :meth:`show`.
+    def fit_camera(self, direction: ArrayLike | None = None, margin: float = 0.95) -> None:
+        """Aim the camera at the arm, S, E, W and the label as shown by :meth:`show`.
 
         ``direction`` (F_0) points from the scene to the camera; by default it is normal to the
         plane halfway between the two patches (both seen obliquely), tilted up by 25°.
@@ -659,7 +669,9 @@ class SEWScene:
         if self.pose is None:
             raise ValueError("fit_camera needs a configuration: call show(q) first")
         arm_points = [T[:3, 3] for T in self._arm_nodes(self._q).values()]
-        pts = np.array([*self.pose.points.values(), *arm_points])
+        label_T, label_visible = self.pose.nodes[LABEL_PATH]
+        label = [label_T[:3, 3]] if label_visible else []
+        pts = np.array([*self.pose.points.values(), *arm_points, *label])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         centre, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
         if direction is None:
