@@ -1,6 +1,6 @@
 """A standalone animated page: joint 3 swept about the sample configuration, overlays key-framed.
 
-    python viz/demo_animation.py      # writes out/animation.html (no server); open it in a browser
+python viz/demo_animation.py      # writes out/animation.html (no server); open it in a browser
 """
 
 from __future__ import annotations

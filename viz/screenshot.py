@@ -1,6 +1,6 @@
 """Regenerate the README's viewer screenshots with the project's own command (headless Chromium).
 
-    python viz/screenshot.py          # writes viz/sew_plane.png and viz/psi_undefined.png
+python viz/screenshot.py          # writes viz/sew_plane.png and viz/psi_undefined.png
 """
 
 from __future__ import annotations

@@ -84,6 +84,7 @@ def _frame_label_path(i: int) -> str:
     """The label of animation frame i (visible only during that frame)."""
     return _path(OVERLAY_ROOT, "labels", f"{i:04d}")
 
+
 # The unit square [0, 1]² in the local x-y plane: a plane patch is this square under one transform.
 UNIT_SQUARE = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
 
@@ -229,8 +230,9 @@ def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: Ar
     """Transforms of every overlay for S (F_0, m) and one unbatched elbow geometry.
 
     ``scale`` (m) sizes what has no length of its own: V̂ is drawn 0.25·scale long. Parts that
-    need p̂ (SEW patch, p, arc, label) or ℓ̂ (vertical patch, ℓ̂, arc, label) are hidden where those
-    are undefined. The label's text faces ``facing`` (F_0, towards the camera), upright along V̂.
+    need p̂ (SEW patch, p, arc) or ℓ̂ (vertical patch, ℓ̂, arc) are hidden where those are
+    undefined; the label then moves above W. Its text faces ``facing`` (F_0, towards the camera),
+    upright along V̂.
     """
     g = geometry
     S = np.asarray(S, dtype=np.float64)
@@ -428,7 +430,7 @@ def caption_html(title: str, caption: str, note: str = "") -> str:
     )
     return (
         '<div id="k1207-caption" style="position:fixed;left:8px;bottom:8px;max-width:40em;padding:6px 10px;'
-        "font:13px sans-serif;background:rgba(255,255,255,0.85);border:1px solid #999;z-index:10\">"
+        'font:13px sans-serif;background:rgba(255,255,255,0.85);border:1px solid #999;z-index:10">'
         f'<div style="font-weight:bold">{_html.escape(title)}</div>'
         f'<div id="k1207-psi">{_html.escape(caption)}</div>'
         + (f"<div>{_html.escape(note)}</div>" if note else "")
@@ -728,4 +730,3 @@ def _js_quaternion(R: Array) -> list[float]:
     M[:3, :3] = R
     w, x, y, z = tf.quaternion_from_matrix(M)
     return [float(x), float(y), float(z), float(w)]
-
