@@ -355,3 +355,12 @@ def test_cli_live_no_wait(capsys):
     assert main(["view", "--no-wait", "--q", "10,20,30,40,50,60,70", "--deg"]) == 0
     out = capsys.readouterr().out
     assert "meshcat viewer (127.0.0.1 only): http://127.0.0.1:" in out and "ψ = " in out
+
+
+def test_cli_screenshot_errors(tmp_path, capsys, monkeypatch):
+    with pytest.raises(SystemExit):
+        main(["screenshot", "--out", str(tmp_path / "x.png"), "--size", "big"])
+    assert "WIDTHxHEIGHT" in capsys.readouterr().err
+    monkeypatch.setenv("K1207_CHROMIUM", str(tmp_path / "no-such-browser"))
+    assert main(["screenshot", "--out", str(tmp_path / "x.png")]) == 2
+    assert "apt-get install chromium" in capsys.readouterr().err

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import signal
+import subprocess
 import sys
 import tempfile
 import time
@@ -113,7 +114,11 @@ def _cmd_screenshot(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="k1207-page-") as tmp:
         page = Path(args.html) if args.html else Path(tmp) / "scene.html"
         _view_scene(args, RecordingWindow(), grid=args.grid).write_html(page)
-        print(f"wrote {screenshot(page, args.out, size=(width, height))}")
+        try:
+            print(f"wrote {screenshot(page, args.out, size=(width, height))}")
+        except (FileNotFoundError, RuntimeError, subprocess.TimeoutExpired) as exc:
+            print(f"k1207: error: {exc}", file=sys.stderr)
+            return 2
     return 0
 
 
