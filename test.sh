@@ -7,6 +7,6 @@ command -v check_urdf >/dev/null 2>&1 || need+=(liburdfdom-tools)
 if [ "${#need[@]}" -gt 0 ] && [ "$(id -u)" = 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
 fi
-KEXTRAS="${KEXTRAS:-test}" source scripts/env.sh
+KEXTRAS="${KEXTRAS:-test,validate}" source scripts/env.sh
 ruff check src tests
 python -m pytest "$@"

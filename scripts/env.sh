@@ -3,7 +3,7 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="${K1207_VENV:-$here/.venv}"
-extras="${KEXTRAS:-test}"
+extras="${KEXTRAS:-test,validate}"
 stamp="$venv/.k1207-installed-$(echo "$extras" | tr ',' '-')"
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"

@@ -45,6 +45,22 @@ def _cmd_fk(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .validate import validate_k1207, validate_urdf
+
+    if args.urdf:
+        if args.zero_offset:
+            raise argparse.ArgumentTypeError("--zero-offset applies to the K-1207, not to --urdf FILE")
+        frames = [f for f in args.frames.replace(" ", "").split(",") if f] if args.frames else None
+        report = validate_urdf(args.urdf, args.n, args.seed, frames, args.end_effector)
+    else:
+        if args.frames or args.end_effector:
+            raise argparse.ArgumentTypeError("--frames and --end-effector need --urdf FILE")
+        report = validate_k1207(args.n, args.seed, args.zero_offset)
+    print(report.to_json() if args.json else report.table())
+    return 0 if report.passed and not (args.strict and report.skipped) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="k1207", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -60,6 +76,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
     p.set_defaults(func=_cmd_fk)
+
+    p = sub.add_parser("validate", help="compare Pinocchio with every other implementation at random configurations")
+    p.add_argument("--n", type=int, default=1000, help="number of random configurations (default 1000)")
+    p.add_argument("--seed", type=int, default=1207, help="random seed (default 1207)")
+    p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
+    p.add_argument("--json", action="store_true", help="JSON instead of a table")
+    p.add_argument("--urdf", metavar="FILE", help="compare the consumers of this URDF instead of the K-1207")
+    p.add_argument("--frames", help="with --urdf: comma-separated links whose poses are compared (default: all)")
+    p.add_argument("--end-effector", help="with --urdf: link of the Jacobians (default: the deepest leaf link)")
+    p.add_argument("--strict", action="store_true", help="exit 1 also when a backend was skipped (CI)")
+    p.set_defaults(func=_cmd_validate)
     return parser
 
 
