@@ -385,19 +385,19 @@ def _closed_form(ctx: _K1207Context) -> list[Check]:
 
 def _finite_differences(ctx: _K1207Context) -> list[Check]:
     h, Q, zo = FD_STEP, ctx.Q, ctx.zero_offset
-    run, rows = ctx.run(f"central differences, h = {h:g}"), np.arange(len(Q))
+    run, rows = ctx.run("central differences"), np.arange(len(Q))
     T = dh.link_transforms(Q, zo)
     plus, minus = _central_differences(lambda X: dh.link_transforms(X, zo), Q, h)
     J0, J7 = _fd_jacobians(T[:, 7], plus[:, :, 7], minus[:, :, 7], h)
     reach = 1.0 + float(np.abs(dh.dh_table(zo)[:, 1:]).sum())  # ≥ any lever arm, metres
     tol = fd_tolerance(h, reach, reach)
-    run.add("0J_7", J0, rows, tol, note="of the D-H iteration's 0T_7")
-    run.add("7J_7", J7, rows, tol, note="of the D-H iteration's 0T_7")
+    run.add("0J_7", J0, rows, tol, note=f"h = {h:g}, of the D-H iteration's 0T_7")
+    run.add("7J_7", J7, rows, tol, note=f"h = {h:g}, of the D-H iteration's 0T_7")
     args = (ctx.arm.vertical, ctx.arm.tolerances)
     dpsi = _wrapped(_sew_geometry(plus, *args).psi - _sew_geometry(minus, *args).psi) / (2 * h)
     # s = the largest |J^ψ| entry compared; measured: |ψ'''| ≲ 6 s³ (error ≈ s³h² at h = 1e-3), noise ≈ 16 ε s
     s = run.scale("J_psi", rows)
-    run.add("J_psi", dpsi, rows, fd_tolerance(h, 6 * s**3, s), note="of ψ (eq. 6) on the iteration")
+    run.add("J_psi", dpsi, rows, fd_tolerance(h, 6 * s**3, s), note=f"h = {h:g}, of ψ (eq. 6) on the iteration")
     return run.checks
 
 
@@ -527,8 +527,8 @@ def validate_urdf(
     plus, minus = _central_differences(lambda X: pinocchio.poses(X, [ee])[:, 0], Q, h)
     J0, Je = _fd_jacobians(pinocchio.poses(Q, [ee])[:, 0], plus, minus, h)
     reach = 1.0 + 2.0 * float(np.max(np.linalg.norm(pinocchio.poses(Q, chain.links)[..., :3, 3], axis=-1)))
-    run = _Run(reference, {}, f"central differences, h = {h:g}")
-    run.add("0J_ee", J0, np.arange(n), fd_tolerance(h, reach, reach), note="of Pinocchio's pose of ee")
-    run.add("eeJ_ee", Je, np.arange(n), fd_tolerance(h, reach, reach), note="of Pinocchio's pose of ee")
+    run = _Run(reference, {}, "central differences")
+    for quantity, J in (("0J_ee", J0), ("eeJ_ee", Je)):
+        run.add(quantity, J, np.arange(n), fd_tolerance(h, reach, reach), note=f"h = {h:g}, of Pinocchio's pose of ee")
     report.checks.extend(run.checks)
     return report
