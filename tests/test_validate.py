@@ -26,7 +26,6 @@ from k1207.validate import (
 
 IN_CI = bool(os.environ.get("CI"))
 CLOSED_FORM = importlib.util.find_spec("k1207.closed_form") is not None
-EXTRA = ("yourdfpy", "mujoco", "roboticstoolbox (URDF)", "roboticstoolbox DHRobot (RevoluteMDH, Table 1)")
 
 _INERTIAL = '<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
 
@@ -179,6 +178,7 @@ def test_urdf_crooked_axis_disagreement_is_caught(tmp_path):
     verdict = {(c.against, c.quantity): c.passed for c in report.checks}
     assert verdict[("yourdfpy", "0T_f")] and verdict[("central differences", "0J_ee")]
     assert not verdict[("roboticstoolbox (URDF)", "0T_f")]
+    assert "shoulder" in report.notes["axes"]
     assert main(["validate", "--urdf", str(path), "--n", "5"]) == 1
 
 

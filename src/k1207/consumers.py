@@ -80,6 +80,7 @@ class UrdfChain:
     joints: tuple[str, ...]
     child: dict[str, str]
     parent: dict[str, str]
+    axes: dict[str, Array]
     lower: Array
     upper: Array
 
@@ -93,7 +94,7 @@ class UrdfChain:
         if robot.tag != "robot":
             raise ValueError(f"{str(path)!r} is not a URDF: root element is <{robot.tag}>, expected <robot>")
         links = tuple(link.get("name", "") for link in robot.findall("link"))
-        joints, child, parent, lower, upper = [], {}, {}, [], []
+        joints, child, parent, axes, lower, upper = [], {}, {}, {}, [], []
         for joint in robot.findall("joint"):
             name, kind = joint.get("name", ""), joint.get("type", "")
             link, up = joint.find("child"), joint.find("parent")
@@ -108,6 +109,9 @@ class UrdfChain:
                 raise ValueError(f"joint {name!r} is a mimic joint; mimic joints are not supported")
             joints.append(name)
             child[name] = link.get("link", "")
+            axis = joint.find("axis")
+            xyz = axis.get("xyz", "1 0 0") if axis is not None else "1 0 0"  # URDF default axis: x
+            axes[name] = np.array([float(v) for v in xyz.split()])
             lim = joint.find("limit")
             lo, hi = (-np.pi, np.pi) if kind != "prismatic" else (-1.0, 1.0)
             if kind != "continuous" and lim is not None and "lower" in lim.attrib and "upper" in lim.attrib:
@@ -119,11 +123,15 @@ class UrdfChain:
             raise ValueError(f"URDF {str(path)!r} must have exactly one root link, found {roots}")
         if not joints:
             raise ValueError(f"URDF {str(path)!r} has no movable joint")
-        return cls(path, roots[0], links, tuple(joints), child, parent, np.array(lower), np.array(upper))
+        return cls(path, roots[0], links, tuple(joints), child, parent, axes, np.array(lower), np.array(upper))
 
     def sample(self, n: int, rng: np.random.Generator) -> Array:
         """n joint vectors uniform within the limits (±π for continuous joints, ±1 m for unlimited prismatic)."""
         return rng.uniform(self.lower, self.upper, size=(n, len(self.joints)))
+
+    def crooked_axes(self) -> list[str]:
+        """Movable joints whose axis is not along ±x, ±y or ±z of the joint frame."""
+        return [j for j, a in self.axes.items() if np.count_nonzero(a) != 1]
 
     def depth(self, link: str) -> int:
         """Number of joints between the root and ``link``."""
@@ -148,7 +156,8 @@ class Consumer:
 
     name = ""
     package = ""
-    note = ""
+    note = ""  # what was changed to make the library read the URDF, if anything
+    routines = ("", "", "")  # the library's routines for poses, root-frame and local Jacobians
 
     def __init__(self, chain: UrdfChain) -> None:
         self.chain = chain
@@ -174,6 +183,7 @@ def _local(J: Array, T: Array) -> Array:
 
 class PinocchioConsumer(Consumer):
     name, package = "pinocchio", "pin"
+    routines = ("framesForwardKinematics", "getFrameJacobian LOCAL_WORLD_ALIGNED", "getFrameJacobian LOCAL")
 
     def __init__(self, chain: UrdfChain) -> None:
         super().__init__(chain)
@@ -217,6 +227,7 @@ class PinocchioConsumer(Consumer):
 
 class YourdfpyConsumer(Consumer):
     name, package = "yourdfpy", "yourdfpy"
+    routines = ("update_cfg, get_transform", "", "")
 
     def __init__(self, chain: UrdfChain) -> None:
         super().__init__(chain)
@@ -249,7 +260,7 @@ def _mujoco_text(chain: UrdfChain, strip_geometry: bool) -> tuple[str, list[str]
         compiler = ET.SubElement(ext, "compiler")
     if compiler.get("fusestatic") != "false":
         compiler.set("fusestatic", "false")
-        notes.append('added <compiler fusestatic="false"> so that fixed links stay bodies')
+        notes.append('fusestatic="false" added (keeps fixed links)')
     if "meshdir" not in compiler.attrib:
         compiler.set("meshdir", str(chain.path.resolve().parent))
     if strip_geometry:
@@ -257,7 +268,7 @@ def _mujoco_text(chain: UrdfChain, strip_geometry: bool) -> tuple[str, list[str]
             for tag in ("visual", "collision"):
                 for element in link.findall(tag):
                     link.remove(element)
-        notes.append("visual and collision geometry removed (not needed for kinematics)")
+        notes.append("geometry removed (not needed for kinematics)")
     return ET.tostring(robot, encoding="unicode"), notes
 
 
@@ -265,6 +276,7 @@ class MujocoConsumer(Consumer):
     """MuJoCo's URDF importer. Poses from xpos/xmat, Jacobians from mj_jacBody (world frame only)."""
 
     name, package = "mujoco", "mujoco"
+    routines = ("mj_kinematics: xpos, xmat", "mj_jacBody", "")
 
     def __init__(self, chain: UrdfChain) -> None:
         super().__init__(chain)
@@ -334,6 +346,7 @@ class RtbUrdfConsumer(Consumer):
     """roboticstoolbox-python's URDF reader (an ETS robot): fkine, jacob0, jacobe."""
 
     name, package = "roboticstoolbox (URDF)", "roboticstoolbox-python"
+    routines = ("URDFRobot.fkine", "jacob0", "jacobe")
 
     def __init__(self, chain: UrdfChain) -> None:
         super().__init__(chain)

@@ -150,7 +150,7 @@ class ValidationReport:
 
     def table(self) -> str:
         """The report as a readable table."""
-        head = ("quantity", "against", "configs", "max |error|", "tolerance", "result")
+        head = ("quantity", "against", "configs", "max |error|", "tolerance", "result", "how")
         rows = [
             (
                 c.quantity,
@@ -159,6 +159,7 @@ class ValidationReport:
                 f"{c.max_abs_error:.1e}",
                 f"{c.tolerance:.0e}",
                 "ok" if c.passed else "FAIL",
+                c.note,
             )
             for c in self.checks
         ]
@@ -168,10 +169,10 @@ class ValidationReport:
             f"{self.subject}: {self.configurations} random configurations, seed {self.seed}",
             f"reference: {REFERENCE} {self.versions.get(REFERENCE, '')}; URDF: {self.urdf}",
             "",
-            fmt.format(*head),
+            fmt.format(*head).rstrip(),
             fmt.format(*("-" * w for w in widths)),
         ]
-        lines += [fmt.format(*r) for r in rows]
+        lines += [fmt.format(*r).rstrip() for r in rows]
         if self.skipped:
             lines += ["", "skipped:"] + [f"  {s.against}: {s.reason}" for s in self.skipped]
         if self.notes:
@@ -292,13 +293,14 @@ class _K1207Context:
     def run(self, against: str) -> _Run:
         return _Run(self.reference, self.masks, against)
 
-    def elbow_checks(self, run: _Run, rows: Array, frames: Array, J_points: Array | None, note: str) -> None:
+    def elbow_checks(self, run: _Run, rows: Array, frames: Array, J_points: Array | None = None, how: str = "") -> None:
         """ψ from the backend's S, E, W (eq. 6) and, given their point Jacobians (…, 3, 6, 7), J^ψ (eq. 20)."""
         geometry = _sew_geometry(frames, self.arm.vertical, self.arm.tolerances)
-        run.add("psi", geometry.psi, rows, note=f"eq. 6 on {note}")
+        run.add("psi", geometry.psi, rows, note="eq. 6 on its S, E, W")
         if J_points is not None:
             J_S, J_E, J_W = (J_points[..., k, 3:, :] for k in range(3))
-            run.add("J_psi", _elbow.elbow_jacobian(geometry, J_S, J_E, J_W), rows, note=f"eq. 20 on {note}")
+            J_psi = _elbow.elbow_jacobian(geometry, J_S, J_E, J_W)
+            run.add("J_psi", J_psi, rows, note=f"eq. 20 on its S, E, W and {how}")
 
 
 def _psi_eq3(frames: Array, vertical: Array) -> Array:
@@ -312,20 +314,20 @@ def _psi_eq3(frames: Array, vertical: Array) -> Array:
 
 
 def _dh_iteration(ctx: _K1207Context) -> list[Check]:
-    run, Q, zo = ctx.run("k1207.dh iteration (eqs. 1, 7)"), ctx.Q, ctx.zero_offset
+    run, Q, zo = ctx.run("k1207.dh iteration"), ctx.Q, ctx.zero_offset
     rows = np.arange(len(Q))
     T = dh.link_transforms(Q, zo)
-    run.add("0T_i", T, rows, note="eq. 1, numpy")
-    run.add("0J_7", dh.reference_jacobian(Q, 7, 0, zo), rows, note="eq. 7")
-    run.add("7J_7", dh.reference_jacobian(Q, 7, 7, zo), rows, note="eq. 7")
-    run.add("psi", _psi_eq3(T, ctx.arm.vertical), rows, note="eq. 3 (not eq. 6)")
+    run.add("0T_i", T, rows, note="eq. 1 (link_transforms)")
+    run.add("0J_7", dh.reference_jacobian(Q, 7, 0, zo), rows, note="eq. 7 (reference_jacobian)")
+    run.add("7J_7", dh.reference_jacobian(Q, 7, 7, zo), rows, note="eq. 7 (reference_jacobian)")
+    run.add("psi", _psi_eq3(T, ctx.arm.vertical), rows, note="eq. 3 on its S, E, W (the reference uses eq. 6)")
     # point Jacobians of O_i fixed to link i: eq. 7 columns j ≤ i only (eqs. 17, 18)
     J_points = np.stack([dh.reference_jacobian(Q, i, 0, zo) for i in SEW], axis=1)
     for k, i in enumerate(SEW):
         J_points[:, k, :, i:] = 0.0
     geometry = _sew_geometry(T, ctx.arm.vertical, ctx.arm.tolerances)
     J_psi = _elbow.elbow_jacobian(geometry, *(J_points[:, k, 3:, :] for k in range(3)))
-    run.add("J_psi", J_psi, rows, note="eq. 20 on eqs. 17, 18 from the iteration")
+    run.add("J_psi", J_psi, rows, note="eq. 20 on its S, E, W and eqs. 17, 18")
     return run.checks
 
 
@@ -333,15 +335,16 @@ def _urdf_consumer(name: str) -> Callable[[_K1207Context], list[Check]]:
     def backend(ctx: _K1207Context) -> list[Check]:
         consumer = open_consumer(name, ctx.chain)
         run, rows = ctx.run(name), np.arange(len(ctx.Q))
+        pose, jac0, jac_local = consumer.routines
         frames = consumer.poses(ctx.Q, ctx.frames)
-        run.add("0T_i", frames, rows, note=consumer.note)
+        run.add("0T_i", frames, rows, note="; ".join(filter(None, (pose, consumer.note))))
         J_points = _optional(consumer.jacobians, ctx.Q, [f"link_{i}" for i in SEW])
         if J_points is not None:
-            run.add("0J_7", J_points[:, 2], rows)
+            run.add("0J_7", J_points[:, 2], rows, note=jac0)
         J77 = _optional(consumer.jacobians, ctx.Q, ["link_7"], local=True)
         if J77 is not None:
-            run.add("7J_7", J77[:, 0], rows)
-        ctx.elbow_checks(run, rows, frames, J_points, f"{name}'s points and point Jacobians")
+            run.add("7J_7", J77[:, 0], rows, note=jac_local)
+        ctx.elbow_checks(run, rows, frames, J_points, jac0)
         ctx.versions[consumer.package] = consumer.version
         return run.checks
 
@@ -359,12 +362,12 @@ def _rtb_dh(ctx: _K1207Context) -> list[Check]:
     """roboticstoolbox DHRobot of RevoluteMDH links with (α_{i-1}, a_{i-1}, d_i) from dh.dh_table."""
     rtb = import_backend("roboticstoolbox", "roboticstoolbox-python")
     robot = rtb.DHRobot([rtb.RevoluteMDH(alpha=a, a=length, d=d) for a, length, d in dh.dh_table(ctx.zero_offset)])
-    run, Q, rows = ctx.run("roboticstoolbox DHRobot (RevoluteMDH, Table 1)"), ctx.Q, np.arange(len(ctx.Q))
+    run, Q, rows = ctx.run("roboticstoolbox DHRobot"), ctx.Q, np.arange(len(ctx.Q))
     frames = np.array([[T.A for T in robot.fkine_all(q)] for q in Q])
-    run.add("0T_i", frames, rows, note="fkine_all")
+    run.add("0T_i", frames, rows, note="fkine_all; RevoluteMDH links from dh.dh_table")
     run.add("0J_7", _omega_v(np.array([robot.jacob0(q) for q in Q])), rows, note="jacob0")
     run.add("7J_7", _omega_v(np.array([robot.jacobe(q) for q in Q])), rows, note="jacobe")
-    ctx.elbow_checks(run, rows, frames, None, "DHRobot's points")
+    ctx.elbow_checks(run, rows, frames)
     ctx.versions["roboticstoolbox-python"] = package_version("roboticstoolbox-python")
     return run.checks
 
@@ -391,22 +394,22 @@ def _finite_differences(ctx: _K1207Context) -> list[Check]:
     J0, J7 = _fd_jacobians(T[:, 7], plus[:, :, 7], minus[:, :, 7], h)
     reach = 1.0 + float(np.abs(dh.dh_table(zo)[:, 1:]).sum())  # ≥ any lever arm, metres
     tol = fd_tolerance(h, reach, reach)
-    run.add("0J_7", J0, rows, tol, note=f"h = {h:g}, of the D-H iteration's 0T_7")
-    run.add("7J_7", J7, rows, tol, note=f"h = {h:g}, of the D-H iteration's 0T_7")
+    run.add("0J_7", J0, rows, tol, note=f"h = {h:g} on the D-H iteration's 0T_7")
+    run.add("7J_7", J7, rows, tol, note=f"h = {h:g} on the D-H iteration's 0T_7")
     args = (ctx.arm.vertical, ctx.arm.tolerances)
     dpsi = _wrapped(_sew_geometry(plus, *args).psi - _sew_geometry(minus, *args).psi) / (2 * h)
     # s = the largest |J^ψ| entry compared; measured: |ψ'''| ≲ 6 s³ (error ≈ s³h² at h = 1e-3), noise ≈ 16 ε s
     s = run.scale("J_psi", rows)
-    run.add("J_psi", dpsi, rows, fd_tolerance(h, 6 * s**3, s), note=f"h = {h:g}, of ψ (eq. 6) on the iteration")
+    run.add("J_psi", dpsi, rows, fd_tolerance(h, 6 * s**3, s), note=f"h = {h:g} on ψ (eq. 6) of the D-H iteration")
     return run.checks
 
 
 K1207_BACKENDS: dict[str, Callable[[_K1207Context], list[Check]]] = {
-    "k1207.dh iteration (eqs. 1, 7)": _dh_iteration,
+    "k1207.dh iteration": _dh_iteration,
     "yourdfpy": _urdf_consumer("yourdfpy"),
     "mujoco": _urdf_consumer("mujoco"),
     "roboticstoolbox (URDF)": _urdf_consumer("roboticstoolbox (URDF)"),
-    "roboticstoolbox DHRobot (RevoluteMDH, Table 1)": _rtb_dh,
+    "roboticstoolbox DHRobot": _rtb_dh,
     "closed form (eqs. 11–16)": _closed_form,
     "central differences": _finite_differences,
 }
@@ -481,11 +484,12 @@ def _consumer_checks(
 ) -> list[Check]:
     consumer = open_consumer(name, chain)
     rows = np.arange(len(Q))
-    run.add("0T_f", consumer.poses(Q, frames), rows, note=consumer.note)
-    for quantity, local in (("0J_ee", False), ("eeJ_ee", True)):
+    pose, *jacobians = consumer.routines
+    run.add("0T_f", consumer.poses(Q, frames), rows, note="; ".join(filter(None, (pose, consumer.note))))
+    for quantity, local, routine in (("0J_ee", False, jacobians[0]), ("eeJ_ee", True, jacobians[1])):
         J = _optional(consumer.jacobians, Q, [ee], local=local)
         if J is not None:
-            run.add(quantity, J[:, 0], rows)
+            run.add(quantity, J[:, 0], rows, note=routine)
     versions[consumer.package] = consumer.version
     return run.checks
 
@@ -518,6 +522,11 @@ def validate_urdf(
     report = ValidationReport(n, seed, f"k1207 validate --urdf {path}", str(path), versions=versions)
     report.notes["frames"] = f"0 = root link {chain.root!r}; f ∈ {list(frames)}; ee = {ee!r}"
     report.notes["joints"] = ", ".join(chain.joints)
+    if chain.crooked_axes():
+        report.notes["axes"] = (
+            f"joint axes not along ±x, ±y, ±z: {', '.join(chain.crooked_axes())}; roboticstoolbox-python's URDF "
+            "reader is known to mishandle such joints (its upstream issue 253)"
+        )
     for name in URDF_CONSUMERS:
         try:
             report.checks.extend(_consumer_checks(name, chain, Q, frames, ee, _Run(reference, {}, name), versions))
@@ -529,6 +538,6 @@ def validate_urdf(
     reach = 1.0 + 2.0 * float(np.max(np.linalg.norm(pinocchio.poses(Q, chain.links)[..., :3, 3], axis=-1)))
     run = _Run(reference, {}, "central differences")
     for quantity, J in (("0J_ee", J0), ("eeJ_ee", Je)):
-        run.add(quantity, J, np.arange(n), fd_tolerance(h, reach, reach), note=f"h = {h:g}, of Pinocchio's pose of ee")
+        run.add(quantity, J, np.arange(n), fd_tolerance(h, reach, reach), note=f"h = {h:g} on Pinocchio's pose of ee")
     report.checks.extend(run.checks)
     return report
