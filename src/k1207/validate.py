@@ -465,6 +465,7 @@ def validate_k1207(n: int = 1000, seed: int = 1207, zero_offset: bool = False) -
     ctx = _K1207Context(arm, Q, zero_offset, chain, reference, masks, versions)
     subject = f"k1207 validate: K1207 ({arm_name} arm)"
     report = ValidationReport(n, seed, subject, source, versions=versions)
+    report.notes["0T_i"] = "the largest error over all of 0T_0 … 0T_7 (link_0 … link_7), rotation and translation"
     report.notes["psi, J_psi"] = (
         f"compared at the {int(margin_ok.sum())} configurations with ‖p‖ ≥ {PSI_MARGIN} m, ‖w‖ ≥ {PSI_MIN_REACH} m "
         f"and ‖w × V̂‖ ≥ {PSI_MARGIN} m (W that far from the vertical through S)"
