@@ -374,7 +374,7 @@ def _rtb_dh(ctx: _K1207Context) -> list[Check]:
 
 def _closed_form(ctx: _K1207Context) -> list[Check]:
     try:
-        from . import closed_form  # type: ignore[attr-defined]
+        from . import closed_form
     except ImportError as exc:
         raise BackendUnavailable("k1207.closed_form not available") from exc
     run, Q, zo, rows = ctx.run("closed form (eqs. 11–16)"), ctx.Q, ctx.zero_offset, np.arange(len(ctx.Q))
