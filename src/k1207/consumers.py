@@ -12,7 +12,6 @@ provide a quantity raises :class:`NotProvided`; one that is not installed raises
 from __future__ import annotations
 
 import importlib.metadata
-import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -34,7 +33,6 @@ __all__ = [
     "import_backend",
     "open_consumer",
     "package_version",
-    "temporary_urdf",
 ]
 
 Array = NDArray[np.float64]
@@ -406,10 +404,3 @@ def open_consumer(name: str, chain: UrdfChain) -> Consumer:
     """Build consumer ``name`` (a key of :data:`CONSUMERS`); raises BackendUnavailable when it cannot."""
     return CONSUMERS[name](chain)
 
-
-def temporary_urdf(text: str, name: str) -> Path:
-    """Write URDF text to a fresh temporary directory (for installs without the repository's urdf/)."""
-    directory = Path(tempfile.mkdtemp(prefix="k1207-"))
-    path = directory / f"{name}.urdf"
-    path.write_text(text, encoding="utf-8")
-    return path
