@@ -13,7 +13,7 @@ Tolerances (the error is the largest absolute entry difference, metres or radian
   accumulates a few ulp per joint, so agreement is ~1e-15; 1e-12 leaves a factor ~1000 and still
   catches any wrong sign, offset or convention, which shows up at 1e-3 or more. MuJoCo goes
   through quaternions (body orientations are composed as unit quaternions and converted to xmat);
-  measured over 1000 configurations it stays within 2e-15 of Pinocchio, so it shares 1e-12.
+  measured over 1000 configurations it stays within 3e-15 of Pinocchio, so it shares 1e-12.
 * ψ and J^ψ are compared only where ψ is well conditioned: ‖p‖ ≥ 5 cm (E off the line SW),
   ‖w × V̂‖ ≥ 5 cm (W off the vertical through S) and ‖w‖ ≥ 10 cm (:data:`PSI_MARGIN`,
   :data:`PSI_MIN_REACH`). Rounding in eq. 20 is amplified by (1 + ‖e‖/‖w‖)/‖p‖ + 1/‖w × V̂‖, so
@@ -190,10 +190,15 @@ class ValidationReport:
 # -- comparison helpers ---------------------------------------------------------------------------
 
 
+def _wrapped(x: Array) -> Array:
+    """Angles to (−π, π]."""
+    return np.arctan2(np.sin(x), np.cos(x))
+
+
 def _max_abs(a: Array, b: Array, angle: bool = False) -> float:
     diff = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
     if angle:
-        diff = np.arctan2(np.sin(diff), np.cos(diff))  # ψ differences modulo 2π
+        diff = _wrapped(diff)  # ψ differences modulo 2π
     if diff.size == 0:
         return 0.0
     return float(np.max(np.abs(diff))) if np.all(np.isfinite(diff)) else float("inf")
@@ -234,10 +239,6 @@ def _sew_geometry(frames: Array, vertical: Array, tolerances: _elbow.ElbowTolera
     """ψ geometry from link poses (…, 8, 4, 4): S = O_1, E = O_4, W = O_7."""
     S, E, W = (frames[..., i, :3, 3] for i in SEW)
     return _elbow.elbow_geometry(S, E, W, vertical, tolerances)
-
-
-def _wrapped(x: Array) -> Array:
-    return np.arctan2(np.sin(x), np.cos(x))
 
 
 def _central_differences(
