@@ -8,6 +8,6 @@ command -v chromium >/dev/null 2>&1 || need+=(chromium)  # the viewer's browser 
 if [ "${#need[@]}" -gt 0 ] && [ "$(id -u)" = 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
 fi
-KEXTRAS="${KEXTRAS:-test}" source scripts/env.sh
+KEXTRAS="${KEXTRAS:-test,validate}" source scripts/env.sh
 ruff check src tests
 python -m pytest "$@"
