@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import subprocess
 import sys
+import tempfile
+import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -150,6 +155,110 @@ def _cmd_self_motion(args: argparse.Namespace) -> int:
     return 0
 
 
+def _joint_sweep(q: np.ndarray, joint: int, amplitude: float, frames: int) -> np.ndarray:
+    """q with joint ``joint`` (1 … 7) swept by ±amplitude rad over one period of ``frames`` frames."""
+    if not 1 <= joint <= 7:
+        raise ValueError(f"--animate-joint expects a joint number 1 … 7, got {joint}")
+    if frames < 2:
+        raise ValueError(f"--frames expects at least 2 frames, got {frames}")
+    qs = np.tile(q, (frames, 1))
+    qs[:, joint - 1] += amplitude * np.sin(np.linspace(0.0, 2 * np.pi, frames))
+    return qs
+
+
+def _view_scene(args: argparse.Namespace, viewer: object, grid: bool = True) -> object:
+    """The scene of ``k1207 view``/``screenshot`` at --q (and its animation), camera fitted."""
+    from .robot import K1207
+    from .viewer import SEWScene
+
+    q = parse_q(args.q, args.deg)
+    scene = SEWScene(K1207(zero_offset=args.zero_offset), viewer=viewer, grid=grid)
+    pose = scene.show(q)
+    scene.fit_camera()
+    print(f"q = [{', '.join(f'{v:+.6f}' for v in q)}] rad")
+    print(pose.caption)
+    if getattr(args, "animate_joint", None) is not None:
+        qs = _joint_sweep(q, args.animate_joint, args.sweep, args.frames)
+        scene.animate(qs, fps=args.fps, repetitions=args.repetitions)
+        print(f"animation: joint {args.animate_joint} ±{args.sweep} rad, {args.frames} frames at {args.fps} fps")
+    return scene
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from .viewer import RecordingWindow
+
+    if args.html:
+        scene = _view_scene(args, RecordingWindow())  # no server: the page is built here
+        print(f"wrote {scene.write_html(args.html)} (open it in a browser; no server needed)")
+        return 0
+    scene = _view_scene(args, None)
+    print(f"meshcat viewer (127.0.0.1 only): {scene.url()}")
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt  # SIGTERM stops the server as Ctrl-C does
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        if not args.no_wait:
+            print("serving until Ctrl-C")
+            while True:
+                time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        scene.close()
+    return 0
+
+
+def _cmd_screenshot(args: argparse.Namespace) -> int:
+    from .screenshot import screenshot
+    from .viewer import RecordingWindow
+
+    width, height = _size(args.size)
+    with tempfile.TemporaryDirectory(prefix="k1207-page-") as tmp:
+        page = Path(args.html) if args.html else Path(tmp) / "scene.html"
+        _view_scene(args, RecordingWindow(), grid=args.grid).write_html(page)
+        try:
+            print(f"wrote {screenshot(page, args.out, size=(width, height))}")
+        except (FileNotFoundError, RuntimeError, subprocess.TimeoutExpired) as exc:
+            print(f"k1207: error: {exc}", file=sys.stderr)
+            return 2
+    return 0
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--size expects WIDTHxHEIGHT in pixels, e.g. 1200x900, got {text!r}") from exc
+    if width <= 0 or height <= 0:
+        raise argparse.ArgumentTypeError(f"--size expects positive pixel counts, got {text!r}")
+    return width, height
+
+
+def _scene_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--q", default=",".join(map(str, SAMPLE_Q)), help="q1,…,q7 (radians unless --deg)")
+    p.add_argument("--deg", action="store_true", help="--q is in degrees")
+    p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .validate import validate_k1207, validate_urdf
+
+    if args.urdf:
+        if args.zero_offset:
+            raise argparse.ArgumentTypeError("--zero-offset applies to the K-1207, not to --urdf FILE")
+        frames = [f for f in args.frames.replace(" ", "").split(",") if f] if args.frames else None
+        report = validate_urdf(args.urdf, args.n, args.seed, frames, args.end_effector)
+    else:
+        if args.frames or args.end_effector:
+            raise argparse.ArgumentTypeError("--frames and --end-effector need --urdf FILE")
+        report = validate_k1207(args.n, args.seed, args.zero_offset)
+    print(report.to_json() if args.json else report.table())
+    return 0 if report.passed and not (args.strict and report.skipped) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="k1207", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -188,6 +297,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
     p.set_defaults(func=_cmd_self_motion)
+    p = sub.add_parser("view", help="meshcat viewer: the arm, S, E, W, plane SEW, the vertical plane and ψ")
+    _scene_arguments(p)
+    p.add_argument("--html", metavar="FILE", help="write a standalone page instead of starting a server")
+    p.add_argument("--no-wait", action="store_true", help="return at once instead of serving until Ctrl-C")
+    p.add_argument("--animate-joint", type=int, metavar="J", help="animate a sweep of joint J (1 … 7) about --q")
+    p.add_argument("--sweep", type=float, default=0.6, help="sweep amplitude in rad (default 0.6)")
+    p.add_argument("--frames", type=int, default=60, help="frames of the animation (default 60)")
+    p.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
+    p.add_argument("--repetitions", type=int, default=1, help="times the animation plays (default 1)")
+    p.set_defaults(func=_cmd_view)
+
+    p = sub.add_parser("screenshot", help="render the viewer page to PNG with headless Chromium")
+    _scene_arguments(p)
+    p.add_argument("--out", required=True, metavar="PNG", help="the PNG to write")
+    p.add_argument("--html", metavar="FILE", help="also keep the rendered page here")
+    p.add_argument("--size", default="1200x900", help="WIDTHxHEIGHT in pixels (default 1200x900)")
+    p.add_argument("--grid", action="store_true", help="show meshcat's ground grid")
+    p.set_defaults(func=_cmd_screenshot)
+
+    p = sub.add_parser("validate", help="compare Pinocchio with every other implementation at random configurations")
+    p.add_argument("--n", type=int, default=1000, help="number of random configurations (default 1000)")
+    p.add_argument("--seed", type=int, default=1207, help="random seed (default 1207)")
+    p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
+    p.add_argument("--json", action="store_true", help="JSON instead of a table")
+    p.add_argument("--urdf", metavar="FILE", help="compare the consumers of this URDF instead of the K-1207")
+    p.add_argument("--frames", help="with --urdf: comma-separated links whose poses are compared (default: all)")
+    p.add_argument("--end-effector", help="with --urdf: link of the Jacobians (default: the deepest leaf link)")
+    p.add_argument("--strict", action="store_true", help="exit 1 also when a backend was skipped (CI)")
+    p.set_defaults(func=_cmd_validate)
     return parser
 
 
