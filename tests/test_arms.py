@@ -282,3 +282,77 @@ def test_panda_singularity_report_uses_the_arms_margins(panda_q):
     assert set(rep.margins) == {"p_norm", "singular_margin"}
     assert rep.margins["singular_margin"] == pytest.approx(float(stereo.state(panda_q[0]).elbow.singular_margin))
     assert rep.classification in {"regular", "algorithmic", "kinematic", "psi_undefined"}
+
+
+# -- the viewer on the Panda (k1207.viewer) -------------------------------------------------------
+
+
+def _yourdfpy_points(q: np.ndarray) -> dict[str, np.ndarray]:
+    """S, E, W of the Panda from yourdfpy's own URDF forward kinematics (not Pinocchio)."""
+    import yourdfpy
+
+    robot = yourdfpy.URDF.load(str(PANDA_URDF), load_meshes=False, build_collision_scene_graph=False)
+    robot.update_cfg(np.r_[q, np.zeros(len(robot.actuated_joint_names) - 7)])
+    return {k: robot.get_transform(f"panda_link{i}", "panda_link0")[:3, 3] for k, i in (("S", 1), ("E", 4), ("W", 7))}
+
+
+@needs_panda
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_panda_scene_points_and_psi_arc(sew):
+    """Points at S, E, W of yourdfpy's FK (1e-12 m); the ψ arc runs from the angle's reference x̂ to p̂."""
+    from k1207.viewer import ARC_PATHS, POINT_PATHS, RecordingWindow, SEWScene
+
+    from .test_viewer import transform
+
+    window = RecordingWindow()
+    scene = SEWScene(arms.panda(sew=sew), viewer=window)
+    meshes = [c for c in window.commands if c["type"] == "set_object" and "panda_link" in c["path"]]
+    assert len(meshes) >= 8  # links 0 … 7 drawn from the URDF's meshes (package:// resolved)
+    pose = scene.show(Q_CLI)
+    X = _yourdfpy_points(np.array(Q_CLI))
+    for name in "SEW":
+        np.testing.assert_allclose(transform(window, POINT_PATHS[name])[:3, 3], X[name], rtol=0, atol=EXACT)
+    w, e = X["W"] - X["S"], X["E"] - X["S"]
+    w_hat = w / np.linalg.norm(w)
+    p = e - w_hat * (w_hat @ e)
+    if sew == "stereographic":  # x = ((ŵ − ê_t) × ê_r) × ŵ with ê_t = −z, ê_r = −x, written out here
+        x = np.cross(np.cross(w_hat - [0, 0, -1.0], [-1.0, 0, 0]), w_hat)
+    else:
+        x = np.cross(np.cross(w, [0, 0, 1.0]), w)
+    assert pose.psi == pytest.approx(np.arctan2(w_hat @ np.cross(x, p), x @ p), abs=EXACT)
+    D = X["S"] + w_hat * (w_hat @ e)
+    a = (transform(window, ARC_PATHS[0]) @ [0, -0.5, 0, 1])[:3] - D
+    b = (transform(window, ARC_PATHS[-1]) @ [0, 0.5, 0, 1])[:3] - D
+    np.testing.assert_allclose(np.cross(a, x / np.linalg.norm(x)), 0, atol=1e-9)
+    assert a @ x > 0 and b @ p > 0
+
+
+@needs_panda
+def test_panda_scene_says_why_on_the_singular_half_line(panda):
+    from k1207.viewer import POINT_PATHS, RecordingWindow, SEWScene
+
+    from .test_viewer import visible
+
+    w_hat = panda.state(Q_CLI).elbow.w_hat
+    r = np.cross(w_hat, [0.0, 0.0, 1.0])
+    window = RecordingWindow()
+    scene = SEWScene(arms.panda(sew=StereographicSEW(w_hat, r / np.linalg.norm(r))), viewer=window)
+    pose = scene.show(Q_CLI)
+    assert pose.case == "stereographic" and "singular half-line" in pose.label
+    assert all(visible(window, POINT_PATHS[k]) for k in "SEW")
+
+
+@needs_panda
+def test_cli_view_html_for_the_panda_and_a_urdf(tmp_path, capsys):
+    out = tmp_path / "panda.html"
+    q = ",".join(map(str, Q_CLI))
+    assert main(["view", "--panda", "--sew", "stereographic", "--html", str(out), "--q", q]) == 0
+    assert "ψ =" in capsys.readouterr().out and out.stat().st_size > 100_000
+    share = str(arms._share_dir())
+    urdf = ["--urdf", str(PANDA_URDF), "--lock", "panda_finger_joint1", "--lock", "panda_finger_joint2"]
+    frames = ["--shoulder", "panda_link1", "--elbow", "panda_link4", "--wrist", "panda_link7"]
+    frames += ["--end-effector", "panda_link8"]
+    assert main(["view", *urdf, *frames, "--package-dir", share, "--html", str(out)]) == 0
+    assert "panda_link7" in out.read_text(encoding="utf-8")
+    assert main(["view", *urdf, *frames, "--html", str(out)]) == 2  # meshes are package:// URIs
+    assert "--package-dir" in capsys.readouterr().err

@@ -101,9 +101,7 @@ def parse_numbers(text: str, count: int, option: str) -> np.ndarray:
 def _cmd_ik(args: argparse.Namespace) -> int:
     import json
 
-    from .robot import K1207
-
-    arm = K1207(zero_offset=args.zero_offset)
+    arm = arm_from_args(args)
     T = parse_numbers(args.T, 16, "--T").reshape(4, 4)
     psi = float(np.deg2rad(args.psi) if args.deg else args.psi)
     q0 = None if args.q0 is None else parse_q(args.q0, args.deg)
@@ -128,9 +126,8 @@ def _cmd_self_motion(args: argparse.Namespace) -> int:
     import json
 
     from .ik import sweep_self_motion
-    from .robot import K1207
 
-    arm = K1207(zero_offset=args.zero_offset)
+    arm = arm_from_args(args)
     q = parse_q(args.q, args.deg)
     sweep = sweep_self_motion(arm, q, n=args.n)
     if args.plot:
@@ -168,11 +165,10 @@ def _joint_sweep(q: np.ndarray, joint: int, amplitude: float, frames: int) -> np
 
 def _view_scene(args: argparse.Namespace, viewer: object, grid: bool = True) -> object:
     """The scene of ``k1207 view``/``screenshot`` at --q (and its animation), camera fitted."""
-    from .robot import K1207
     from .viewer import SEWScene
 
     q = parse_q(args.q, args.deg)
-    scene = SEWScene(K1207(zero_offset=args.zero_offset), viewer=viewer, grid=grid)
+    scene = SEWScene(arm_from_args(args), viewer=viewer, grid=grid)
     pose = scene.show(q)
     scene.fit_camera()
     print(f"q = [{', '.join(f'{v:+.6f}' for v in q)}] rad")
@@ -240,7 +236,7 @@ def _size(text: str) -> tuple[int, int]:
 def _scene_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--q", default=",".join(map(str, SAMPLE_Q)), help="q1,…,q7 (radians unless --deg)")
     p.add_argument("--deg", action="store_true", help="--q is in degrees")
-    p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
+    add_arm_arguments(p)
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -285,8 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--q0", help="initial guess q1,…,q7 (default: deterministic seeds)")
     p.add_argument("--tol", type=float, default=1e-12, help="success threshold per residual (m, rad)")
     p.add_argument("--deg", action="store_true", help="--psi and --q0 in degrees (q also printed in degrees)")
-    p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
     p.add_argument("--json", action="store_true", help="JSON instead of text")
+    add_arm_arguments(p)
     p.set_defaults(func=_cmd_ik)
 
     p = sub.add_parser("self-motion", help="sweep psi over the self-motion manifold of 0T7(q); optional plot")
@@ -294,8 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=181, help="number of psi samples on [-pi, pi] (default 181)")
     p.add_argument("--plot", metavar="FILE.png", help="plot joint angles, manipulability, smin(J^A) vs psi")
     p.add_argument("--deg", action="store_true", help="--q is in degrees")
-    p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
+    add_arm_arguments(p)
     p.set_defaults(func=_cmd_self_motion)
     p = sub.add_parser("view", help="meshcat viewer: the arm, S, E, W, plane SEW, the vertical plane and ψ")
     _scene_arguments(p)

@@ -41,6 +41,7 @@ __all__ = [
     "SEWAngle",
     "StereographicGeometry",
     "StereographicSEW",
+    "check_defined",
     "make_sew",
     "stereographic_geometry",
     "stereographic_jacobian",
@@ -226,11 +227,7 @@ class StereographicSEW:
         return stereographic_jacobian(geometry, J_S, J_E, J_W)
 
     def raise_if_undefined(self, geometry: StereographicGeometry) -> None:
-        tol = geometry.tolerances
-        if bool(geometry.on_singular_half_line):
-            raise ElbowAngleUndefined("stereographic", float(geometry.singular_margin), tol.stereographic)
-        if bool(geometry.collinear):
-            raise ElbowAngleUndefined("collinear", float(geometry.p_norm), tol.collinear)
+        check_defined(geometry)
 
     def margins(self, geometry: StereographicGeometry) -> dict[str, Any]:
         return {"p_norm": geometry.p_norm, "singular_margin": geometry.singular_margin, "defined": geometry.defined}
@@ -241,6 +238,18 @@ class StereographicSEW:
 
 
 SEWAngle = ConventionalSEW | StereographicSEW
+
+
+def check_defined(geometry: ElbowGeometry | StereographicGeometry) -> None:
+    """Raise :class:`ElbowAngleUndefined` for an unbatched geometry of either angle where ψ is undefined."""
+    if not isinstance(geometry, StereographicGeometry):
+        raise_if_undefined(geometry)
+        return
+    tol = geometry.tolerances
+    if bool(geometry.on_singular_half_line):
+        raise ElbowAngleUndefined("stereographic", float(geometry.singular_margin), tol.stereographic)
+    if bool(geometry.collinear):
+        raise ElbowAngleUndefined("collinear", float(geometry.p_norm), tol.collinear)
 
 
 def make_sew(sew: str | SEWAngle, vertical: ArrayLike = (0.0, 0.0, 1.0)) -> SEWAngle:

@@ -18,8 +18,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .arm import SEWArm
-from .elbow import ElbowGeometry, raise_if_undefined
+from .elbow import ElbowGeometry
 from .exceptions import ElbowAngleUndefined
+from .sew import check_defined
 
 __all__ = [
     "ARC_COLOUR",
@@ -223,7 +224,11 @@ class ScenePose:
         return f"ψ = {np.degrees(self.psi):+.3f}° ({self.psi:+.6f} rad)"
 
 
-_SHORT_REASONS = {"vertical": "W on the vertical through S", "collinear": "S, E, W collinear"}
+_SHORT_REASONS = {
+    "vertical": "W on the vertical through S",
+    "collinear": "S, E, W collinear",
+    "stereographic": "SW on the singular half-line",
+}
 
 
 def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: ArrayLike = (1.0, 0.0, 0.0)) -> ScenePose:
@@ -282,7 +287,7 @@ def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: Ar
     put(LABEL_PATH, _billboard(label_at, facing, g.vertical))
     reason, case = "", ""
     try:
-        raise_if_undefined(g)
+        check_defined(g)  # either SEW angle (k1207.sew)
     except ElbowAngleUndefined as exc:
         reason, case = str(exc), exc.case
     return ScenePose(nodes, points, float(g.psi), reason, case)
@@ -480,7 +485,14 @@ class SEWScene:
                     "pinocchio.buildGeomFromUrdfString(arm.model, urdf_text, pinocchio.VISUAL), "
                     "or use an arm with a .urdf attribute holding its URDF text"
                 )
-            visual_model = pin.buildGeomFromUrdfString(arm.model, urdf, pin.VISUAL)
+            package_dirs = list(getattr(arm, "package_dirs", ()))  # package:// mesh roots (SEWArm.from_urdf)
+            try:
+                visual_model = pin.buildGeomFromUrdfString(arm.model, urdf, pin.VISUAL, package_dirs=package_dirs)
+            except ValueError as exc:  # typically a package:// mesh whose package root was not given
+                raise ValueError(
+                    f"{exc} (package roots tried: {package_dirs or 'none'}; give them with "
+                    "SEWArm.from_urdf(package_dirs=...) or k1207 view --package-dir DIR)"
+                ) from exc
         self.arm = arm
         self.title = title if title is not None else repr(arm)
         self.server = None
