@@ -348,6 +348,8 @@ def test_cli_view_html_for_the_panda_and_a_urdf(tmp_path, capsys):
     q = ",".join(map(str, Q_CLI))
     assert main(["view", "--panda", "--sew", "stereographic", "--html", str(out), "--q", q]) == 0
     assert "ψ =" in capsys.readouterr().out and out.stat().st_size > 100_000
+    page = out.read_text(encoding="utf-8")
+    assert "reference plane through SW containing x̂" in page and "containing V̂" not in page  # its legend
     share = str(arms._share_dir())
     urdf = ["--urdf", str(PANDA_URDF), "--lock", "panda_finger_joint1", "--lock", "panda_finger_joint2"]
     frames = ["--shoulder", "panda_link1", "--elbow", "panda_link4", "--wrist", "panda_link7"]

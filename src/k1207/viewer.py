@@ -424,14 +424,22 @@ LEGEND = (
     (VECTOR_COLOURS["V_hat"], "V̂ (vertical)"),
     (ARC_COLOUR, "arc ℓ̂ → p̂ about ŵ: ψ"),
 )
+# the stereographic angle (k1207.sew) draws its reference x̂ where the conventional ℓ̂ goes
+_STEREOGRAPHIC_TEXT = {
+    VERTICAL_PLANE_COLOUR: "reference plane through SW containing x̂ (translucent)",
+    VECTOR_COLOURS["ell_hat"]: "x̂ (direction of x = ((ŵ − ê_t) × ê_r) × ŵ, stereographic)",
+    VECTOR_COLOURS["V_hat"]: "−ê_t (away from the singular half-line)",
+    ARC_COLOUR: "arc x̂ → p̂ about ŵ: ψ",
+}
+STEREOGRAPHIC_LEGEND = tuple((c, _STEREOGRAPHIC_TEXT.get(c, text)) for c, text in LEGEND)
 
 
-def caption_html(title: str, caption: str, note: str = "") -> str:
+def caption_html(title: str, caption: str, note: str = "", legend: tuple[tuple[int, str], ...] = LEGEND) -> str:
     """A fixed box with the title, ψ (or why it is undefined) and the colour legend."""
     rows = "".join(
         f'<div><span style="display:inline-block;width:12px;height:12px;margin-right:6px;'
         f'background:{_hex(c)}"></span>{_html.escape(text)}</div>'
-        for c, text in LEGEND
+        for c, text in legend
     )
     return (
         '<div id="k1207-caption" style="position:fixed;left:8px;bottom:8px;max-width:40em;padding:6px 10px;'
@@ -713,7 +721,8 @@ class SEWScene:
         """meshcat's standalone page of the current scene, with the caption (ψ, legend) added."""
         page = self.viewer.static_html()
         caption = self.pose.caption if self.pose is not None else "no configuration shown yet"
-        box = caption_html(self.title, caption, self.note)
+        legend = STEREOGRAPHIC_LEGEND if self.arm.sew.name == "stereographic" else LEGEND
+        box = caption_html(self.title, caption, self.note, legend)
         at = page.rfind("</body>")
         return page[:at] + box + page[at:] if at >= 0 else page + box
 
