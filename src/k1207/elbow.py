@@ -13,7 +13,14 @@ from numpy.typing import NDArray
 
 from .exceptions import ElbowAngleUndefined
 
-__all__ = ["ElbowGeometry", "ElbowTolerances", "elbow_geometry", "elbow_jacobian", "raise_if_undefined"]
+__all__ = [
+    "ElbowGeometry",
+    "ElbowTolerances",
+    "elbow_geometry",
+    "elbow_jacobian",
+    "raise_for_margins",
+    "raise_if_undefined",
+]
 
 Array = NDArray[np.float64]
 
@@ -134,12 +141,18 @@ def elbow_geometry(
 
 def raise_if_undefined(geometry: ElbowGeometry) -> None:
     """Raise :class:`ElbowAngleUndefined` for an unbatched geometry where ψ is undefined."""
-    tol = geometry.tolerances
-    if bool(geometry.on_vertical):
-        detail = "S, E, W are also collinear" if bool(geometry.collinear) else ""
-        raise ElbowAngleUndefined("vertical", float(geometry.vertical_margin), tol.vertical, detail)
-    if bool(geometry.collinear):
-        raise ElbowAngleUndefined("collinear", float(geometry.p_norm), tol.collinear)
+    raise_for_margins(float(geometry.p_norm), float(geometry.vertical_margin), geometry.tolerances)
+
+
+def raise_for_margins(p_norm: float, vertical_margin: float, tol: ElbowTolerances) -> None:
+    """Raise :class:`ElbowAngleUndefined` if ‖p‖ or ‖ŵ × V̂‖ is at or below its tolerance."""
+    on_vertical = vertical_margin <= tol.vertical
+    collinear = p_norm <= tol.collinear
+    if on_vertical:
+        detail = "S, E, W are also collinear" if collinear else ""
+        raise ElbowAngleUndefined("vertical", vertical_margin, tol.vertical, detail)
+    if collinear:
+        raise ElbowAngleUndefined("collinear", p_norm, tol.collinear)
 
 
 def elbow_jacobian(geometry: ElbowGeometry, J_S: Array, J_E: Array, J_W: Array) -> Array:

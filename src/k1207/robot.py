@@ -5,8 +5,10 @@ from __future__ import annotations
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .arm import Array, SEWArm
+from .arm import Array
+from .dh import dh_table
 from .elbow import ElbowTolerances
+from .fast_arm import FastArmMixin
 from .urdf import urdf_text
 
 __all__ = ["K1207"]
@@ -14,10 +16,15 @@ __all__ = ["K1207"]
 LINK_FRAMES = tuple(f"link_{i}" for i in range(8))
 
 
-class K1207(SEWArm):
+BACKENDS = ("fast", "pinocchio")
+
+
+class K1207(FastArmMixin):
     """The K-1207 (or its zero-offset arm) with S = O_1, E = O_4, W = O_7 and end effector F_7.
 
     ``point`` and ``frame`` arguments are link indices 0 … 7: ``link_i`` is the D-H frame F_i.
+    ``backend="fast"`` (default) evaluates with the compiled kernels of :mod:`k1207.fast`;
+    ``"pinocchio"`` with Pinocchio, the reference. ``model``/``data`` are Pinocchio's either way.
     """
 
     def __init__(
@@ -25,7 +32,10 @@ class K1207(SEWArm):
         zero_offset: bool = False,
         vertical: ArrayLike = (0.0, 0.0, 1.0),
         tolerances: ElbowTolerances = ElbowTolerances(),
+        backend: str = "fast",
     ) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         self.zero_offset = bool(zero_offset)
         self.urdf = urdf_text(self.zero_offset)
         super().__init__(
@@ -38,6 +48,8 @@ class K1207(SEWArm):
             link_frames=LINK_FRAMES,
             tolerances=tolerances,
         )
+        if backend == "fast":
+            self._use_fast(dh_table(self.zero_offset))
 
     def link_transforms(self, q: ArrayLike) -> Array:
         """^0T_0 … ^0T_7, (8, 4, 4) or (N, 8, 4, 4)."""
@@ -52,4 +64,6 @@ class K1207(SEWArm):
         return super().jacobian(q, point, frame)
 
     def __repr__(self) -> str:
-        return f"K1207(zero_offset={self.zero_offset}, vertical={tuple(self.vertical.tolist())})"
+        return (
+            f"K1207(zero_offset={self.zero_offset}, vertical={tuple(self.vertical.tolist())}, backend={self.backend!r})"
+        )
