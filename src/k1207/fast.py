@@ -260,8 +260,11 @@ def _elbow_jacobian(F, prm, G, defined, out):
         sx, sy, sz = _point_velocity(F, s, i)
         ex, ey, ez = _point_velocity(F, e_, i)
         wx, wy, wz = _point_velocity(F, w_, i)
-        out[i - 1] = G[0] * (ex - sx) + G[1] * (ey - sy) + G[2] * (ez - sz) + (
-            G[3] * (wx - sx) + G[4] * (wy - sy) + G[5] * (wz - sz)
+        out[i - 1] = (
+            G[0] * (ex - sx)
+            + G[1] * (ey - sy)
+            + G[2] * (ez - sz)
+            + (G[3] * (wx - sx) + G[4] * (wy - sy) + G[5] * (wz - sz))
         )
 
 

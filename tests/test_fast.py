@@ -1,0 +1,236 @@
+"""The fast backend (numba kernels) against the Pinocchio backend, numpy references and itself."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, dh, elbow, fast
+
+EXACT = 1e-12  # two double-precision evaluations of the same products (observed ≤ 2e-15)
+FUNCTIONS = ("fk", "link_transforms", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian")
+
+
+@pytest.fixture(scope="module", params=[False, True], ids=["offset", "zero_offset"])
+def pair(request: pytest.FixtureRequest) -> tuple[K1207, K1207]:
+    return K1207(zero_offset=request.param), K1207(zero_offset=request.param, backend="pinocchio")
+
+
+def _jpsi_scale(arm: K1207, q: np.ndarray) -> np.ndarray:
+    """Size of the terms that eq. 20 adds up, per row: J^ψ's rounding is relative to these.
+
+    J^ψ is a sum of terms of size 1/‖p‖, |V̂ᵀw|/‖ℓ‖ and |ŵᵀe|/(‖w‖‖p‖) (1/m) that can cancel to a
+    small entry, and the direction ŵ carries rounding / ‖w‖. The random set reaches ‖p‖ = 1e-3 m
+    and, for the folded zero-offset arm (θ4 ≈ ±π), ‖w‖ = 3.5e-4 m, where two correct evaluations
+    of J^ψ differ by 1e-9.
+    """
+    g = arm.state(q).elbow
+    w_norm = np.linalg.norm(g.w, axis=-1)
+    terms = 1 / g.p_norm + np.abs(g.w @ g.vertical) / np.linalg.norm(g.ell, axis=-1)
+    terms += np.abs(np.einsum("...i,...i->...", g.w_hat, g.e)) / (w_norm * g.p_norm)
+    return (terms * np.maximum(1.0, 1.0 / w_norm))[..., None]
+
+
+def _close(ours: np.ndarray, ref: np.ndarray, scale: np.ndarray | float = 1.0) -> None:
+    assert ours.shape == ref.shape
+    assert np.array_equal(np.isnan(ours), np.isnan(ref))
+    err = np.abs(np.nan_to_num(ours) - np.nan_to_num(ref))
+    assert np.all(err <= EXACT * np.maximum(1.0, scale)), err.max()
+
+
+def test_backends(pair):
+    fast_arm, ref_arm = pair
+    assert fast_arm.backend == "fast" and ref_arm.backend == "pinocchio"
+    assert "backend='fast'" in repr(fast_arm)
+    with pytest.raises(ValueError, match="backend must be one of"):
+        K1207(backend="numpy")
+
+
+@pytest.mark.parametrize("name", ["fk", "link_transforms", "jacobian"])
+def test_frames_and_jacobian_match_pinocchio(pair, random_q, name):
+    fast_arm, ref_arm = pair
+    _close(getattr(fast_arm, name)(random_q), getattr(ref_arm, name)(random_q))
+
+
+@pytest.mark.parametrize(("point", "frame"), [(a, r) for a in range(8) for r in range(8)])
+def test_every_point_and_frame_matches_pinocchio(pair, random_q, point, frame):
+    fast_arm, ref_arm = pair
+    q = random_q[:100]
+    _close(fast_arm.jacobian(q, point, frame), ref_arm.jacobian(q, point, frame))
+    _close(fast_arm.augmented_jacobian(q, point, frame)[:, :6], ref_arm.jacobian(q, point, frame))
+
+
+def test_elbow_matches_pinocchio(pair, random_q):
+    fast_arm, ref_arm = pair
+    _close(fast_arm.elbow_angle(random_q), ref_arm.elbow_angle(random_q))
+    scale = _jpsi_scale(ref_arm, random_q)
+    _close(fast_arm.elbow_jacobian(random_q), ref_arm.elbow_jacobian(random_q), scale)
+    A, A_ref = fast_arm.augmented_jacobian(random_q), ref_arm.augmented_jacobian(random_q)
+    _close(A[:, :6], A_ref[:, :6])
+    _close(A[:, 6], A_ref[:, 6], scale)
+    m, m_ref = fast_arm.margins(random_q), ref_arm.margins(random_q)
+    for key in ("p_norm", "vertical_margin"):
+        _close(m[key], m_ref[key])
+    assert np.array_equal(m["defined"], m_ref["defined"])
+
+
+def test_elbow_kernel_mirrors_numpy_module_on_the_same_points(arm, random_q):
+    """Same S, E, W in, so only the formulas of eqs. 6 and 20 differ: numpy k1207.elbow vs kernel."""
+    T = arm.link_transforms(random_q)
+    geometry = elbow.elbow_geometry(T[:, 1, :3, 3], T[:, 4, :3, 3], T[:, 7, :3, 3], arm.vertical, arm.tolerances)
+    J0 = dh.reference_jacobian(random_q, 7, 0, arm.zero_offset)
+    J_E = dh.reference_jacobian(random_q, 4, 0, arm.zero_offset)[:, 3:]
+    J_E[:, :, 4:] = 0.0  # joints after 4 do not move E (eq. 17)
+    J_psi = elbow.elbow_jacobian(geometry, np.zeros_like(J_E), J_E, J0[:, 3:])
+    _close(arm.elbow_angle(random_q), geometry.psi)
+    _close(arm.elbow_jacobian(random_q), J_psi, _jpsi_scale(arm, random_q))
+
+
+def test_state_matches_pinocchio(pair, random_q):
+    fast_arm, ref_arm = pair
+    q = random_q[:50]
+    s, r = fast_arm.state(q), ref_arm.state(q)
+    for key in ("frames", "end_effector", "jacobian0"):
+        _close(getattr(s, key), getattr(r, key))
+    _close(s.elbow.psi, r.elbow.psi)
+    _close(s.elbow_jacobian, r.elbow_jacobian, _jpsi_scale(ref_arm, q))
+    one = fast_arm.state(q[0])
+    assert not one.batched and one.frames.shape == (8, 4, 4) and one.jacobian0.shape == (6, 7)
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_batch_rows_equal_single_calls(arm, random_q, name):
+    q = random_q[:200]
+    batch = getattr(arm, name)(q)
+    single = np.array([getattr(arm, name)(qi) for qi in q])
+    assert batch.shape == single.shape
+    assert np.abs(batch - single).max() <= EXACT
+
+
+@settings(max_examples=30, deadline=None)
+@given(arrays(np.float64, st.tuples(st.integers(1, 5), st.just(7)), elements=st.floats(-50, 50)))
+def test_batch_equals_single_property(q):
+    arm = K1207()
+    A = arm.augmented_jacobian(q)
+    for i, qi in enumerate(q):
+        try:
+            single = arm.augmented_jacobian(qi)
+        except ElbowAngleUndefined:
+            assert np.all(np.isnan(A[i, 6])) and np.all(np.isfinite(A[i, :6]))
+            continue
+        assert np.abs(A[i] - single).max() <= EXACT
+
+
+def test_undefined_psi_batch_gives_nan_rows_and_mask(pair, random_q):
+    """Batch: NaN in ψ and in the whole J^ψ row exactly where margins()["defined"] is False; single: raises."""
+    fast_arm, ref_arm = pair
+    straight = np.zeros(7)  # zero-offset arm: W straight above S on the vertical, S, E, W collinear
+    q = np.vstack((random_q[:3], straight, random_q[3:5]))
+    m = fast_arm.margins(q)
+    assert m["defined"].tolist() == ref_arm.margins(q)["defined"].tolist()
+    undefined = ~m["defined"]
+    assert undefined.tolist() == [False, False, False, fast_arm.zero_offset, False, False]
+    psi, J_psi, A = fast_arm.elbow_angle(q), fast_arm.elbow_jacobian(q), fast_arm.augmented_jacobian(q)
+    assert np.array_equal(np.isnan(psi), undefined)
+    assert np.array_equal(np.isnan(J_psi).all(axis=1), undefined) and not np.isnan(J_psi[~undefined]).any()
+    assert np.array_equal(np.isnan(A[:, 6]).all(axis=1), undefined) and np.isfinite(A[:, :6]).all()
+    for name in ("elbow_angle", "elbow_jacobian", "augmented_jacobian"):
+        for qi in q[undefined]:
+            with pytest.raises(ElbowAngleUndefined) as ours:
+                getattr(fast_arm, name)(qi)
+            with pytest.raises(ElbowAngleUndefined) as ref:
+                getattr(ref_arm, name)(qi)
+            assert ours.value.case == ref.value.case == "vertical"
+            assert abs(ours.value.margin - ref.value.margin) <= EXACT and ours.value.tolerance == ref.value.tolerance
+
+
+def test_forced_undefined_by_tolerance():
+    """A tolerance above every margin makes every row undefined: NaN everywhere, single call raises."""
+    arm = K1207(tolerances=ElbowTolerances(collinear=10.0))
+    q = np.random.default_rng(3).uniform(-3, 3, (20, 7))
+    assert np.isnan(arm.elbow_angle(q)).all() and not arm.margins(q)["defined"].any()
+    with pytest.raises(ElbowAngleUndefined, match="collinear"):
+        arm.augmented_jacobian(q[0])
+    assert np.isfinite(arm.jacobian(q[0])).all()
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [np.full(7, np.nan), np.r_[np.zeros(6), np.inf], np.zeros(6), np.zeros((2, 3, 7)), np.zeros((3, 6)), ["a"] * 7],
+    ids=["nan", "inf", "short", "3d", "batch-width", "strings"],
+)
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_bad_input_raises_value_error(offset_arm, bad, name):
+    with pytest.raises(ValueError, match="q must"):
+        getattr(offset_arm, name)(bad)
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_any_array_like_is_accepted(offset_arm, random_q, name):
+    q = random_q[:4]
+    expected = getattr(offset_arm, name)(q)
+    f = getattr(offset_arm, name)
+    assert np.abs(f(np.asfortranarray(q)) - expected).max() <= EXACT
+    assert np.abs(f(q.tolist()[0]) - expected[0]).max() <= EXACT
+    assert np.abs(f(np.repeat(q, 2, axis=1)[:, ::2]) - expected).max() <= EXACT  # non-contiguous
+    np.testing.assert_array_equal(f(np.arange(7)), f(np.arange(7.0)))  # integers
+
+
+def test_cos_sin_matches_libm():
+    """The kernels' own sin/cos: within 2 ulp of 1 (absolute 2.3e-16) of numpy's, scalar = vectorised bits."""
+    rng = np.random.default_rng(4)
+    x = np.concatenate(
+        (
+            rng.uniform(-np.pi, np.pi, 20000),
+            rng.uniform(-1e6, 1e6, 20000),  # crosses the fallback bound 2^19·π/2
+            np.arange(-64, 65) * (np.pi / 4),
+            [0.0, -0.0, 1e-300, 5e-324, 1e15, -1e300],
+        )
+    )
+    scalar = np.empty((len(x), 2))
+    fast._cos_sin_array(x, scalar)
+    C, S = np.empty_like(x), np.empty_like(x)
+    fast._cos_sin_vector(x, C, S)
+    assert np.array_equal(scalar[:, 0], C) and np.array_equal(scalar[:, 1], S)
+    assert np.abs(C - np.cos(x)).max() <= 2.3e-16
+    assert np.abs(S - np.sin(x)).max() <= 2.3e-16
+
+
+def test_generic_table_against_numpy_iteration():
+    """Any modified-D-H table with α ∈ {0, ±90°}: the kernel against dh.interlink_transform products."""
+    rng = np.random.default_rng(5)
+    table = np.column_stack(
+        (np.deg2rad([0, 90, 0, -90, -90, 90, 0]), rng.uniform(-0.3, 0.3, 7), rng.uniform(-0.5, 0.5, 7))
+    )
+    prm = fast.pack(table, np.array([1.0, 0.0, 0.0]), ElbowTolerances(), (1, 3, 6))
+    q = rng.uniform(-np.pi, np.pi, (100, 7))
+    frames, empty = np.empty((100, 8, 4, 4)), np.empty((0, 7))
+    fast._batch(
+        q,
+        prm,
+        7,
+        0,
+        fast.FRAMES,
+        frames,
+        np.empty((0, 4, 4)),
+        np.empty((0, 6, 7)),
+        np.empty(0),
+        np.empty((0, 2)),
+        empty,
+    )
+    ref = np.empty((100, 8, 4, 4))
+    ref[:, 0] = np.eye(4)
+    for i, (alpha, a, d) in enumerate(table, start=1):
+        ref[:, i] = ref[:, i - 1] @ dh.interlink_transform(alpha, a, d, q[:, i - 1])  # eq. 1
+    assert np.abs(frames - ref).max() <= EXACT
+
+
+@pytest.mark.parametrize("alpha", [45.0, 180.0, 270.0])
+def test_pack_rejects_other_twists(alpha):
+    table = dh.dh_table()
+    table[2, 0] = np.deg2rad(alpha)
+    with pytest.raises(ValueError, match="twist"):
+        fast.pack(table, np.array([0.0, 0.0, 1.0]), ElbowTolerances())
