@@ -234,3 +234,22 @@ def test_pack_rejects_other_twists(alpha):
     table[2, 0] = np.deg2rad(alpha)
     with pytest.raises(ValueError, match="twist"):
         fast.pack(table, np.array([0.0, 0.0, 1.0]), ElbowTolerances())
+
+
+def test_j33_closed_form_matches_pinocchio(pair, random_q):
+    """Eq. 12 (with the S5 → S3 correction in column 1) against Pinocchio's ^3J_3, both arms."""
+    fast_arm, ref_arm = pair
+    assert tuple(fast_arm._prm[:7]) == fast.TABLE1_CODES
+    out = np.empty((len(random_q), 6, 7))
+    fast._j33_batch(random_q, fast_arm._prm, out)
+    _close(out, ref_arm.jacobian(random_q, 3, 3))
+
+
+def test_3j3_route_gives_j07(pair, random_q):
+    fast_arm, ref_arm = pair
+    out = np.empty((len(random_q), 6, 7))
+    fast._j07_route_batch(random_q, fast_arm._prm, out)
+    _close(out, ref_arm.jacobian(random_q))
+    one = np.empty((6, 7))
+    fast._j07_route1(random_q[0], fast_arm._prm, one)
+    assert np.abs(one - out[0]).max() <= EXACT

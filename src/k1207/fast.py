@@ -133,13 +133,19 @@ def _cos_sin_vector(x, C, S):
 @_inline
 def _chain(prm, C, S, F):
     """Eq. (1) from cos θ_i = C[i-1], sin θ_i = S[i-1]: F[k] = (x̂_k, ŷ_k, ẑ_k, O_k) of ^0T_k in F_0."""
+    _chain_from(prm, C, S, F, 0)
+
+
+@_inline
+def _chain_from(prm, C, S, F, base):
+    """Eq. (1) from link ``base`` on: F[k] = frame k in F_base for k = base … 7 (F[base] = identity)."""
     for k in range(4):
         for j in range(3):
-            F[0, k, j] = 0.0
-    F[0, 0, 0] = 1.0
-    F[0, 1, 1] = 1.0
-    F[0, 2, 2] = 1.0
-    for i in range(1, 8):
+            F[base, k, j] = 0.0
+    F[base, 0, 0] = 1.0
+    F[base, 1, 1] = 1.0
+    F[base, 2, 2] = 1.0
+    for i in range(base + 1, 8):
         c, s = C[i - 1], S[i - 1]
         code = prm[_CODE + i - 1]
         a, d = prm[_A + i - 1], prm[_D + i - 1]
@@ -374,6 +380,93 @@ def _batch(Q, prm, a, r, what, frames, ee, jac, psi, margins, jpsi):
                     _elbow_jacobian(F, prm, G, defined, jac[n, 6])
 
 
+# -- the 3J3 route (eqs. 8, 11-16), for the paper's claim; Table 1's twists only --------------
+
+TABLE1_CODES = (0.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0)  # α_{i-1} / 90° in Table 1
+
+
+@_inline
+def _j33(prm, C, S, J):
+    """^3J_3 (eq. 12), rows [ω; v], from the closed forms; the Table 1 α pattern and lengths in prm.
+
+    The printed eq. 12 has (a2 C2 + a1) S5 in row 4 of column 1; the tests show it is S3.
+    """
+    a1, a2, a3, a4, a5, a6 = prm[_A + 1], prm[_A + 2], prm[_A + 3], prm[_A + 4], prm[_A + 5], prm[_A + 6]
+    d3, d5 = prm[_D + 2], prm[_D + 4]
+    C2, C3, C4, C5, C6 = C[1], C[2], C[3], C[4], C[5]
+    S2, S3, S4, S5, S6 = S[1], S[2], S[3], S[4], S[5]
+    r = d3 * S2 + a2 * C2 + a1
+    J[0, 0], J[1, 0], J[2, 0] = -S2 * C3, S2 * S3, C2
+    J[3, 0], J[4, 0], J[5, 0] = d3 * S2 * S3 + (a2 * C2 + a1) * S3, r * C3, 0.0
+    J[0, 1], J[1, 1], J[2, 1], J[3, 1], J[4, 1], J[5, 1] = S3, C3, 0.0, d3 * C3, -d3 * S3, -a2
+    J[0, 2], J[1, 2], J[2, 2], J[3, 2], J[4, 2], J[5, 2] = 0.0, 0.0, 1.0, 0.0, 0.0, 0.0
+    J[0, 3], J[1, 3], J[2, 3], J[3, 3], J[4, 3], J[5, 3] = 0.0, 1.0, 0.0, 0.0, 0.0, a3
+    J[0, 4], J[1, 4], J[2, 4], J[3, 4], J[4, 4], J[5, 4] = S4, 0.0, C4, 0.0, -a3 * C4 - a4, 0.0
+    J[0, 5], J[1, 5], J[2, 5] = -C4 * S5, C5, S4 * S5
+    J[3, 5] = S4 * (a4 * C5 + a5) - d5 * C4 * C5
+    J[4, 5] = -S5 * (a3 * S4 + d5)
+    J[5, 5] = C4 * (a4 * C5 + a5) + C5 * (d5 * S4 + a3)
+    J[0, 6], J[1, 6], J[2, 6] = C4 * C5 * S6 + S4 * C6, S5 * S6, C4 * C6 - S4 * C5 * S6
+    J[3, 6] = S5 * (C4 * (a5 * C6 - d5 * S6 + a6) + a4 * S4 * S6)
+    J[4, 6] = C5 * (S6 * (a3 * S4 + d5) - a6) - (a5 * C5 + a4 + a3 * C4) * C6
+    J[5, 6] = S5 * ((a4 * C4 * S6 + a3 * S6) + S4 * (d5 * S6 - a5 * C6 - a6))
+
+
+@_inline
+def _j07_via_j33(prm, C, S, F, J33, J):
+    """^0J_7 by the 3J3 route: eq. 12, then eq. 8 with ^3P_7 from links 4 … 7 in F_3, then ^0R_3 (eq. 15)."""
+    _j33(prm, C, S, J33)
+    _chain_from(prm, C, S, F, 3)  # F[7, 3] = ^3O_7
+    px, py, pz = F[7, 3, 0], F[7, 3, 1], F[7, 3, 2]
+    C1, C2, C3, S1, S2, S3 = C[0], C[1], C[2], S[0], S[1], S[2]
+    R00, R01, R02 = C1 * C2 * C3 - S1 * S3, -C1 * C2 * S3 - S1 * C3, C1 * S2  # eq. 15
+    R10, R11, R12 = C1 * S3 + S1 * C2 * C3, C1 * C3 - S1 * C2 * S3, S1 * S2
+    R20, R21, R22 = -S2 * C3, S2 * S3, C2
+    for i in range(7):
+        wx, wy, wz = J33[0, i], J33[1, i], J33[2, i]
+        cx, cy, cz = _cross(wx, wy, wz, px, py, pz)
+        vx, vy, vz = J33[3, i] + cx, J33[4, i] + cy, J33[5, i] + cz  # v_7 = v_3 + ω × (O_7 − O_3)
+        J[0, i] = R00 * wx + R01 * wy + R02 * wz
+        J[1, i] = R10 * wx + R11 * wy + R12 * wz
+        J[2, i] = R20 * wx + R21 * wy + R22 * wz
+        J[3, i] = R00 * vx + R01 * vy + R02 * vz
+        J[4, i] = R10 * vx + R11 * vy + R12 * vz
+        J[5, i] = R20 * vx + R21 * vy + R22 * vz
+
+
+@_jit
+def _j33_batch(Q, prm, out):
+    """^3J_3 (eq. 12) for every row of Q; out (N, 6, 7)."""
+    C, S = np.empty((_BLOCK, 7)), np.empty((_BLOCK, 7))
+    for start in range(0, Q.shape[0], _BLOCK):
+        stop = min(Q.shape[0], start + _BLOCK)
+        _cos_sin_block(Q[start:stop].reshape(-1), C.reshape(-1), S.reshape(-1))
+        for n in range(start, stop):
+            _j33(prm, C[n - start], S[n - start], out[n])
+
+
+@_jit
+def _j07_route_batch(Q, prm, out):
+    """^0J_7 by the 3J3 route for every row of Q; out (N, 6, 7)."""
+    F, J33 = np.empty((8, 4, 3)), np.empty((6, 7))
+    C, S = np.empty((_BLOCK, 7)), np.empty((_BLOCK, 7))
+    for start in range(0, Q.shape[0], _BLOCK):
+        stop = min(Q.shape[0], start + _BLOCK)
+        _cos_sin_block(Q[start:stop].reshape(-1), C.reshape(-1), S.reshape(-1))
+        for n in range(start, stop):
+            _j07_via_j33(prm, C[n - start], S[n - start], F, J33, out[n])
+
+
+@_jit
+def _j07_route1(q, prm, out):
+    """^0J_7 by the 3J3 route for one q (validated by the caller), for timing against the iteration."""
+    CS, F, J33 = np.empty((2, 7)), np.empty((8, 4, 3)), np.empty((6, 7))
+    for i in range(7):
+        CS[0, i], CS[1, i] = cos_sin(q[i])
+    _j07_via_j33(prm, CS[0], CS[1], F, J33, out)
+    return OK
+
+
 # -- compilation: fixed signatures, cached on disk, no compilation at call time -----------------
 
 _V1, _M2, _M3 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]"
@@ -387,8 +480,7 @@ _SIGNATURES = {
     _augmented1: [f"int64({_V1}, {_V1}, int64, int64, {_M2})"],
     _batch: [f"void({_M2}, {_V1}, int64, int64, int64, {_M4}, {_M3}, {_M3}, {_V1}, {_M2}, {_M2})"],
 }
-# test helpers, compiled on first use
-_TEST_KERNELS = (_cos_sin_array, _cos_sin_vector)
+# test and benchmark kernels (_cos_sin_array, _cos_sin_vector, the 3J3 route) compile on first use
 _loaded = False
 
 
