@@ -36,8 +36,14 @@ FUNCTIONS = ("fk", "link_transforms", "jacobian", "elbow_angle", "elbow_jacobian
 
 
 def machine() -> str:
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
+    cpu = next(
+        (
+            ln.split(":", 1)[1].strip()
+            for ln in Path("/proc/cpuinfo").read_text().splitlines()
+            if ln.startswith("model name")
+        ),
+        platform.processor(),
+    )
     blas = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
     import numba
 
@@ -53,7 +59,9 @@ def per_call(fn: Callable[[], object], number: int) -> float:
     return timeit.timeit(fn, number=number) / number
 
 
-def compare(ours: Callable[[], object], theirs: Callable[[], object], number: int, repeat: int) -> tuple[float, float, float]:
+def compare(
+    ours: Callable[[], object], theirs: Callable[[], object], number: int, repeat: int
+) -> tuple[float, float, float]:
     """Interleaved repeats: (median s/call ours, median s/call theirs, median of per-repeat ratios ours/theirs)."""
     a, b = [], []
     for _ in range(repeat):
@@ -66,8 +74,9 @@ def python_seconds(code: str, env: dict[str, str] | None = None, repeat: int = 3
     """Median over fresh interpreters of the seconds that ``code`` prints."""
     runs = []
     for _ in range(repeat):
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                             env={**os.environ, **(env or {})})
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True, env={**os.environ, **(env or {})}
+        )
         runs.append(float(out.stdout.split()[-1]))
     return statistics.median(runs)
 
@@ -96,7 +105,11 @@ class PinocchioWork:
     # single calls: the issue's baselines (no result extraction beyond getJointJacobian's array)
     def single(self, name: str, q: np.ndarray) -> Callable[[], object]:
         m, d = self.model, self.data
-        if name in ("fk", "link_transforms", "elbow_angle"):
+        if name == "fk":
+            return lambda: (pin.forwardKinematics(m, d, q), d.oMi[7].homogeneous)
+        if name == "link_transforms":
+            return lambda: (pin.forwardKinematics(m, d, q), [d.oMi[j].homogeneous for j in range(1, 8)])
+        if name == "elbow_angle":
             return lambda: pin.forwardKinematics(m, d, q)
         return lambda: (pin.computeJointJacobians(m, d, q), pin.getJointJacobian(m, d, 7, LWA))
 
@@ -206,31 +219,57 @@ def startup_costs(cold: bool) -> str:
     rows = [
         ["`import k1207` (numba not imported)", python_seconds(t.format("import k1207"), env)],
         ["`import numba`", python_seconds(t.format("import numba"), env)],
-        ["`K1207(backend='pinocchio')` (after import)",
-         python_seconds("import k1207, time; t = time.perf_counter(); k1207.K1207(backend='pinocchio'); "
-                        "print(time.perf_counter() - t)", env)],
-        ["first `K1207()` in a process, warm numba cache (numba import + kernel load)",
-         python_seconds("import k1207, time; t = time.perf_counter(); k1207.K1207(); print(time.perf_counter() - t)", env)],
-        ["later `K1207()` in the same process",
-         python_seconds("import k1207, time; k1207.K1207(); t = time.perf_counter(); k1207.K1207(); "
-                        "print(time.perf_counter() - t)", env)],
-        ["first call `augmented_jacobian(q)` after `K1207()`, warm cache",
-         python_seconds("import k1207, time, numpy as np; a = k1207.K1207(); q = np.full(7, 0.3); "
-                        "t = time.perf_counter(); a.augmented_jacobian(q); print(time.perf_counter() - t)", env)],
+        [
+            "`K1207(backend='pinocchio')` (after import)",
+            python_seconds(
+                "import k1207, time; t = time.perf_counter(); k1207.K1207(backend='pinocchio'); "
+                "print(time.perf_counter() - t)",
+                env,
+            ),
+        ],
+        [
+            "first `K1207()` in a process, warm numba cache (numba import + kernel load)",
+            python_seconds(
+                "import k1207, time; t = time.perf_counter(); k1207.K1207(); print(time.perf_counter() - t)", env
+            ),
+        ],
+        [
+            "later `K1207()` in the same process",
+            python_seconds(
+                "import k1207, time; k1207.K1207(); t = time.perf_counter(); k1207.K1207(); "
+                "print(time.perf_counter() - t)",
+                env,
+            ),
+        ],
+        [
+            "first call `augmented_jacobian(q)` after `K1207()`, warm cache",
+            python_seconds(
+                "import k1207, time, numpy as np; a = k1207.K1207(); q = np.full(7, 0.3); "
+                "t = time.perf_counter(); a.augmented_jacobian(q); print(time.perf_counter() - t)",
+                env,
+            ),
+        ],
     ]
     if cold:
         with tempfile.TemporaryDirectory() as cache:
-            rows.append(["first `K1207()`, empty numba cache (compiles every kernel, writes the cache)",
-                         python_seconds("import k1207, time; t = time.perf_counter(); k1207.K1207(); "
-                                        "print(time.perf_counter() - t)", {**env, "NUMBA_CACHE_DIR": cache}, repeat=1)])
+            rows.append(
+                [
+                    "first `K1207()`, empty numba cache (compiles every kernel, writes the cache)",
+                    python_seconds(
+                        "import k1207, time; t = time.perf_counter(); k1207.K1207(); print(time.perf_counter() - t)",
+                        {**env, "NUMBA_CACHE_DIR": cache},
+                        repeat=1,
+                    ),
+                ]
+            )
     return table(["what", "seconds (median of fresh interpreters)"], [[w, f"{s:.3f}"] for w, s in rows])
 
 
 def single_calls(arm: K1207, pw: PinocchioWork, ref: K1207, number: int, repeat: int) -> str:
     q = np.random.default_rng(7).uniform(-np.pi, np.pi, 7)
     baseline = {
-        "fk": "forwardKinematics",
-        "link_transforms": "forwardKinematics",
+        "fk": "forwardKinematics + oMi[7].homogeneous",
+        "link_transforms": "forwardKinematics + oMi[1…7].homogeneous",
         "elbow_angle": "forwardKinematics",
         "jacobian": "computeJointJacobians + getJointJacobian",
         "elbow_jacobian": "computeJointJacobians + getJointJacobian",
@@ -258,9 +297,18 @@ def batches(arm: K1207, pw: PinocchioWork, n: int, repeat: int) -> str:
         if name == "jacobian":
             b = np.concatenate((b[:, 3:], b[:, :3]), axis=1)
         assert np.allclose(a, b, atol=1e-9, equal_nan=True), name
-        rows.append([f"`{name}`", f"**{1 / ratio:.1f}×**", f"{ours / n * 1e9:.0f}", f"{theirs / n * 1e9:.0f}",
-                     f"{n / ours / 1e6:.2f}"])
-    return table(["function", "speed-up vs Pinocchio loop", "ours ns/row", "Pinocchio loop ns/row", "ours Mrows/s"], rows)
+        rows.append(
+            [
+                f"`{name}`",
+                f"**{1 / ratio:.1f}×**",
+                f"{ours / n * 1e9:.0f}",
+                f"{theirs / n * 1e9:.0f}",
+                f"{n / ours / 1e6:.2f}",
+            ]
+        )
+    return table(
+        ["function", "speed-up vs Pinocchio loop", "ours ns/row", "Pinocchio loop ns/row", "ours Mrows/s"], rows
+    )
 
 
 def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int) -> str:
@@ -293,8 +341,19 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
     routes = {
         "structure-exploiting iteration, eq. (1) + (7) (our kernel)": (
             lambda: fast._jacobian1(q, prm, 7, 0, out1),
-            lambda: fast._batch(Q, prm, 7, 0, what, np.empty((0, 8, 4, 4)), empty[0], outN, np.empty(0),
-                                np.empty((0, 2)), np.empty((0, 7))),
+            lambda: fast._batch(
+                Q,
+                prm,
+                7,
+                0,
+                what,
+                np.empty((0, 8, 4, 4)),
+                empty[0],
+                outN,
+                np.empty(0),
+                np.empty((0, 2)),
+                np.empty((0, 7)),
+            ),
         ),
         "3J3 route: eq. (12), shift by ³P₇ (eq. 8), rotate by ⁰R₃ (eq. 15)": (
             lambda: fast._j07_route1(q, prm, out1),
@@ -320,8 +379,13 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
         rows.append([label, *single_cells, f"{1 / b_ratio:.1f}×", f"{b_ours / n * 1e9:.0f}"])
     rows.append(["Pinocchio computeJointJacobians + getJointJacobian", "1", us(s_pin), "1", f"{b_pin / n * 1e9:.0f}"])
     return table(
-        ["⁰J₇ computed by", "single: time / Pinocchio", "single µs (raw kernel call)", "batch: speed-up vs Pinocchio loop",
-         "batch ns/row"],
+        [
+            "⁰J₇ computed by",
+            "single: time / Pinocchio",
+            "single µs (raw kernel call)",
+            "batch: speed-up vs Pinocchio loop",
+            "batch ns/row",
+        ],
         rows,
     )
 
@@ -346,7 +410,9 @@ def robotics_toolbox(arm: K1207, number: int, repeat: int) -> str:
     ):
         ours, theirs, ratio = compare(ours_fn, theirs_fn, max(1, number // 10), repeat)
         rows.append([label, f"**{ratio:.3f}×**", us(ours), us(theirs)])
-    return table(["single call (roboticstoolbox-python " + rtb.__version__ + ")", "ours / rtb", "ours µs", "rtb µs"], rows)
+    return table(
+        ["single call (roboticstoolbox-python " + rtb.__version__ + ")", "ours / rtb", "ours µs", "rtb µs"], rows
+    )
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -165,16 +165,22 @@ def _chain_from(prm, C, S, F, base):
 
 
 @_inline
-def _chain1(q, prm, F):
+def _scratch():
+    """One allocation for a single call: frames F (8, 4, 3), cos/sin C, S (7,), eq. 20 rows G (6,)."""
+    W = np.empty(116)
+    return W[:96].reshape((8, 4, 3)), W[96:103], W[103:110], W[110:116]
+
+
+@_inline
+def _chain1(q, prm, F, C, S):
     """The chain for one q, checking its length and finiteness: False if q is bad."""
     if q.shape[0] != 7:
         return False
-    CS = np.empty((2, 7))
     for i in range(7):
         if q[i] - q[i] != 0.0:  # NaN or ±inf
             return False
-        CS[0, i], CS[1, i] = cos_sin(q[i])
-    _chain(prm, CS[0], CS[1], F)
+        C[i], S[i] = cos_sin(q[i])
+    _chain(prm, C, S, F)
     return True
 
 
@@ -279,8 +285,8 @@ def _elbow_jacobian(F, prm, G, defined, out):
 
 @_jit
 def _fk1(q, prm, out):
-    F = np.empty((8, 4, 3))
-    if not _chain1(q, prm, F):
+    F, C, S, G = _scratch()
+    if not _chain1(q, prm, F, C, S):
         return BAD_Q
     _homogeneous(F, 7, out)
     return OK
@@ -288,8 +294,8 @@ def _fk1(q, prm, out):
 
 @_jit
 def _links1(q, prm, out):
-    F = np.empty((8, 4, 3))
-    if not _chain1(q, prm, F):
+    F, C, S, G = _scratch()
+    if not _chain1(q, prm, F, C, S):
         return BAD_Q
     for k in range(8):
         _homogeneous(F, k, out[k])
@@ -298,8 +304,8 @@ def _links1(q, prm, out):
 
 @_jit
 def _jacobian1(q, prm, a, r, out):
-    F = np.empty((8, 4, 3))
-    if not _chain1(q, prm, F):
+    F, C, S, G = _scratch()
+    if not _chain1(q, prm, F, C, S):
         return BAD_Q
     _jacobian(F, a, r, out)
     return OK
@@ -308,20 +314,18 @@ def _jacobian1(q, prm, a, r, out):
 @_jit
 def _psi1(q, prm):
     """ψ, or NaN for a bad q or an undefined ψ (the wrapper tells which)."""
-    F = np.empty((8, 4, 3))
-    if not _chain1(q, prm, F):
+    F, C, S, G = _scratch()
+    if not _chain1(q, prm, F, C, S):
         return np.nan
-    G = np.empty(6)
     psi, _, _, defined = _elbow(F, prm, G)
     return psi if defined else np.nan
 
 
 @_jit
 def _elbow_jacobian1(q, prm, out):
-    F = np.empty((8, 4, 3))
-    if not _chain1(q, prm, F):
+    F, C, S, G = _scratch()
+    if not _chain1(q, prm, F, C, S):
         return BAD_Q
-    G = np.empty(6)
     _, _, _, defined = _elbow(F, prm, G)
     _elbow_jacobian(F, prm, G, defined, out)
     return OK if defined else UNDEFINED
@@ -329,11 +333,10 @@ def _elbow_jacobian1(q, prm, out):
 
 @_jit
 def _augmented1(q, prm, a, r, out):
-    F = np.empty((8, 4, 3))
-    if not _chain1(q, prm, F):
+    F, C, S, G = _scratch()
+    if not _chain1(q, prm, F, C, S):
         return BAD_Q
     _jacobian(F, a, r, out)
-    G = np.empty(6)
     _, _, _, defined = _elbow(F, prm, G)
     _elbow_jacobian(F, prm, G, defined, out[6])
     return OK if defined else UNDEFINED

@@ -54,6 +54,9 @@ class FastArmMixin(SEWArm):
         self._sew = tuple(names.index(n) for n in (self.shoulder, self.elbow, self.wrist))
         fast.load()
         self._kernels = fast
+        # the single-call kernels as attributes: one lookup on the hot path
+        self._fk1, self._links1, self._jacobian1 = fast._fk1, fast._links1, fast._jacobian1
+        self._psi1, self._elbow_jacobian1, self._augmented1 = fast._psi1, fast._elbow_jacobian1, fast._augmented1
         self._prm = fast.pack(table, self.vertical, self.tolerances, self._sew)
 
     @property
@@ -109,7 +112,7 @@ class FastArmMixin(SEWArm):
             return super().fk(q)
         out = _empty((4, 4))
         try:
-            if self._kernels._fk1(q, self._prm, out) == 0:
+            if self._fk1(q, self._prm, out) == 0:
                 return out
         except TypeError:
             pass
@@ -120,7 +123,7 @@ class FastArmMixin(SEWArm):
             return super().link_transforms(q)
         out = _empty((8, 4, 4))
         try:
-            if self._kernels._links1(q, self._prm, out) == 0:
+            if self._links1(q, self._prm, out) == 0:
                 return out
         except TypeError:
             pass
@@ -133,7 +136,7 @@ class FastArmMixin(SEWArm):
         r = _index(self, frame, 0, "frame")
         out = _empty((6, 7))
         try:
-            if self._kernels._jacobian1(q, self._prm, a, r, out) == 0:
+            if self._jacobian1(q, self._prm, a, r, out) == 0:
                 return out
         except TypeError:
             pass
@@ -143,7 +146,7 @@ class FastArmMixin(SEWArm):
         if self._prm is None:
             return super().elbow_angle(q)
         try:
-            psi = self._kernels._psi1(q, self._prm)
+            psi = self._psi1(q, self._prm)
             if psi == psi:  # not NaN
                 return psi
         except TypeError:
@@ -155,7 +158,7 @@ class FastArmMixin(SEWArm):
             return super().elbow_jacobian(q)
         out = _empty(7)
         try:
-            if self._kernels._elbow_jacobian1(q, self._prm, out) == 0:
+            if self._elbow_jacobian1(q, self._prm, out) == 0:
                 return out
         except TypeError:
             pass
@@ -168,7 +171,7 @@ class FastArmMixin(SEWArm):
         r = _index(self, frame, 0, "frame")
         out = _empty((7, 7))
         try:
-            if self._kernels._augmented1(q, self._prm, a, r, out) == 0:
+            if self._augmented1(q, self._prm, a, r, out) == 0:
                 return out
         except TypeError:
             pass
