@@ -262,7 +262,7 @@ def startup_costs(cold: bool) -> str:
                     ),
                 ]
             )
-    return table(["what", "seconds (median of fresh interpreters)"], [[w, f"{s:.3f}"] for w, s in rows])
+    return table(["what", "seconds (median of fresh interpreters)"], [[w, f"{s:.4f}"] for w, s in rows])
 
 
 def single_calls(arm: K1207, pw: PinocchioWork, ref: K1207, number: int, repeat: int) -> str:

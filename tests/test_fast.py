@@ -253,3 +253,13 @@ def test_3j3_route_gives_j07(pair, random_q):
     one = np.empty((6, 7))
     fast._j07_route1(random_q[0], fast_arm._prm, one)
     assert np.abs(one - out[0]).max() <= EXACT
+
+
+def test_batch_kernel_in_threads_gives_the_same_rows(offset_arm, random_q):
+    """The batch kernel releases the GIL; chunks evaluated in threads equal one call."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    chunks = np.array_split(random_q, 4)
+    with ThreadPoolExecutor(4) as pool:
+        parts = list(pool.map(offset_arm.augmented_jacobian, chunks))
+    assert np.array_equal(np.concatenate(parts), offset_arm.augmented_jacobian(random_q), equal_nan=True)

@@ -26,6 +26,8 @@ Array = NDArray[np.float64]
 # error_model="numpy": a float division by zero gives inf/NaN (as in numpy), never an exception
 _jit = njit(cache=True, error_model="numpy")
 _inline = njit(cache=True, error_model="numpy", inline="always")
+# batch kernels release the GIL, so callers may split a batch over threads
+_jit_nogil = njit(cache=True, error_model="numpy", nogil=True)
 
 OK, BAD_Q, UNDEFINED = 0, 1, 2
 
@@ -285,7 +287,7 @@ def _elbow_jacobian(F, prm, G, defined, out):
 
 @_jit
 def _fk1(q, prm, out):
-    F, C, S, G = _scratch()
+    F, C, S, _ = _scratch()
     if not _chain1(q, prm, F, C, S):
         return BAD_Q
     _homogeneous(F, 7, out)
@@ -294,7 +296,7 @@ def _fk1(q, prm, out):
 
 @_jit
 def _links1(q, prm, out):
-    F, C, S, G = _scratch()
+    F, C, S, _ = _scratch()
     if not _chain1(q, prm, F, C, S):
         return BAD_Q
     for k in range(8):
@@ -304,7 +306,7 @@ def _links1(q, prm, out):
 
 @_jit
 def _jacobian1(q, prm, a, r, out):
-    F, C, S, G = _scratch()
+    F, C, S, _ = _scratch()
     if not _chain1(q, prm, F, C, S):
         return BAD_Q
     _jacobian(F, a, r, out)
@@ -348,7 +350,7 @@ FRAMES, END_EFFECTOR, JACOBIAN, ELBOW, ELBOW_JACOBIAN, AUGMENTED = 1, 2, 4, 8, 1
 _BLOCK = 1024  # rows whose cos/sin are computed together (vectorised), 114 KiB of scratch
 
 
-@_jit
+@_jit_nogil
 def _batch(Q, prm, a, r, what, frames, ee, jac, psi, margins, jpsi):
     """Row n of each output requested by the bits of ``what``; unrequested outputs may be empty.
 
@@ -437,7 +439,7 @@ def _j07_via_j33(prm, C, S, F, J33, J):
         J[5, i] = R20 * vx + R21 * vy + R22 * vz
 
 
-@_jit
+@_jit_nogil
 def _j33_batch(Q, prm, out):
     """^3J_3 (eq. 12) for every row of Q; out (N, 6, 7)."""
     C, S = np.empty((_BLOCK, 7)), np.empty((_BLOCK, 7))
@@ -448,7 +450,7 @@ def _j33_batch(Q, prm, out):
             _j33(prm, C[n - start], S[n - start], out[n])
 
 
-@_jit
+@_jit_nogil
 def _j07_route_batch(Q, prm, out):
     """^0J_7 by the 3J3 route for every row of Q; out (N, 6, 7)."""
     F, J33 = np.empty((8, 4, 3)), np.empty((6, 7))

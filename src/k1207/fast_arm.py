@@ -94,9 +94,11 @@ class FastArmMixin(SEWArm):
             "link_transforms": (k.FRAMES, "frames"),
             "jacobian": (k.JACOBIAN, "jac"),
             "elbow_angle": (k.ELBOW, "psi"),
-            "elbow_jacobian": (k.ELBOW | k.ELBOW_JACOBIAN, "jpsi"),
-            "augmented_jacobian": (k.ELBOW | k.AUGMENTED, "jac"),
+            "elbow_jacobian": (k.ELBOW_JACOBIAN, "jpsi"),
+            "augmented_jacobian": (k.AUGMENTED, "jac"),
         }[name]
+        if single and name in ("elbow_jacobian", "augmented_jacobian"):
+            what |= k.ELBOW  # the margins, to say why ψ is undefined
         res = self._fast_batch(q[None] if single else q, what, a, r)
         if not single:
             return res[key]
