@@ -108,6 +108,8 @@ class FastArmMixin(SEWArm):
         return float(res[key][0]) if name == "elbow_angle" else res[key][0]
 
     # -- single calls: kernel first --------------------------------------------------------------
+    # The six wrappers repeat one pattern on purpose: a shared helper would add a Python call
+    # (~70 ns, a tenth of a single call) to the path that the benchmark holds against Pinocchio.
 
     def fk(self, q: ArrayLike) -> Array:
         if self._prm is None:
