@@ -351,7 +351,7 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
                 empty[0],
                 outN,
                 np.empty(0),
-                np.empty((0, 2)),
+                np.empty((0, 3)),
                 np.empty((0, 7)),
             ),
         ),

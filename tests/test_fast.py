@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, dh, elbow, fast
+from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, closed_form, dh, elbow, fast
 
 EXACT = 1e-12  # two double-precision evaluations of the same products (observed ≤ 2e-15)
 FUNCTIONS = ("fk", "link_transforms", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian")
@@ -149,12 +149,31 @@ def test_undefined_psi_batch_gives_nan_rows_and_mask(pair, random_q):
 
 def test_forced_undefined_by_tolerance():
     """A tolerance above every margin makes every row undefined: NaN everywhere, single call raises."""
-    arm = K1207(tolerances=ElbowTolerances(collinear=10.0))
     q = np.random.default_rng(3).uniform(-3, 3, (20, 7))
-    assert np.isnan(arm.elbow_angle(q)).all() and not arm.margins(q)["defined"].any()
-    with pytest.raises(ElbowAngleUndefined, match="collinear"):
-        arm.augmented_jacobian(q[0])
-    assert np.isfinite(arm.jacobian(q[0])).all()
+    for tolerances, case in (
+        (ElbowTolerances(vertical=1.5), "vertical"),
+        (ElbowTolerances(collinear=0.9), "collinear"),
+    ):
+        arm, ref = K1207(tolerances=tolerances), K1207(tolerances=tolerances, backend="pinocchio")
+        defined = arm.margins(q)["defined"]
+        assert np.array_equal(defined, ref.margins(q)["defined"]) and not defined.all()
+        assert np.array_equal(np.isnan(arm.elbow_angle(q)), ~defined)
+        for qi in q[~defined]:
+            with pytest.raises(ElbowAngleUndefined) as ours:
+                arm.augmented_jacobian(qi)
+            with pytest.raises(ElbowAngleUndefined) as theirs:
+                ref.augmented_jacobian(qi)
+            assert ours.value.case == theirs.value.case
+        assert case in {_case(arm, qi) for qi in q[~defined]}
+        assert np.isfinite(arm.jacobian(q[0])).all()
+
+
+def _case(arm: K1207, q: np.ndarray) -> str:
+    try:
+        arm.elbow_angle(q)
+    except ElbowAngleUndefined as exc:
+        return exc.case
+    return "defined"
 
 
 @pytest.mark.parametrize(
@@ -218,7 +237,7 @@ def test_generic_table_against_numpy_iteration():
         np.empty((0, 4, 4)),
         np.empty((0, 6, 7)),
         np.empty(0),
-        np.empty((0, 2)),
+        np.empty((0, 3)),
         empty,
     )
     ref = np.empty((100, 8, 4, 4))
@@ -243,6 +262,7 @@ def test_j33_closed_form_matches_pinocchio(pair, random_q):
     out = np.empty((len(random_q), 6, 7))
     fast._j33_batch(random_q, fast_arm._prm, out)
     _close(out, ref_arm.jacobian(random_q, 3, 3))
+    _close(out, closed_form.j33(random_q, fast_arm.zero_offset))  # the numpy closed forms of k1207.closed_form
 
 
 def test_3j3_route_gives_j07(pair, random_q):

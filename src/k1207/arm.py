@@ -100,7 +100,8 @@ class SEWArm:
         self.link_frame_names = tuple(link_frames)
         self._link_ids = [self._frame_id(n, "link frame") for n in self.link_frame_names]
         self.shoulder, self.elbow, self.wrist, self.end_effector = shoulder, elbow, wrist, end_effector
-        self._sew_ids = [self._frame_id(n, role) for n, role in ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))]
+        roles = ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))
+        self._sew_ids = [self._frame_id(n, role) for n, role in roles]
         self._ee_id = self._frame_id(end_effector, "end_effector")
 
     # -- frames ---------------------------------------------------------------------------------
@@ -163,7 +164,8 @@ class SEWArm:
         geometry = _elbow.elbow_geometry(
             points[..., 0, :], points[..., 1, :], points[..., 2, :], self.vertical, self.tolerances
         )
-        J_psi = _elbow.elbow_jacobian(geometry, jacobians[..., 0, :, :], jacobians[..., 1, :, :], jacobians[..., 2, :, :])
+        J_S, J_E, J_W = (jacobians[..., k, :, :] for k in range(3))
+        J_psi = _elbow.elbow_jacobian(geometry, J_S, J_E, J_W)
         return ArmState(q, frames, ee, J_ee, geometry, J_psi)
 
     def _defined_state(self, q: ArrayLike) -> ArmState:
@@ -232,3 +234,23 @@ class SEWArm:
         """
         g = self.state(q).elbow
         return {"p_norm": g.p_norm, "vertical_margin": g.vertical_margin, "defined": g.defined}
+
+    # -- redundancy resolution (k1207.ik) -------------------------------------------------------
+
+    def ik(self, T: ArrayLike, psi: float, q0: ArrayLike | None = None, tol: float = 1e-12, **kwargs: Any) -> Any:
+        """q with 0T_ee(q) = T and ψ(q) = psi: :func:`k1207.ik.solve_ik` (returns an ``IKResult``)."""
+        from . import ik
+
+        return ik.solve_ik(self, T, psi, q0=q0, tol=tol, **kwargs)
+
+    def self_motion(self, q: ArrayLike, psis: ArrayLike, **kwargs: Any) -> Array:
+        """Configurations along the self-motion of 0T_ee(q) at each ψ: :func:`k1207.ik.self_motion`."""
+        from . import ik
+
+        return ik.self_motion(self, q, psis, **kwargs)
+
+    def singularities(self, q: ArrayLike, **kwargs: Any) -> Any:
+        """Manipulability, σ_min of J^ee and J^A, margins, classification: :func:`k1207.ik.singularities`."""
+        from . import ik
+
+        return ik.singularities(self, q, **kwargs)

@@ -29,7 +29,8 @@ Array = NDArray[np.float64]
 class ElbowTolerances:
     """Below these margins ψ is reported undefined.
 
-    ``collinear`` bounds ‖p‖ in metres (the distance of E from the line SW); ``vertical`` bounds
+    ``collinear`` bounds ‖p‖ in metres (the distance of E from the line SW), and ‖w‖ (W = S leaves
+    no line SW, reported as the vertical case since then ℓ = 0); ``vertical`` bounds
     ‖ŵ × V̂‖, the sine of the angle between SW and the vertical line. Rounding alone perturbs ψ by
     about 1e-16 m / ‖p‖ and 1e-16 / ‖ŵ × V̂‖ rad, and J^ψ grows like 1/‖p‖ and 1/‖ℓ‖.
     """
@@ -89,8 +90,9 @@ class ElbowGeometry:
 
     @property
     def collinear(self) -> Array:
-        """True where S, E, W are (within tolerance) collinear: p = 0."""
-        return self.p_norm <= self.tolerances.collinear
+        """True where S, E, W are (within tolerance) collinear: p = 0, or W = S (‖w‖ = 0)."""
+        tol = self.tolerances.collinear
+        return (self.p_norm <= tol) | (np.linalg.norm(self.w, axis=-1) <= tol)
 
     @property
     def on_vertical(self) -> Array:
@@ -117,7 +119,7 @@ def elbow_geometry(
     ell_norm = np.linalg.norm(ell, axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         vertical_margin = ell_norm / w_norm**2  # = ‖ŵ × V̂‖ since ‖ℓ‖ = ‖w‖² ‖ŵ × V̂‖
-    vertical_margin = np.where(w_norm > 0, vertical_margin, 0.0)
+    vertical_margin = np.where(w_norm > tolerances.collinear, vertical_margin, 0.0)[()]  # W = S: ℓ = 0, no line SW
     psi = np.arctan2(_dot(w_hat, _cross(np.broadcast_to(vertical, p.shape), p)), _dot(vertical, p))  # eq. 6
     psi = np.where(psi == -np.pi, np.pi, psi)  # range (−π, π]
     geometry = ElbowGeometry(
@@ -141,15 +143,17 @@ def elbow_geometry(
 
 def raise_if_undefined(geometry: ElbowGeometry) -> None:
     """Raise :class:`ElbowAngleUndefined` for an unbatched geometry where ψ is undefined."""
-    raise_for_margins(float(geometry.p_norm), float(geometry.vertical_margin), geometry.tolerances)
+    w_norm = float(np.linalg.norm(geometry.w))
+    raise_for_margins(float(geometry.p_norm), float(geometry.vertical_margin), w_norm, geometry.tolerances)
 
 
-def raise_for_margins(p_norm: float, vertical_margin: float, tol: ElbowTolerances) -> None:
-    """Raise :class:`ElbowAngleUndefined` if ‖p‖ or ‖ŵ × V̂‖ is at or below its tolerance."""
-    on_vertical = vertical_margin <= tol.vertical
-    collinear = p_norm <= tol.collinear
-    if on_vertical:
+def raise_for_margins(p_norm: float, vertical_margin: float, w_norm: float, tol: ElbowTolerances) -> None:
+    """Raise :class:`ElbowAngleUndefined` if ‖p‖, ‖w‖ or ‖ŵ × V̂‖ is at or below its tolerance."""
+    collinear = p_norm <= tol.collinear or w_norm <= tol.collinear
+    if vertical_margin <= tol.vertical:
         detail = "S, E, W are also collinear" if collinear else ""
+        if w_norm <= tol.collinear:
+            detail = f"W coincides with S: |w| = {w_norm:.3e} m"
         raise ElbowAngleUndefined("vertical", vertical_margin, tol.vertical, detail)
     if collinear:
         raise ElbowAngleUndefined("collinear", p_norm, tol.collinear)

@@ -222,7 +222,7 @@ def _cross(a0, a1, a2, b0, b1, b2):
 def _elbow(F, prm, G):
     """ψ (eq. 6) and the margins as in :func:`k1207.elbow.elbow_geometry`; G gets the vectors J^ψ needs.
 
-    Returns (ψ, ‖p‖, ‖ŵ × V̂‖, defined).
+    Returns (ψ, ‖p‖, ‖ŵ × V̂‖, ‖w‖, defined).
     """
     s, e_, w_ = int(prm[_SEW]), int(prm[_SEW + 1]), int(prm[_SEW + 2])
     Vx, Vy, Vz = prm[_V], prm[_V + 1], prm[_V + 2]
@@ -236,12 +236,13 @@ def _elbow(F, prm, G):
     lx, ly, lz = _cross(gx, gy, gz, wx, wy, wz)  # ℓ = (w × V̂) × w
     p_norm = np.sqrt(px * px + py * py + pz * pz)
     l_norm = np.sqrt(lx * lx + ly * ly + lz * lz)
-    vertical_margin = l_norm / (w_norm * w_norm) if w_norm > 0.0 else 0.0
+    # W = S (‖w‖ within the collinear tolerance) leaves no line SW: reported as ℓ = 0, as k1207.elbow does
+    vertical_margin = l_norm / (w_norm * w_norm) if w_norm > prm[_TOL] else 0.0
     cx, cy, cz = _cross(Vx, Vy, Vz, px, py, pz)
     psi = np.arctan2(hx * cx + hy * cy + hz * cz, Vx * px + Vy * py + Vz * pz)  # eq. 6
     if psi == -np.pi:
         psi = np.pi
-    defined = not (p_norm <= prm[_TOL]) and not (vertical_margin <= prm[_TOL + 1])
+    defined = not (p_norm <= prm[_TOL]) and not (w_norm <= prm[_TOL]) and not (vertical_margin <= prm[_TOL + 1])
     # row vectors of eq. 20: (ŵ × p̂)/‖p‖ and (V̂ᵀw/‖ℓ‖)(ŵ × ℓ̂) − (ŵᵀe/‖w‖)(ŵ × p̂)/‖p‖
     ax, ay, az = _cross(hx, hy, hz, px / p_norm, py / p_norm, pz / p_norm)
     ax, ay, az = ax / p_norm, ay / p_norm, az / p_norm
@@ -250,7 +251,7 @@ def _elbow(F, prm, G):
     g = we / w_norm
     G[0], G[1], G[2] = ax, ay, az
     G[3], G[4], G[5] = bx * f - ax * g, by * f - ay * g, bz * f - az * g
-    return psi, p_norm, vertical_margin, defined
+    return psi, p_norm, vertical_margin, w_norm, defined
 
 
 @_inline
@@ -319,7 +320,7 @@ def _psi1(q, prm):
     F, C, S, G = _scratch()
     if not _chain1(q, prm, F, C, S):
         return np.nan
-    psi, _, _, defined = _elbow(F, prm, G)
+    psi, _, _, _, defined = _elbow(F, prm, G)
     return psi if defined else np.nan
 
 
@@ -328,7 +329,7 @@ def _elbow_jacobian1(q, prm, out):
     F, C, S, G = _scratch()
     if not _chain1(q, prm, F, C, S):
         return BAD_Q
-    _, _, _, defined = _elbow(F, prm, G)
+    _, _, _, _, defined = _elbow(F, prm, G)
     _elbow_jacobian(F, prm, G, defined, out)
     return OK if defined else UNDEFINED
 
@@ -339,7 +340,7 @@ def _augmented1(q, prm, a, r, out):
     if not _chain1(q, prm, F, C, S):
         return BAD_Q
     _jacobian(F, a, r, out)
-    _, _, _, defined = _elbow(F, prm, G)
+    _, _, _, _, defined = _elbow(F, prm, G)
     _elbow_jacobian(F, prm, G, defined, out[6])
     return OK if defined else UNDEFINED
 
@@ -355,7 +356,7 @@ def _batch(Q, prm, a, r, what, frames, ee, jac, psi, margins, jpsi):
     """Row n of each output requested by the bits of ``what``; unrequested outputs may be empty.
 
     frames (N, 8, 4, 4); ee (N, 4, 4); jac (N, 6 or 7, 7) = ^rJ_a [ω; v], with J^ψ as row 6 if
-    AUGMENTED; psi (N,), margins (N, 2) = (‖p‖, ‖ŵ × V̂‖); jpsi (N, 7).
+    AUGMENTED; psi (N,), margins (N, 3) = (‖p‖, ‖ŵ × V̂‖, ‖w‖); jpsi (N, 7).
     """
     F = np.empty((8, 4, 3))
     G = np.empty(6)
@@ -375,10 +376,10 @@ def _batch(Q, prm, a, r, what, frames, ee, jac, psi, margins, jpsi):
             if what & (JACOBIAN | AUGMENTED):
                 _jacobian(F, a, r, jac[n])
             if what & (ELBOW | ELBOW_JACOBIAN | AUGMENTED):
-                value, p_norm, vertical_margin, defined = _elbow(F, prm, G)
+                value, p_norm, vertical_margin, w_norm, defined = _elbow(F, prm, G)
                 if what & ELBOW:
                     psi[n] = value if defined else np.nan
-                    margins[n, 0], margins[n, 1] = p_norm, vertical_margin
+                    margins[n, 0], margins[n, 1], margins[n, 2] = p_norm, vertical_margin, w_norm
                 if what & ELBOW_JACOBIAN:
                     _elbow_jacobian(F, prm, G, defined, jpsi[n])
                 if what & AUGMENTED:

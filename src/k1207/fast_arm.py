@@ -78,7 +78,7 @@ class FastArmMixin(SEWArm):
             "ee": out(k.END_EFFECTOR, 4, 4),
             "jac": out(k.JACOBIAN | k.AUGMENTED, 7 if what & k.AUGMENTED else 6, 7),
             "psi": out(k.ELBOW),
-            "margins": out(k.ELBOW, 2),
+            "margins": out(k.ELBOW, 3),
             "jpsi": out(k.ELBOW_JACOBIAN, 7),
         }
         k._batch(Q, self._prm, a, r, what, *res.values())
@@ -103,8 +103,8 @@ class FastArmMixin(SEWArm):
         if not single:
             return res[key]
         if what & k.ELBOW:
-            p_norm, vertical_margin = res["margins"][0]
-            _elbow.raise_for_margins(p_norm, vertical_margin, self.tolerances)
+            p_norm, vertical_margin, w_norm = res["margins"][0]
+            _elbow.raise_for_margins(p_norm, vertical_margin, w_norm, self.tolerances)
         return float(res[key][0]) if name == "elbow_angle" else res[key][0]
 
     # -- single calls: kernel first --------------------------------------------------------------
@@ -204,6 +204,7 @@ class FastArmMixin(SEWArm):
         m = self._fast_batch(np.atleast_2d(q), self._kernels.ELBOW)["margins"]
         if q.ndim == 1:
             m = m[0]
-        p_norm, vertical_margin = m[..., 0], m[..., 1]
-        defined = ~((p_norm <= self.tolerances.collinear) | (vertical_margin <= self.tolerances.vertical))
+        p_norm, vertical_margin, w_norm = m[..., 0], m[..., 1], m[..., 2]
+        tol = self.tolerances
+        defined = ~((p_norm <= tol.collinear) | (w_norm <= tol.collinear) | (vertical_margin <= tol.vertical))
         return {"p_norm": p_norm, "vertical_margin": vertical_margin, "defined": defined}
