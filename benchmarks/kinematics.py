@@ -4,8 +4,9 @@
     python benchmarks/kinematics.py --quick    # smaller N and fewer repeats, no cold-cache compile
 
 Prints Markdown tables. Every ratio is ours / theirs measured in the same process, interleaved
-repeat by repeat (so a burst of load from other processes hits both), and the median over the
-repeats is reported: single-call ratio < 1 means we are faster; batch speed-up > 1 means faster.
+repeat by repeat (so a burst of load from other processes hits both): single calls report the
+median of the per-repeat ratios (< 1 means we are faster), batches the ratio of the best runs
+(speed-up > 1 means we are faster).
 """
 
 from __future__ import annotations
@@ -68,6 +69,15 @@ def compare(
         a.append(per_call(ours, number))
         b.append(per_call(theirs, number))
     return statistics.median(a), statistics.median(b), statistics.median(x / y for x, y in zip(a, b, strict=True))
+
+
+def best_of(ours: Callable[[], object], theirs: Callable[[], object], repeat: int) -> tuple[float, float, float]:
+    """Interleaved single runs: (best s ours, best s theirs, best ours / best theirs), for batches."""
+    a, b = [], []
+    for _ in range(repeat):
+        a.append(per_call(ours, 1))
+        b.append(per_call(theirs, 1))
+    return min(a), min(b), min(a) / min(b)
 
 
 def python_seconds(code: str, env: dict[str, str] | None = None, repeat: int = 3) -> float:
@@ -292,7 +302,7 @@ def batches(arm: K1207, pw: PinocchioWork, n: int, repeat: int) -> str:
     rows = []
     for name in FUNCTIONS:
         ours_fn, theirs_fn = getattr(arm, name), getattr(pw, name)
-        ours, theirs, ratio = compare(lambda f=ours_fn: f(Q), lambda f=theirs_fn: f(Q), 1, repeat)
+        ours, theirs, ratio = best_of(lambda f=ours_fn: f(Q), lambda f=theirs_fn: f(Q), repeat)
         a, b = ours_fn(Q), theirs_fn(Q)  # same numbers, or the comparison means nothing
         if name == "jacobian":
             b = np.concatenate((b[:, 3:], b[:, :3]), axis=1)
@@ -375,7 +385,7 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
             single_cells = [f"{s_ratio:.2f}×", us(s_ours)]
         else:
             single_cells = ["–", "–"]
-        b_ours, b_pin, b_ratio = compare(batch, pin_batch, 1, max(2, repeat // 3))
+        b_ours, b_pin, b_ratio = best_of(batch, pin_batch, 5)
         rows.append([label, *single_cells, f"{1 / b_ratio:.1f}×", f"{b_ours / n * 1e9:.0f}"])
     rows.append(["Pinocchio computeJointJacobians + getJointJacobian", "1", us(s_pin), "1", f"{b_pin / n * 1e9:.0f}"])
     return table(
@@ -431,8 +441,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"Machine: {machine()}\n")
     print(f"Single calls: median of {args.repeat} interleaved repeats of {args.number} calls each\n")
     print(single_calls(arm, pw, ref, args.number, args.repeat), "\n")
-    print(f"Batches, N = {args.n} random q: median of 3 interleaved repeats\n")
-    print(batches(arm, pw, args.n, 3), "\n")
+    print(f"Batches, N = {args.n} random q: best of 5 interleaved runs each\n")
+    print(batches(arm, pw, args.n, 5), "\n")
     print("The paper's claim (section 2.1, eqs. 11-16): ⁰J₇ by the structured iteration and by the 3J3 route\n")
     print(paper_claim(arm, pw, args.n, args.number, args.repeat), "\n")
     print(robotics_toolbox(arm, args.number, args.repeat), "\n")
