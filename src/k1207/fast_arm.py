@@ -46,7 +46,12 @@ class FastArmMixin(SEWArm):
 
     def _use_fast(self, table: Array) -> None:
         """Switch to the kernels for D-H ``table``; link frames 0 … 7 must be its frames F_0 … F_7."""
-        from . import fast
+        try:
+            from . import fast
+        except ImportError as exc:  # numba is a dependency, but an environment may lack it
+            raise ImportError(
+                f"backend='fast' needs numba ({exc}): pip install numba, or use backend='pinocchio'"
+            ) from exc
 
         names = self.link_frame_names
         if len(names) != 8 or self.end_effector != names[7]:
