@@ -219,8 +219,8 @@ def _cross(a0, a1, a2, b0, b1, b2):
 
 
 @_inline
-def _elbow(F, prm, G):
-    """ψ (eq. 6) and the margins as in :func:`k1207.elbow.elbow_geometry`; G gets the vectors J^ψ needs.
+def _elbow(F, prm, G, rows):
+    """ψ (eq. 6) and the margins as in :func:`k1207.elbow.elbow_geometry`; if ``rows``, G gets the vectors J^ψ needs.
 
     Returns (ψ, ‖p‖, ‖ŵ × V̂‖, ‖w‖, defined).
     """
@@ -243,6 +243,8 @@ def _elbow(F, prm, G):
     if psi == -np.pi:
         psi = np.pi
     defined = not (p_norm <= prm[_TOL]) and not (w_norm <= prm[_TOL]) and not (vertical_margin <= prm[_TOL + 1])
+    if not rows:
+        return psi, p_norm, vertical_margin, w_norm, defined
     # row vectors of eq. 20: (ŵ × p̂)/‖p‖ and (V̂ᵀw/‖ℓ‖)(ŵ × ℓ̂) − (ŵᵀe/‖w‖)(ŵ × p̂)/‖p‖
     ax, ay, az = _cross(hx, hy, hz, px / p_norm, py / p_norm, pz / p_norm)
     ax, ay, az = ax / p_norm, ay / p_norm, az / p_norm
@@ -320,7 +322,7 @@ def _psi1(q, prm):
     F, C, S, G = _scratch()
     if not _chain1(q, prm, F, C, S):
         return np.nan
-    psi, _, _, _, defined = _elbow(F, prm, G)
+    psi, _, _, _, defined = _elbow(F, prm, G, False)
     return psi if defined else np.nan
 
 
@@ -329,7 +331,7 @@ def _elbow_jacobian1(q, prm, out):
     F, C, S, G = _scratch()
     if not _chain1(q, prm, F, C, S):
         return BAD_Q
-    _, _, _, _, defined = _elbow(F, prm, G)
+    _, _, _, _, defined = _elbow(F, prm, G, True)
     _elbow_jacobian(F, prm, G, defined, out)
     return OK if defined else UNDEFINED
 
@@ -340,7 +342,7 @@ def _augmented1(q, prm, a, r, out):
     if not _chain1(q, prm, F, C, S):
         return BAD_Q
     _jacobian(F, a, r, out)
-    _, _, _, _, defined = _elbow(F, prm, G)
+    _, _, _, _, defined = _elbow(F, prm, G, True)
     _elbow_jacobian(F, prm, G, defined, out[6])
     return OK if defined else UNDEFINED
 
@@ -363,6 +365,7 @@ def _batch(Q, prm, a, r, what, frames, ee, jac, psi, margins, jpsi):
     C = np.empty((_BLOCK, 7))
     S = np.empty((_BLOCK, 7))
     n_rows = Q.shape[0]
+    rows = (what & (ELBOW_JACOBIAN | AUGMENTED)) != 0
     for start in range(0, n_rows, _BLOCK):
         stop = min(n_rows, start + _BLOCK)
         _cos_sin_block(Q[start:stop].reshape(-1), C.reshape(-1), S.reshape(-1))
@@ -376,7 +379,7 @@ def _batch(Q, prm, a, r, what, frames, ee, jac, psi, margins, jpsi):
             if what & (JACOBIAN | AUGMENTED):
                 _jacobian(F, a, r, jac[n])
             if what & (ELBOW | ELBOW_JACOBIAN | AUGMENTED):
-                value, p_norm, vertical_margin, w_norm, defined = _elbow(F, prm, G)
+                value, p_norm, vertical_margin, w_norm, defined = _elbow(F, prm, G, rows)
                 if what & ELBOW:
                     psi[n] = value if defined else np.nan
                     margins[n, 0], margins[n, 1], margins[n, 2] = p_norm, vertical_margin, w_norm
