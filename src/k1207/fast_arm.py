@@ -141,8 +141,9 @@ class FastArmMixin(SEWArm):
     def jacobian(self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None) -> Array:
         if self._prm is None:
             return super().jacobian(q, point, frame)
-        a = _index(self, point, 7, "point")
-        r = _index(self, frame, 0, "frame")
+        # plain ints 0 … 7 inline (K1207.jacobian passes 7 and 0), anything else through _index
+        a = point if point.__class__ is int and 0 <= point <= 7 else _index(self, point, 7, "point")  # type: ignore[operator]
+        r = frame if frame.__class__ is int and 0 <= frame <= 7 else _index(self, frame, 0, "frame")  # type: ignore[operator]
         out = _empty((6, 7))
         try:
             if self._jacobian1(q, self._prm, a, r, out) == 0:
@@ -176,8 +177,9 @@ class FastArmMixin(SEWArm):
     def augmented_jacobian(self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None) -> Array:
         if self._prm is None:
             return super().augmented_jacobian(q, point, frame)
-        a = _index(self, point, 7, "point")
-        r = _index(self, frame, 0, "frame")
+        # plain ints 0 … 7 inline (K1207.jacobian passes 7 and 0), anything else through _index
+        a = point if point.__class__ is int and 0 <= point <= 7 else _index(self, point, 7, "point")  # type: ignore[operator]
+        r = frame if frame.__class__ is int and 0 <= frame <= 7 else _index(self, frame, 0, "frame")  # type: ignore[operator]
         out = _empty((7, 7))
         try:
             if self._augmented1(q, self._prm, a, r, out) == 0:
