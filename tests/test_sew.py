@@ -251,3 +251,21 @@ def test_conventional_names_alias_the_stereographic_reference():
     assert g.ell is g.x and g.ell_hat is g.x_hat and bool(g.on_vertical) == bool(g.on_singular_half_line)
     np.testing.assert_array_equal(g.vertical, [0.0, 0.0, 1.0])
     assert abs(g.ell_hat @ g.w_hat) <= EXACT
+
+
+def test_k1207_stereographic_is_the_stereographic_angle_of_the_dh_points(stereo_k1207, random_q):
+    """ψ of K1207(sew="stereographic") from S, E, W of the D-H iteration (eq. 1) with x written out,
+    not the kernels' eq. 6 (the fast backend computes the conventional angle only)."""
+    from k1207.dh import link_transforms
+
+    assert stereo_k1207.backend == "pinocchio" and K1207().backend == "fast"
+    T = link_transforms(random_q, False)
+    S, E, W = T[:, 1, :3, 3], T[:, 4, :3, 3], T[:, 7, :3, 3]
+    w_hat = (W - S) / np.linalg.norm(W - S, axis=1)[:, None]
+    e = E - S
+    p = e - w_hat * np.einsum("ij,ij->i", w_hat, e)[:, None]
+    x = np.cross(np.cross(w_hat - [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]), w_hat)
+    psi = np.arctan2(np.einsum("ij,ij->i", w_hat, np.cross(x, p)), np.einsum("ij,ij->i", x, p))
+    ours = stereo_k1207.elbow_angle(random_q)
+    assert np.abs(_wrap(ours - psi)).max() <= 1e-12
+    assert np.abs(_wrap(ours - K1207().elbow_angle(random_q))).max() > 0.1  # a different angle from eq. 6

@@ -19,6 +19,7 @@ __all__ = [
     "elbow_geometry",
     "elbow_jacobian",
     "elbow_plane",
+    "raise_for_margins",
     "raise_if_undefined",
 ]
 
@@ -151,15 +152,20 @@ def elbow_geometry(
 
 def raise_if_undefined(geometry: ElbowGeometry) -> None:
     """Raise :class:`ElbowAngleUndefined` for an unbatched geometry where ψ is undefined."""
-    tol = geometry.tolerances
-    if bool(geometry.on_vertical):
-        detail = "S, E, W are also collinear" if bool(geometry.collinear) else ""
-        w_norm = float(np.linalg.norm(geometry.w))
+    w_norm = float(np.linalg.norm(geometry.w))
+    raise_for_margins(float(geometry.p_norm), float(geometry.vertical_margin), w_norm, geometry.tolerances)
+
+
+def raise_for_margins(p_norm: float, vertical_margin: float, w_norm: float, tol: ElbowTolerances) -> None:
+    """Raise :class:`ElbowAngleUndefined` if ‖p‖, ‖w‖ or ‖ŵ × V̂‖ is at or below its tolerance."""
+    collinear = p_norm <= tol.collinear or w_norm <= tol.collinear
+    if vertical_margin <= tol.vertical:
+        detail = "S, E, W are also collinear" if collinear else ""
         if w_norm <= tol.collinear:
             detail = f"W coincides with S: |w| = {w_norm:.3e} m"
-        raise ElbowAngleUndefined("vertical", float(geometry.vertical_margin), tol.vertical, detail)
-    if bool(geometry.collinear):
-        raise ElbowAngleUndefined("collinear", float(geometry.p_norm), tol.collinear)
+        raise ElbowAngleUndefined("vertical", vertical_margin, tol.vertical, detail)
+    if collinear:
+        raise ElbowAngleUndefined("collinear", p_norm, tol.collinear)
 
 
 def elbow_jacobian(

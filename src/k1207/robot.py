@@ -5,8 +5,10 @@ from __future__ import annotations
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .arm import Array, SEWArm
+from .arm import Array
+from .dh import dh_table
 from .elbow import ElbowTolerances
+from .fast_arm import FastArmMixin
 from .sew import SEWAngle
 from .urdf import urdf_text
 
@@ -15,11 +17,17 @@ __all__ = ["K1207"]
 LINK_FRAMES = tuple(f"link_{i}" for i in range(8))
 
 
-class K1207(SEWArm):
+BACKENDS = ("fast", "pinocchio")
+
+
+class K1207(FastArmMixin):
     """The K-1207 (or its zero-offset arm) with S = O_1, E = O_4, W = O_7 and end effector F_7.
 
     ``point`` and ``frame`` arguments are link indices 0 … 7: ``link_i`` is the D-H frame F_i.
-    ``sew="stereographic"`` swaps the paper's ψ for the stereographic SEW angle (:mod:`k1207.sew`).
+    ``backend="fast"`` (default) evaluates with the compiled kernels of :mod:`k1207.fast`;
+    ``"pinocchio"`` with Pinocchio, the reference. ``model``/``data`` are Pinocchio's either way.
+    ``sew="stereographic"`` swaps the paper's ψ for the stereographic SEW angle (:mod:`k1207.sew`);
+    the kernels compute eq. 6 only, so such an arm evaluates with Pinocchio (``backend`` says so).
     """
 
     def __init__(
@@ -27,8 +35,11 @@ class K1207(SEWArm):
         zero_offset: bool = False,
         vertical: ArrayLike = (0.0, 0.0, 1.0),
         tolerances: ElbowTolerances = ElbowTolerances(),
+        backend: str = "fast",
         sew: str | SEWAngle = "conventional",
     ) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         self.zero_offset = bool(zero_offset)
         self.urdf = urdf_text(self.zero_offset)
         super().__init__(
@@ -42,6 +53,8 @@ class K1207(SEWArm):
             tolerances=tolerances,
             sew=sew,
         )
+        if backend == "fast" and self.sew.name == "conventional":  # the kernels compute eq. 6's ψ only
+            self._use_fast(dh_table(self.zero_offset))
 
     def link_transforms(self, q: ArrayLike) -> Array:
         """^0T_0 … ^0T_7, (8, 4, 4) or (N, 8, 4, 4)."""
@@ -57,4 +70,7 @@ class K1207(SEWArm):
 
     def __repr__(self) -> str:
         sew = "" if self.sew.name == "conventional" else f", sew={self.sew!r}"
-        return f"K1207(zero_offset={self.zero_offset}, vertical={tuple(self.vertical.tolist())}{sew})"
+        return (
+            f"K1207(zero_offset={self.zero_offset}, vertical={tuple(self.vertical.tolist())}, "
+            f"backend={self.backend!r}{sew})"
+        )
