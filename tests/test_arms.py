@@ -358,3 +358,18 @@ def test_cli_view_html_for_the_panda_and_a_urdf(tmp_path, capsys):
     assert "panda_link7" in out.read_text(encoding="utf-8")
     assert main(["view", *urdf, *frames, "--html", str(out)]) == 2  # meshes are package:// URIs
     assert "--package-dir" in capsys.readouterr().err
+
+
+@needs_panda
+def test_panda_self_motion_with_the_wrist_above_the_shoulder():
+    """The stereographic ψ sweeps the elbow around SW even with W (nearly) straight above S."""
+    stereo = arms.panda(sew="stereographic")
+    q = np.array([1.014269, -1.101643, 0.042318, -1.750183, -0.49757, 0.994935, 0.690996])  # viz/screenshot.py
+    st_ = stereo.state(q)
+    assert np.linalg.norm(st_.elbow.w[:2]) < 1e-6  # |ŵ × V̂| ~ 1e-6: the conventional J^ψ would be ~1e6
+    psis = stereo.elbow_angle(q) + np.linspace(-0.5, 0.5, 5)
+    Q = stereo.self_motion(q, psis)
+    states = stereo.state(Q)
+    assert np.abs(states.end_effector - st_.end_effector).max() <= 1e-10
+    assert np.abs(_wrap(states.elbow.psi - psis)).max() <= 1e-10
+    assert np.abs(states.elbow.w - st_.elbow.w).max() <= 1e-12  # W is fixed by the hand pose
