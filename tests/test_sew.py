@@ -269,3 +269,29 @@ def test_k1207_stereographic_is_the_stereographic_angle_of_the_dh_points(stereo_
     ours = stereo_k1207.elbow_angle(random_q)
     assert np.abs(_wrap(ours - psi)).max() <= 1e-12
     assert np.abs(_wrap(ours - K1207().elbow_angle(random_q))).max() > 0.1  # a different angle from eq. 6
+
+
+@pytest.mark.parametrize(("sew", "pole", "turns"), [(STEREO, (0, 0, -1.0), 2), (ConventionalSEW(), (0, 0, 1.0), 1)])
+def test_reference_winds_around_the_singular_direction(sew, pole, turns):
+    """On a loop of ŵ 1e-3 rad around the singularity the reference x̂ turns `turns` times (index)."""
+    pole = np.array(pole)
+    e1, e2 = np.array([1.0, 0.0, 0.0]), np.cross(pole, [1.0, 0.0, 0.0])
+    t = np.linspace(0.0, 2 * np.pi, 2001)
+    W = pole * np.cos(1e-3) + np.sin(1e-3) * (np.cos(t)[:, None] * e1 + np.sin(t)[:, None] * e2)
+    x = sew.geometry(np.zeros((len(t), 3)), np.tile([0.3, 0.2, 0.1], (len(t), 1)), W, TOL).ell_hat
+    angle = np.unwrap(np.arctan2(x @ e2, x @ e1))
+    assert (angle[-1] - angle[0]) / (2 * np.pi) == pytest.approx(turns, abs=1e-9)
+
+
+def test_jacobian_grows_like_two_over_the_margin():
+    """‖∂ψ/∂W‖ ≈ 2 / (‖w‖ ‖ŵ − ê_t‖) near the singular half-line (README table)."""
+    rng = np.random.default_rng(5)
+    for m in (1e-3, 1e-4):
+        d = rng.normal(size=(200, 3))
+        d[:, 2] = 0.0
+        d /= np.linalg.norm(d, axis=1)[:, None]
+        W = np.array([0.0, 0.0, -1.0]) * np.cos(m) + np.sin(m) * d
+        g = STEREO.geometry(np.zeros((200, 3)), rng.normal(size=(200, 3)), W, TOL)
+        J = STEREO.jacobian(g, np.zeros((200, 3, 3)), np.zeros((200, 3, 3)), np.broadcast_to(np.eye(3), (200, 3, 3)))
+        ratio = np.linalg.norm(J, axis=1) * g.singular_margin / 2
+        assert np.all(np.abs(ratio - 1) <= 10 * m)

@@ -35,7 +35,7 @@ class ElbowTolerances:
     ‖ŵ × V̂‖, the sine of the angle between SW and the vertical line. Rounding alone perturbs ψ by
     about 1e-16 m / ‖p‖ and 1e-16 / ‖ŵ × V̂‖ rad, and J^ψ grows like 1/‖p‖ and 1/‖ℓ‖.
     ``stereographic`` bounds ‖ŵ − ê_t‖ for the stereographic angle (:mod:`k1207.sew`), about the
-    angle between SW and its singular direction ê_t; there J^ψ grows like 4/‖ŵ − ê_t‖².
+    angle between SW and its singular direction ê_t; there J^ψ grows like 2/(‖w‖ ‖ŵ − ê_t‖).
     """
 
     collinear: float = 1e-9
