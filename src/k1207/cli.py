@@ -173,11 +173,40 @@ def _view_scene(args: argparse.Namespace, viewer: object, grid: bool = True) -> 
     scene.fit_camera()
     print(f"q = [{', '.join(f'{v:+.6f}' for v in q)}] rad")
     print(pose.caption)
+    if getattr(args, "animate_joint", None) is not None and getattr(args, "self_motion", False):
+        raise ValueError("--animate-joint and --self-motion are two different animations: choose one")
     if getattr(args, "animate_joint", None) is not None:
         qs = _joint_sweep(q, args.animate_joint, args.sweep, args.frames)
         scene.animate(qs, fps=args.fps, repetitions=args.repetitions)
         print(f"animation: joint {args.animate_joint} ±{args.sweep} rad, {args.frames} frames at {args.fps} fps")
+    if getattr(args, "self_motion", False):
+        qs, stopped = _elbow_swing(scene.arm, q, args.sweep, args.frames)
+        scene.animate(qs, fps=args.fps, repetitions=args.repetitions)
+        print(f"animation: self-motion, ψ swung ±{args.sweep} rad at fixed 0T_ee, {len(qs)} frames at {args.fps} fps")
+        if stopped:
+            print(stopped)
     return scene
+
+
+def _elbow_swing(arm: object, q: np.ndarray, amplitude: float, frames: int) -> tuple[np.ndarray, str]:
+    """Configurations on the self-motion manifold of 0T_ee(q) with ψ = ψ(q) + amplitude·sin(t).
+
+    Stops at the first discontinuity the continuation reports (a fold of ψ, a joint limit) and
+    returns the frames before it together with the reason.
+    """
+    from .exceptions import SelfMotionDiscontinuity
+
+    if frames < 2:
+        raise ValueError(f"--frames expects at least 2 frames, got {frames}")
+    psi0 = arm.elbow_angle(q)  # type: ignore[attr-defined]
+    psis = psi0 + amplitude * np.sin(np.linspace(0.0, 2 * np.pi, frames))
+    psis = np.angle(np.exp(1j * psis))  # wrapped to (−π, π]; continuation takes the short way round
+    try:
+        return arm.self_motion(q, psis), ""  # type: ignore[attr-defined]
+    except SelfMotionDiscontinuity as exc:
+        if len(exc.rows) < 2:
+            raise
+        return np.asarray(exc.rows), f"self-motion stopped after {len(exc.rows)} frames: {exc}"
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
@@ -298,7 +327,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", metavar="FILE", help="write a standalone page instead of starting a server")
     p.add_argument("--no-wait", action="store_true", help="return at once instead of serving until Ctrl-C")
     p.add_argument("--animate-joint", type=int, metavar="J", help="animate a sweep of joint J (1 … 7) about --q")
-    p.add_argument("--sweep", type=float, default=0.6, help="sweep amplitude in rad (default 0.6)")
+    p.add_argument(
+        "--self-motion", action="store_true", help="animate the elbow swinging at the fixed pose 0T_ee(q) (ψ ± --sweep)"
+    )
+    p.add_argument("--sweep", type=float, default=0.6, help="amplitude of the joint or ψ swing in rad (default 0.6)")
     p.add_argument("--frames", type=int, default=60, help="frames of the animation (default 60)")
     p.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     p.add_argument("--repetitions", type=int, default=1, help="times the animation plays (default 1)")
