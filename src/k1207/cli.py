@@ -21,15 +21,20 @@ __all__ = ["main"]
 SAMPLE_Q = (0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2)  # rad: a generic configuration, ψ well defined
 
 
-def parse_q(text: str, degrees: bool = False) -> np.ndarray:
-    """Parse ``q1,…,q7`` into radians, with a message naming the expected form on failure."""
+def parse_numbers(text: str, count: int, option: str) -> np.ndarray:
+    """Parse ``count`` comma-separated numbers for ``option``."""
     try:
         values = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
     except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"--q expects 7 comma-separated numbers, got {text!r}") from exc
-    if len(values) != 7:
-        raise argparse.ArgumentTypeError(f"--q expects 7 comma-separated numbers, got {len(values)}")
-    q = np.array(values)
+        raise argparse.ArgumentTypeError(f"{option} expects {count} comma-separated numbers, got {text!r}") from exc
+    if len(values) != count:
+        raise argparse.ArgumentTypeError(f"{option} expects {count} comma-separated numbers, got {len(values)}")
+    return np.array(values)
+
+
+def parse_q(text: str, degrees: bool = False) -> np.ndarray:
+    """Parse ``q1,…,q7`` into radians, with a message naming the expected form on failure."""
+    q = parse_numbers(text, 7, "--q")
     return np.deg2rad(q) if degrees else q
 
 
@@ -85,17 +90,6 @@ def _cmd_fk(args: argparse.Namespace) -> int:
     q = parse_q(args.q, args.deg)
     print(fk_report(q, as_json=args.json, arm=arm_from_args(args)))
     return 0
-
-
-def parse_numbers(text: str, count: int, option: str) -> np.ndarray:
-    """Parse ``count`` comma-separated numbers for ``option``."""
-    try:
-        values = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"{option} expects {count} comma-separated numbers, got {text!r}") from exc
-    if len(values) != count:
-        raise argparse.ArgumentTypeError(f"{option} expects {count} comma-separated numbers, got {len(values)}")
-    return np.array(values)
 
 
 def _cmd_ik(args: argparse.Namespace) -> int:
