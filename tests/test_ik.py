@@ -2,7 +2,7 @@
 
 Independent checks: poses and ψ are recomputed from the reference D-H iteration (k1207.dh, not
 Pinocchio) with ψ from eq. 6 written out here; ranks from the reference Jacobian (eq. 7).
-Tolerances: IK/self-motion results must match to 1e-12 / 1e-10 (the brief's targets) plus the
+Tolerances: IK/self-motion results must match to 1e-12 / 1e-10 (the issue's targets) plus the
 ~1e-15 rounding difference between the two FK implementations.
 """
 
