@@ -205,7 +205,7 @@ def test_cli_fk_urdf_matches_the_api(capsys):
     arm = K1207(sew="stereographic")
     np.testing.assert_allclose(data["T07"], arm.fk(Q_CLI), atol=1e-15)
     assert data["psi"] == pytest.approx(arm.elbow_angle(Q_CLI), abs=1e-15)
-    assert set(data["margins"]) == {"p_norm", "singular_margin"}
+    assert set(data["margins"]) == {"p_norm", "singular_margin", "w_norm"}
 
 
 def test_cli_urdf_needs_all_frames(capsys):
@@ -279,7 +279,7 @@ def test_panda_ik_with_the_wrist_straight_above_the_shoulder(panda):
 def test_panda_singularity_report_uses_the_arms_margins(panda_q):
     stereo = arms.panda(sew="stereographic")
     rep = stereo.singularities(panda_q[0])
-    assert set(rep.margins) == {"p_norm", "singular_margin"}
+    assert set(rep.margins) == {"p_norm", "singular_margin", "w_norm"}
     assert rep.margins["singular_margin"] == pytest.approx(float(stereo.state(panda_q[0]).elbow.singular_margin))
     assert rep.classification in {"regular", "algorithmic", "kinematic", "psi_undefined"}
 

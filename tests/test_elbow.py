@@ -300,4 +300,16 @@ def test_cli_fk_says_why_and_prints_the_rest(capsys, args, case):
     assert main(["fk", *args, "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["psi"] is None and data["J_psi"] is None and case in data["psi_undefined"]
-    assert len(data["T07"]) == 4 and len(data["J07"]) == 6 and set(data["margins"]) == {"p_norm", "vertical_margin"}
+    assert len(data["T07"]) == 4 and len(data["J07"]) == 6
+    assert set(data["margins"]) == {"p_norm", "vertical_margin", "w_norm"}
+
+
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+def test_margins_include_the_shoulder_wrist_distance(backend, random_q):
+    """‖w‖ = |O_7 − O_1| from the reference iteration (eq. 1), to 1e-12 m, single and batched."""
+    arm = K1207(backend=backend)
+    T = dh.link_transforms(random_q[:100])
+    expected = np.linalg.norm(T[:, 7, :3, 3] - T[:, 1, :3, 3], axis=-1)
+    np.testing.assert_allclose(arm.margins(random_q[:100])["w_norm"], expected, atol=1e-12)
+    single = arm.margins(random_q[0])["w_norm"]
+    assert isinstance(single, float) and abs(single - expected[0]) <= 1e-12

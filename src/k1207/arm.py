@@ -324,8 +324,9 @@ class SEWArm:
 
         ``p_norm`` is ‖p‖ in metres (distance of E from line SW); ``vertical_margin`` is
         ‖ŵ × V̂‖ (sine of the angle between SW and the vertical line) for the conventional angle,
-        ``singular_margin`` is ‖ŵ − ê_t‖ for the stereographic one; ``defined`` is False where
-        either is at or below :attr:`tolerances`.
+        ``singular_margin`` is ‖ŵ − ê_t‖ for the stereographic one; ``w_norm`` is ‖w‖ = |SW| in
+        metres (J^ψ grows like 1/‖w‖ as W nears S, and ψ is undefined at W = S); ``defined`` is
+        False where any is at or below :attr:`tolerances`.
         """
         return self.sew.margins(self.state(q).elbow)  # type: ignore[arg-type]
 

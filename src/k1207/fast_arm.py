@@ -211,7 +211,7 @@ class FastArmMixin(SEWArm):
         m = self._fast_batch(np.atleast_2d(q), self._kernels.ELBOW)["margins"]
         if q.ndim == 1:
             m = m[0]
-        p_norm, vertical_margin, w_norm = m[..., 0], m[..., 1], m[..., 2]
+        p_norm, vertical_margin, w_norm = m[..., 0][()], m[..., 1][()], m[..., 2][()]  # scalars when single
         tol = self.tolerances
         defined = ~((p_norm <= tol.collinear) | (w_norm <= tol.collinear) | (vertical_margin <= tol.vertical))
-        return {"p_norm": p_norm, "vertical_margin": vertical_margin, "defined": defined}
+        return {"p_norm": p_norm, "vertical_margin": vertical_margin, "w_norm": w_norm, "defined": defined}

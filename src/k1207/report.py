@@ -45,6 +45,7 @@ _MARGIN_LABELS = {
     "p_norm": "|p| = {:.6f} m",
     "vertical_margin": "|ŵ × V̂| = {:.6f}",
     "singular_margin": "|ŵ − ê_t| = {:.6f}",
+    "w_norm": "|w| = {:.6f} m",
 }
 
 

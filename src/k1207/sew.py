@@ -184,7 +184,12 @@ class ConventionalSEW:
         raise_if_undefined(geometry)
 
     def margins(self, geometry: ElbowGeometry) -> dict[str, Any]:
-        return {"p_norm": geometry.p_norm, "vertical_margin": geometry.vertical_margin, "defined": geometry.defined}
+        return {
+            "p_norm": geometry.p_norm,
+            "vertical_margin": geometry.vertical_margin,
+            "w_norm": _norm(geometry.w),
+            "defined": geometry.defined,
+        }
 
     def __repr__(self) -> str:
         return f"ConventionalSEW(vertical={tuple(self.vertical.tolist())})"
@@ -230,7 +235,12 @@ class StereographicSEW:
         check_defined(geometry)
 
     def margins(self, geometry: StereographicGeometry) -> dict[str, Any]:
-        return {"p_norm": geometry.p_norm, "singular_margin": geometry.singular_margin, "defined": geometry.defined}
+        return {
+            "p_norm": geometry.p_norm,
+            "singular_margin": geometry.singular_margin,
+            "w_norm": _norm(geometry.w),
+            "defined": geometry.defined,
+        }
 
     def __repr__(self) -> str:
         t, r = (tuple(v.tolist()) for v in (self.singular_direction, self.reference_direction))
@@ -238,6 +248,11 @@ class StereographicSEW:
 
 
 SEWAngle = ConventionalSEW | StereographicSEW
+
+
+def _norm(w: Array) -> Any:
+    """‖w‖ = |SW| in metres: a float for one configuration, (N,) for a batch."""
+    return np.linalg.norm(w, axis=-1)[()]
 
 
 def check_defined(geometry: ElbowGeometry | StereographicGeometry) -> None:
