@@ -1,7 +1,8 @@
 """``k1207 validate``: one report showing that every implementation of the kinematics agrees.
 
-For N random configurations the reference, Pinocchio (the :class:`~k1207.K1207` model), is
-compared with independent routes: the package's own D-H iteration (eq. 1, eq. 7), the URDF as read
+For N random configurations the reference, Pinocchio (``K1207(backend="pinocchio")``), is
+compared with independent routes: the package's own D-H iteration (eq. 1, eq. 7), the compiled
+kernels that ``K1207()`` uses by default (:mod:`k1207.fast`), the URDF as read
 by yourdfpy, MuJoCo and roboticstoolbox-python, a roboticstoolbox ``DHRobot`` built from Table 1,
 the paper's closed forms (eqs. 11–16) and central finite differences. ``--urdf FILE`` runs the
 same pose/Jacobian comparison for any URDF across the consumer libraries.
@@ -128,6 +129,7 @@ class ValidationReport:
     skipped: list[Skipped] = field(default_factory=list)
     versions: dict[str, str] = field(default_factory=dict)
     notes: dict[str, str] = field(default_factory=dict)
+    reference_arm: str = ""  # repr of the arm the reference values came from (its Pinocchio path)
 
     @property
     def passed(self) -> bool:
@@ -139,6 +141,7 @@ class ValidationReport:
             "seed": self.seed,
             "subject": self.subject,
             "urdf": self.urdf,
+            "reference_arm": self.reference_arm,
             "passed": self.passed,
             "checks": [c.to_dict() for c in self.checks],
             "skipped": [asdict(s) for s in self.skipped],
@@ -168,7 +171,9 @@ class ValidationReport:
         fmt = "  ".join(f"{{:{'>' if k in (2, 3, 4) else '<'}{w}}}" for k, w in enumerate(widths))
         lines = [
             f"{self.subject}: {self.configurations} random configurations, seed {self.seed}",
-            f"reference: {REFERENCE} {self.versions.get(REFERENCE, '')}; URDF: {self.urdf}",
+            f"reference: {REFERENCE} {self.versions.get(REFERENCE, '')}"
+            + (f", {self.reference_arm}" if self.reference_arm else "")
+            + f"; URDF: {self.urdf}",
             "",
             fmt.format(*head).rstrip(),
             fmt.format(*("-" * w for w in widths)),
@@ -340,6 +345,26 @@ def _dh_iteration(ctx: _K1207Context) -> list[Check]:
     return run.checks
 
 
+def _fast_kernels(ctx: _K1207Context) -> list[Check]:
+    """The default backend of K1207: the compiled kernels of k1207.fast (numba)."""
+    from .robot import K1207
+
+    try:
+        arm = K1207(zero_offset=ctx.zero_offset, vertical=ctx.arm.vertical, tolerances=ctx.arm.tolerances)
+    except ImportError as exc:  # numba missing
+        raise BackendUnavailable(str(exc)) from exc
+    if arm.backend != "fast":
+        raise BackendUnavailable(f"K1207() evaluates with {arm.backend!r}, not the compiled kernels")
+    run, Q, rows = ctx.run("k1207 fast kernels"), ctx.Q, np.arange(len(ctx.Q))
+    run.add("0T_i", arm.link_transforms(Q), rows, note="link_transforms (eq. 1, compiled)")
+    run.add("0J_7", arm.jacobian(Q, 7, 0), rows, note="jacobian(q, 7, 0) (eq. 7, compiled)")
+    run.add("7J_7", arm.jacobian(Q, 7, 7), rows, note="jacobian(q, 7, 7) (eq. 7, compiled)")
+    run.add("psi", arm.elbow_angle(Q), rows, note="elbow_angle (eq. 6, compiled)")
+    run.add("J_psi", arm.elbow_jacobian(Q), rows, note="elbow_jacobian (eq. 20, compiled)")
+    ctx.versions["numba"] = package_version("numba")
+    return run.checks
+
+
 def _urdf_consumer(name: str) -> Callable[[_K1207Context], list[Check]]:
     def backend(ctx: _K1207Context) -> list[Check]:
         consumer = open_consumer(name, ctx.chain)
@@ -415,6 +440,7 @@ def _finite_differences(ctx: _K1207Context) -> list[Check]:
 
 K1207_BACKENDS: dict[str, Callable[[_K1207Context], list[Check]]] = {
     "k1207.dh iteration": _dh_iteration,
+    "k1207 fast kernels": _fast_kernels,
     "yourdfpy": _urdf_consumer("yourdfpy"),
     "mujoco": _urdf_consumer("mujoco"),
     "roboticstoolbox (URDF)": _urdf_consumer("roboticstoolbox (URDF)"),
@@ -448,10 +474,15 @@ def _psi_comparable(g: _elbow.ElbowGeometry) -> Array:
 
 
 def validate_k1207(n: int = 1000, seed: int = 1207, zero_offset: bool = False) -> ValidationReport:
-    """Compare the K1207 Pinocchio model with every other route at n random configurations in [−π, π]^7."""
+    """Compare the K1207 Pinocchio model with every other route at n random configurations in [−π, π]^7.
+
+    The reference is ``K1207(backend="pinocchio")``; the default compiled backend is one of the routes.
+    """
     from .robot import K1207
 
-    arm = K1207(zero_offset=zero_offset)
+    arm = K1207(zero_offset=zero_offset, backend=REFERENCE)
+    if arm.backend != REFERENCE:
+        raise RuntimeError(f"the reference arm must evaluate with {REFERENCE}, got backend {arm.backend!r}")
     arm_name = "zero-offset" if zero_offset else "offset"
     with _k1207_urdf(zero_offset) as (path, source):
         chain = UrdfChain.read(path)
@@ -477,7 +508,7 @@ def _k1207_report(arm: Any, chain: UrdfChain, Q: Array, seed: int, subject: str,
     masks = {"psi": margin_ok, "J_psi": margin_ok}
     versions = {REFERENCE: package_version("pin"), "numpy": np.__version__}
     ctx = _K1207Context(arm, Q, zero_offset, chain, reference, masks, versions)
-    report = ValidationReport(n, seed, subject, source, versions=versions)
+    report = ValidationReport(n, seed, subject, source, versions=versions, reference_arm=repr(arm))
     report.notes["0T_i"] = "the largest error over all of 0T_0 … 0T_7 (link_0 … link_7), rotation and translation"
     report.notes["psi, J_psi"] = (
         f"compared at the {int(margin_ok.sum())} configurations with ‖p‖ ≥ {PSI_MARGIN} m, ‖w‖ ≥ {PSI_MIN_REACH} m "
