@@ -272,3 +272,92 @@ def test_reference_is_the_pinocchio_backend_and_the_fast_kernels_are_checked(mon
     report = validate_k1207(n=20)
     failed = {(c.against, c.quantity) for c in report.checks if not c.passed}
     assert failed == {("k1207 fast kernels", "0T_i")}
+
+
+# -- --urdf with S, E, W, and --panda ---------------------------------------------------------------
+
+SEW_OPTIONS = ["--shoulder", "link_1", "--elbow", "link_4", "--wrist", "link_7"]
+
+
+def _reversed_joints(text: str) -> str:
+    """The same robot with its <joint> elements in reverse document order (q is then ordered differently)."""
+    import xml.etree.ElementTree as ET
+
+    robot = ET.fromstring(text)
+    joints = robot.findall("joint")
+    for joint in joints:
+        robot.remove(joint)
+    robot.extend(joints[::-1])
+    return ET.tostring(robot, encoding="unicode")
+
+
+@pytest.mark.parametrize("order", ["document", "reversed"])
+def test_urdf_with_sew_points_compares_psi_across_consumers(tmp_path, capsys, order):
+    text = urdf_text(zero_offset=True)
+    path = tmp_path / "zero.urdf"
+    path.write_text(text if order == "document" else _reversed_joints(text))
+    assert main(["validate", "--urdf", str(path), *SEW_OPTIONS, "--n", "120", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    _assert_complete(data)
+    assert "shoulder='link_1'" in data["reference_arm"] and "ee = 'link_7'" in data["notes"]["frames"]
+    rows = {(c["against"], c["quantity"]) for c in data["checks"]}
+    skipped = {s["against"] for s in data["skipped"]}
+    expected = {("yourdfpy", "psi"), ("mujoco", "psi"), ("mujoco", "J_psi"), ("central differences", "J_psi")}
+    expected |= {("roboticstoolbox (URDF)", "psi"), ("roboticstoolbox (URDF)", "J_psi")}
+    assert {r for r in expected if r[0] not in skipped} <= rows
+    psi = [c for c in data["checks"] if c["quantity"] == "psi"]
+    assert all(0 < c["configurations"] < 120 for c in psi)  # well-conditioned rows only, and some
+
+
+def test_urdf_psi_check_fails_for_an_arm_of_another_urdf(tmp_path):
+    """The arm is the offset K-1207, the URDF the zero-offset one: ψ and J^ψ must disagree (the poses agree)."""
+    from k1207 import SEWArm
+
+    path = tmp_path / "zero.urdf"
+    path.write_text(urdf_text(zero_offset=True))
+    offset = tmp_path / "offset.urdf"
+    offset.write_text(urdf_text())
+    arm = SEWArm.from_urdf(offset, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7")
+    report = validate_urdf(path, n=30, arm=arm)
+    verdict = {(c.against, c.quantity): c.passed for c in report.checks}
+    assert verdict[("yourdfpy", "0T_f")] and not verdict[("yourdfpy", "psi")]
+    assert not verdict[("central differences", "J_psi")]
+
+
+def test_validate_options_for_sew_points_are_checked(tmp_path, capsys):
+    path = tmp_path / "zero.urdf"
+    path.write_text(urdf_text(zero_offset=True))
+    assert main(["validate", "--urdf", str(path), "--shoulder", "link_1", "--n", "5"]) == 2
+    assert "--urdf needs --elbow, --wrist" in capsys.readouterr().err
+    for argv in (["--shoulder", "link_1"], ["--sew", "stereographic"], ["--lock", "joint_1"]):
+        with pytest.raises(SystemExit):
+            main(["validate", *argv])
+        assert "need" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="locked joint"):
+        validate_urdf(path, n=5, locked_joints=["nope"])
+
+
+def _panda_or_skip() -> None:
+    try:
+        from k1207.arms import panda_urdf_path
+
+        panda_urdf_path()
+    except ModuleNotFoundError:
+        if IN_CI:
+            raise
+        pytest.skip("example-robot-data not installed (extra 'panda')")
+
+
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_validate_panda(capsys, sew):
+    """The Panda: fingers locked (one is a mimic joint), meshes the consumers cannot resolve are dropped."""
+    _panda_or_skip()
+    assert main(["validate", "--panda", "--sew", sew, "--n", "60", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    _assert_complete(data)
+    assert data["subject"] == "k1207 validate --panda" and "panda_hand_tcp" in data["reference_arm"]
+    assert "locked at 0: panda_finger_joint1, panda_finger_joint2" in data["notes"]["joints"]
+    quantities = {(c["against"], c["quantity"]) for c in data["checks"]}
+    assert ("central differences", "J_psi") in quantities and ("yourdfpy", "psi") in quantities
+    if sew == "stereographic":
+        assert "StereographicSEW" in data["reference_arm"] and "ŵ − ê_t" in data["notes"]["psi, J_psi"]

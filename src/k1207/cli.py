@@ -263,16 +263,31 @@ def _scene_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from .consumers import UrdfChain
     from .validate import validate_k1207, validate_urdf
 
-    if args.urdf:
+    frames = [f for f in args.frames.replace(" ", "").split(",") if f] if args.frames else None
+    sew_points = any(getattr(args, k) for k in ("shoulder", "elbow", "wrist"))
+    if args.urdf or args.panda:
         if args.zero_offset:
-            raise argparse.ArgumentTypeError("--zero-offset applies to the K-1207, not to --urdf FILE")
-        frames = [f for f in args.frames.replace(" ", "").split(",") if f] if args.frames else None
-        report = validate_urdf(args.urdf, args.n, args.seed, frames, args.end_effector)
+            raise argparse.ArgumentTypeError("--zero-offset applies to the K-1207, not to --urdf FILE or --panda")
+        arm = None
+        if args.panda or sew_points:  # ψ and J^ψ too, on the arm's S, E, W
+            if args.urdf and not args.end_effector:
+                args.end_effector = UrdfChain.read(args.urdf, args.lock).deepest_leaf()
+            arm = arm_from_args(args)
+        path = arm.urdf_path if arm is not None else args.urdf
+        subject = "k1207 validate --panda" if args.panda else None
+        report = validate_urdf(
+            path, args.n, args.seed, frames, args.end_effector, arm=arm, locked_joints=args.lock, subject=subject
+        )
     else:
-        if args.frames or args.end_effector:
-            raise argparse.ArgumentTypeError("--frames and --end-effector need --urdf FILE")
+        if args.frames or args.end_effector or sew_points or args.lock:
+            raise argparse.ArgumentTypeError(
+                "--frames, --end-effector, --shoulder, --elbow, --wrist and --lock need --urdf FILE (or --panda)"
+            )
+        if args.sew != "conventional":
+            raise argparse.ArgumentTypeError("--sew stereographic needs --urdf or --panda (the K-1207 report is eq. 6)")
         report = validate_k1207(args.n, args.seed, args.zero_offset)
     print(report.to_json() if args.json else report.table())
     return 0 if report.passed and not (args.strict and report.skipped) else 1
@@ -338,14 +353,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", action="store_true", help="show meshcat's ground grid")
     p.set_defaults(func=_cmd_screenshot)
 
-    p = sub.add_parser("validate", help="compare Pinocchio with every other implementation at random configurations")
+    p = sub.add_parser(
+        "validate",
+        help="compare Pinocchio with every other implementation at random configurations",
+        description="Compare Pinocchio with every other implementation at random configurations. With --urdf FILE: "
+        "the poses and Jacobians (at --end-effector, default the deepest leaf link) of any URDF across the "
+        "consumer libraries; add --shoulder, --elbow, --wrist (a 7-DOF arm, --lock extra joints) to compare "
+        "ψ and J^ψ too. --panda: the same for the Franka Panda.",
+    )
     p.add_argument("--n", type=int, default=1000, help="number of random configurations (default 1000)")
     p.add_argument("--seed", type=int, default=1207, help="random seed (default 1207)")
-    p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
-    p.add_argument("--urdf", metavar="FILE", help="compare the consumers of this URDF instead of the K-1207")
     p.add_argument("--frames", help="with --urdf: comma-separated links whose poses are compared (default: all)")
-    p.add_argument("--end-effector", help="with --urdf: link of the Jacobians (default: the deepest leaf link)")
+    add_arm_arguments(p)
     p.add_argument("--strict", action="store_true", help="exit 1 also when a backend was skipped (CI)")
     p.set_defaults(func=_cmd_validate)
     return parser

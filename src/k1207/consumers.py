@@ -12,6 +12,7 @@ provide a quantity raises :class:`NotProvided`; one that is not installed raises
 from __future__ import annotations
 
 import importlib.metadata
+import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -83,7 +84,9 @@ class UrdfChain:
     upper: Array
 
     @classmethod
-    def read(cls, path: str | Path) -> UrdfChain:
+    def read(cls, path: str | Path, locked: Sequence[str] = ()) -> UrdfChain:
+        """Read ``path``; joints named in ``locked`` are treated as fixed at 0 (every consumer's default,
+        and Pinocchio's neutral value, where :meth:`SEWArm.from_urdf` locks them)."""
         path = Path(path)
         try:
             robot = ET.parse(path).getroot()
@@ -99,12 +102,12 @@ class UrdfChain:
             if link is None or up is None:
                 raise ValueError(f"joint {name!r} needs <parent link=…> and <child link=…>")
             parent[link.get("link", "")] = up.get("link", "")
-            if kind == "fixed":
+            if kind == "fixed" or name in locked:
                 continue
             if kind not in MOVABLE:
                 raise ValueError(f"joint {name!r} has type {kind!r}; supported: fixed, {', '.join(MOVABLE)}")
             if joint.find("mimic") is not None:
-                raise ValueError(f"joint {name!r} is a mimic joint; mimic joints are not supported")
+                raise ValueError(f"joint {name!r} is a mimic joint; mimic joints are not supported (lock it)")
             joints.append(name)
             child[name] = link.get("link", "")
             axis = joint.find("axis")
@@ -116,6 +119,9 @@ class UrdfChain:
                 lo, hi = float(lim.get("lower")), float(lim.get("upper"))
             lower.append(lo)
             upper.append(hi)
+        unknown = sorted(set(locked) - {j.get("name", "") for j in robot.findall("joint")})
+        if unknown:
+            raise ValueError(f"locked joint(s) {unknown} are not joints of {str(path)!r}")
         roots = [name for name in links if name not in parent]
         if len(roots) != 1:
             raise ValueError(f"URDF {str(path)!r} must have exactly one root link, found {roots}")
@@ -262,12 +268,25 @@ def _mujoco_text(chain: UrdfChain, strip_geometry: bool) -> tuple[str, list[str]
     if "meshdir" not in compiler.attrib:
         compiler.set("meshdir", str(chain.path.resolve().parent))
     if strip_geometry:
-        for link in robot.findall("link"):
-            for tag in ("visual", "collision"):
-                for element in link.findall(tag):
-                    link.remove(element)
-        notes.append("geometry removed (not needed for kinematics)")
+        _strip_geometry(robot)
+        notes.append(GEOMETRY_REMOVED)
     return ET.tostring(robot, encoding="unicode"), notes
+
+
+GEOMETRY_REMOVED = "geometry removed (not needed for kinematics)"
+
+
+def _strip_geometry(robot: ET.Element) -> None:
+    """Remove every <visual> and <collision> (meshes a library cannot find do not matter for kinematics)."""
+    for link in robot.findall("link"):
+        for tag in ("visual", "collision"):
+            for element in link.findall(tag):
+                link.remove(element)
+
+
+def _first_line(exc: BaseException, limit: int = 80) -> str:
+    line = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+    return line if len(line) <= limit else line[: limit - 1] + "…"
 
 
 class MujocoConsumer(Consumer):
@@ -289,7 +308,7 @@ class MujocoConsumer(Consumer):
                 self.model = mujoco.MjModel.from_xml_string(text)
             except ValueError as exc:
                 raise BackendUnavailable(f"MuJoCo cannot load the URDF: {exc}".strip()) from exc
-            notes.append(f"with geometry it failed: {str(first).strip().splitlines()[0]}")
+            notes.append(f"with geometry it failed: {_first_line(first)}")
         self.note = "; ".join(notes)
         self.data = mujoco.MjData(self.model)
         joints = [self.model.joint(name) for name in chain.joints]
@@ -350,7 +369,19 @@ class RtbUrdfConsumer(Consumer):
         super().__init__(chain)
         import_backend("roboticstoolbox", "roboticstoolbox-python")
         urdf_robot = import_backend("roboticstoolbox.models.URDF.URDFRobot", "roboticstoolbox-python")
-        self.robot = urdf_robot.URDFRobot(chain.path.resolve())
+        try:
+            self.robot = urdf_robot.URDFRobot(chain.path.resolve())
+        except Exception as first:  # e.g. package:// meshes it cannot resolve: retry without geometry
+            robot = ET.parse(chain.path).getroot()
+            _strip_geometry(robot)
+            with tempfile.TemporaryDirectory(prefix="k1207-") as directory:
+                path = Path(directory) / chain.path.name
+                path.write_text(ET.tostring(robot, encoding="unicode"), encoding="utf-8")
+                try:
+                    self.robot = urdf_robot.URDFRobot(path)
+                except Exception as exc:
+                    raise BackendUnavailable(f"roboticstoolbox cannot read the URDF: {_first_line(exc)}") from exc
+            self.note = f"{GEOMETRY_REMOVED}; with geometry it failed: {_first_line(first)}"
         by_name = {link.name: link for link in self.robot.links}
         self._links = by_name
         self._perm = [by_name[chain.child[j]].jindex for j in chain.joints]  # our joint k → rtb's q index

@@ -171,9 +171,8 @@ class ValidationReport:
         fmt = "  ".join(f"{{:{'>' if k in (2, 3, 4) else '<'}{w}}}" for k, w in enumerate(widths))
         lines = [
             f"{self.subject}: {self.configurations} random configurations, seed {self.seed}",
-            f"reference: {REFERENCE} {self.versions.get(REFERENCE, '')}"
-            + (f", {self.reference_arm}" if self.reference_arm else "")
-            + f"; URDF: {self.urdf}",
+            f"reference: {REFERENCE} {self.versions.get(REFERENCE, '')}; URDF: {self.urdf}",
+            *([f"reference arm: {self.reference_arm}"] if self.reference_arm else []),
             "",
             fmt.format(*head).rstrip(),
             fmt.format(*("-" * w for w in widths)),
@@ -309,12 +308,27 @@ class _K1207Context:
 
     def elbow_checks(self, run: _Run, rows: Array, frames: Array, J_points: Array | None = None, how: str = "") -> None:
         """ψ from the backend's S, E, W (eq. 6) and, given their point Jacobians (…, 3, 6, 7), J^ψ (eq. 20)."""
-        geometry = _sew_geometry(frames, self.arm.vertical, self.arm.tolerances)
-        run.add("psi", geometry.psi, rows, note="eq. 6 on its S, E, W")
-        if J_points is not None:
-            J_S, J_E, J_W = (J_points[..., k, 3:, :] for k in range(3))
-            J_psi = _elbow.elbow_jacobian(geometry, J_S, J_E, J_W)
-            run.add("J_psi", J_psi, rows, note=f"eq. 20 on its S, E, W and {how}")
+        _elbow_checks(run, rows, self.arm, frames[..., :3, 3][..., list(SEW), :], J_points, how)
+
+
+def _elbow_checks(
+    run: _Run,
+    rows: Array,
+    arm: Any,
+    points: Array,
+    J_points: Array | None = None,
+    how: str = "",
+    columns: Sequence[int] | None = None,
+) -> None:
+    """ψ of ``arm.sew`` (eq. 6 for the conventional angle) from a backend's S, E, W points (N, 3, 3) and,
+    given their point Jacobians (N, 3, 6, n) [ω; v], J^ψ (eq. 20), its columns reordered by ``columns``."""
+    eq6, eq20 = ("eq. 6", "eq. 20") if arm.sew.name == "conventional" else (f"{arm.sew.name} ψ", "its J^ψ")
+    geometry = arm.sew.geometry(points[..., 0, :], points[..., 1, :], points[..., 2, :], arm.tolerances)
+    run.add("psi", geometry.psi, rows, note=f"{eq6} on its S, E, W")
+    if J_points is not None:
+        J_psi = arm.sew.jacobian(geometry, *(J_points[..., k, 3:, :] for k in range(3)))
+        J_psi = J_psi if columns is None else J_psi[..., columns]
+        run.add("J_psi", J_psi, rows, note=f"{eq20} on its S, E, W and {how}")
 
 
 def _psi_eq3(frames: Array, vertical: Array) -> Array:
@@ -467,10 +481,21 @@ def _rng_q(n: int, seed: int, chain: UrdfChain) -> Array:
     return chain.sample(n, np.random.default_rng(seed))
 
 
-def _psi_comparable(g: _elbow.ElbowGeometry) -> Array:
-    """Where ψ is well conditioned: rounding in eq. 20 is amplified by (1 + ‖e‖/‖w‖)/‖p‖ + 1/‖w × V̂‖."""
+def _psi_comparable(g: Any) -> Array:
+    """Where ψ is well conditioned: rounding in eq. 20 is amplified by (1 + ‖e‖/‖w‖)/‖p‖ + 1/‖w × V̂‖
+    (for the stereographic angle, ‖w‖ ‖ŵ − ê_t‖ in place of ‖w × V̂‖)."""
     w_norm = np.linalg.norm(g.w, axis=-1)
-    return (g.p_norm >= PSI_MARGIN) & (w_norm >= PSI_MIN_REACH) & (w_norm * g.vertical_margin >= PSI_MARGIN)
+    margin = g.vertical_margin if isinstance(g, _elbow.ElbowGeometry) else g.singular_margin
+    return (g.p_norm >= PSI_MARGIN) & (w_norm >= PSI_MIN_REACH) & (w_norm * margin >= PSI_MARGIN)
+
+
+def _psi_note(arm: Any, count: int) -> str:
+    conventional = arm.sew.name == "conventional"
+    away, where = ("‖w × V̂‖", "vertical through S") if conventional else ("‖w‖ ‖ŵ − ê_t‖", "singular half-line")
+    return (
+        f"compared at the {count} configurations with ‖p‖ ≥ {PSI_MARGIN} m, ‖w‖ ≥ {PSI_MIN_REACH} m "
+        f"and {away} ≥ {PSI_MARGIN} m (W that far from the {where})"
+    )
 
 
 def validate_k1207(n: int = 1000, seed: int = 1207, zero_offset: bool = False) -> ValidationReport:
@@ -510,10 +535,7 @@ def _k1207_report(arm: Any, chain: UrdfChain, Q: Array, seed: int, subject: str,
     ctx = _K1207Context(arm, Q, zero_offset, chain, reference, masks, versions)
     report = ValidationReport(n, seed, subject, source, versions=versions, reference_arm=repr(arm))
     report.notes["0T_i"] = "the largest error over all of 0T_0 … 0T_7 (link_0 … link_7), rotation and translation"
-    report.notes["psi, J_psi"] = (
-        f"compared at the {int(margin_ok.sum())} configurations with ‖p‖ ≥ {PSI_MARGIN} m, ‖w‖ ≥ {PSI_MIN_REACH} m "
-        f"and ‖w × V̂‖ ≥ {PSI_MARGIN} m (W that far from the vertical through S)"
-    )
+    report.notes["psi, J_psi"] = _psi_note(arm, int(margin_ok.sum()))
     return _run_backends(report, K1207_BACKENDS, ctx)
 
 
@@ -524,19 +546,53 @@ def _k1207_report(arm: Any, chain: UrdfChain, Q: Array, seed: int, subject: str,
 URDF_CONSUMERS = ("yourdfpy", "mujoco", "roboticstoolbox (URDF)")
 
 
-def _consumer_checks(
-    name: str, chain: UrdfChain, Q: Array, frames: Sequence[str], ee: str, run: _Run, versions: dict[str, str]
-) -> list[Check]:
-    consumer = open_consumer(name, chain)
-    rows = np.arange(len(Q))
-    pose, *jacobians = consumer.routines
-    run.add("0T_f", consumer.poses(Q, frames), rows, note="; ".join(filter(None, (pose, consumer.note))))
-    for quantity, local, routine in (("0J_ee", False, jacobians[0]), ("eeJ_ee", True, jacobians[1])):
-        J = _optional(consumer.jacobians, Q, [ee], local=local)
-        if J is not None:
-            run.add(quantity, J[:, 0], rows, note=routine)
-    versions[consumer.package] = consumer.version
+@dataclass
+class _UrdfContext:
+    chain: UrdfChain
+    Q: Array
+    frames: tuple[str, ...]
+    ee: str
+    reference: dict[str, Array]
+    masks: dict[str, Array]
+    versions: dict[str, str]
+    notes: dict[str, str]
+    arm: Any = None  # an SEWArm: then ψ and J^ψ too
+    columns: list[int] = field(default_factory=list)  # the arm's joint k is the chain's joint columns[k]
+
+    @property
+    def sew_frames(self) -> list[str]:
+        return [self.arm.shoulder, self.arm.elbow, self.arm.wrist] if self.arm is not None else []
+
+
+def _consumer_checks(name: str, ctx: _UrdfContext) -> list[Check]:
+    consumer = open_consumer(name, ctx.chain)
+    run, Q, rows = _Run(ctx.reference, ctx.masks, name), ctx.Q, np.arange(len(ctx.Q))
+    pose, jac0, jac_local = consumer.routines
+    run.add("0T_f", consumer.poses(Q, ctx.frames), rows, note=pose)
+    if consumer.note:
+        ctx.notes[name] = consumer.note
+    J = _optional(consumer.jacobians, Q, [ctx.ee, *ctx.sew_frames])
+    if J is not None:
+        run.add("0J_ee", J[:, 0], rows, note=jac0)
+    J_local = _optional(consumer.jacobians, Q, [ctx.ee], local=True)
+    if J_local is not None:
+        run.add("eeJ_ee", J_local[:, 0], rows, note=jac_local)
+    if ctx.arm is not None:
+        points = consumer.poses(Q, ctx.sew_frames)[..., :3, 3]
+        _elbow_checks(run, rows, ctx.arm, points, None if J is None else J[:, 1:], jac0, ctx.columns)
+    ctx.versions[consumer.package] = consumer.version
     return run.checks
+
+
+def _arm_columns(arm: Any, chain: UrdfChain) -> list[int]:
+    """Column of the chain's q for each of the arm's joints (matched by name)."""
+    names = list(arm.model.names[1:])
+    if sorted(names) != sorted(chain.joints):
+        raise ValueError(
+            f"the arm's joints {names} are not the movable joints {list(chain.joints)} of {str(chain.path)!r} "
+            "(lock the same joints)"
+        )
+    return [chain.joints.index(n) for n in names]
 
 
 def validate_urdf(
@@ -545,44 +601,77 @@ def validate_urdf(
     seed: int = 1207,
     frames: Sequence[str] | None = None,
     end_effector: str | None = None,
+    *,
+    arm: Any = None,
+    locked_joints: Sequence[str] = (),
+    subject: str | None = None,
 ) -> ValidationReport:
-    """Poses of ``frames`` (default: every link) and Jacobians at ``end_effector`` (default: the deepest
-    leaf link) of any URDF, Pinocchio against yourdfpy, MuJoCo, roboticstoolbox and central differences.
+    """Poses of ``frames`` (default: every link) and Jacobians at ``end_effector`` (default: the arm's,
+    else the deepest leaf link) of any URDF, Pinocchio against yourdfpy, MuJoCo, roboticstoolbox and
+    central differences; given ``arm`` (an :class:`~k1207.SEWArm` read from this URDF) also ψ and J^ψ
+    from each consumer's S, E, W against the arm's.
 
-    Joint values are uniform within the URDF's limits (±π for continuous joints). Poses are relative
-    to the root link ("0"); ^0J_ee is represented in the root frame, ^eeJ_ee in the end-effector frame.
+    Joint values are uniform within the URDF's limits (±π for continuous joints); ``locked_joints``
+    (the arm's, when given) stay at 0. Poses are relative to the root link ("0"); ^0J_ee is
+    represented in the root frame, ^eeJ_ee in the end-effector frame.
     """
-    chain = UrdfChain.read(path)
+    locked = tuple(arm.locked_joints) if arm is not None else tuple(locked_joints)
+    chain = UrdfChain.read(path, locked)
     frames = tuple(frames) if frames else chain.links
-    ee = end_effector or chain.deepest_leaf()
-    chain.check_frames([*frames, ee])
+    ee = end_effector or (arm.end_effector if arm is not None else None) or chain.deepest_leaf()
     Q = _rng_q(n, seed, chain)
     pinocchio = open_consumer(REFERENCE, chain)
-    reference = {
-        "0T_f": pinocchio.poses(Q, frames),
-        "0J_ee": pinocchio.jacobians(Q, [ee])[:, 0],
-        "eeJ_ee": pinocchio.jacobians(Q, [ee], local=True)[:, 0],
-    }
     versions = {REFERENCE: pinocchio.version, "numpy": np.__version__}
-    report = ValidationReport(n, seed, f"k1207 validate --urdf {path}", str(path), versions=versions)
+    report = ValidationReport(n, seed, subject or f"k1207 validate --urdf {path}", str(path), versions=versions)
+    ctx = _UrdfContext(chain, Q, frames, ee, {}, {}, versions, report.notes, arm)
+    chain.check_frames([*frames, ee, *ctx.sew_frames])
+    ctx.reference.update(
+        {
+            "0T_f": pinocchio.poses(Q, frames),
+            "0J_ee": pinocchio.jacobians(Q, [ee])[:, 0],
+            "eeJ_ee": pinocchio.jacobians(Q, [ee], local=True)[:, 0],
+        }
+    )
     report.notes["frames"] = f"0 = root link {chain.root!r}; f ∈ {list(frames)}; ee = {ee!r}"
-    report.notes["joints"] = ", ".join(chain.joints)
+    report.notes["joints"] = ", ".join(chain.joints) + (f" (locked at 0: {', '.join(locked)})" if locked else "")
     if chain.crooked_axes():
         report.notes["axes"] = (
             f"joint axes not along ±x, ±y, ±z: {', '.join(chain.crooked_axes())}; roboticstoolbox-python's URDF "
             "reader is known to mishandle such joints (its upstream issue 253)"
         )
+    if arm is not None:
+        ctx.columns = _arm_columns(arm, chain)
+        st = arm.state(Q[:, ctx.columns])
+        ctx.reference.update({"psi": st.elbow.psi, "J_psi": st.elbow_jacobian})
+        ctx.masks["psi"] = ctx.masks["J_psi"] = _psi_comparable(st.elbow)
+        report.reference_arm = repr(arm)
+        report.notes["psi, J_psi"] = _psi_note(arm, int(ctx.masks["psi"].sum())) + "; the reference is the arm's"
     for name in URDF_CONSUMERS:
         try:
-            report.checks.extend(_consumer_checks(name, chain, Q, frames, ee, _Run(reference, {}, name), versions))
+            report.checks.extend(_consumer_checks(name, ctx))
         except BackendUnavailable as exc:
             report.skipped.append(Skipped(name, str(exc)))
-    h = FD_STEP
-    plus, minus = _central_differences(lambda X: pinocchio.poses(X, [ee])[:, 0], Q, h)
-    J0, Je = _fd_jacobians(pinocchio.poses(Q, [ee])[:, 0], plus, minus, h)
-    reach = 1.0 + 2.0 * float(np.max(np.linalg.norm(pinocchio.poses(Q, chain.links)[..., :3, 3], axis=-1)))
-    run = _Run(reference, {}, "central differences")
-    for quantity, J in (("0J_ee", J0), ("eeJ_ee", Je)):
-        run.add(quantity, J, np.arange(n), fd_tolerance(h, reach, reach), note=f"h = {h:g} on Pinocchio's pose of ee")
-    report.checks.extend(run.checks)
+    report.checks.extend(_urdf_differences(ctx, pinocchio))
     return report
+
+
+def _urdf_differences(ctx: _UrdfContext, pinocchio: Any) -> list[Check]:
+    """Central differences of Pinocchio's poses of ee (Jacobians) and of S, E, W (J^ψ, with the arm)."""
+    h, Q, rows = FD_STEP, ctx.Q, np.arange(len(ctx.Q))
+    plus, minus = _central_differences(lambda X: pinocchio.poses(X, [ctx.ee, *ctx.sew_frames]), Q, h)
+    J0, Je = _fd_jacobians(pinocchio.poses(Q, [ctx.ee])[:, 0], plus[:, :, 0], minus[:, :, 0], h)
+    reach = 1.0 + 2.0 * float(np.max(np.linalg.norm(pinocchio.poses(Q, ctx.chain.links)[..., :3, 3], axis=-1)))
+    run = _Run(ctx.reference, ctx.masks, "central differences")
+    for quantity, J in (("0J_ee", J0), ("eeJ_ee", Je)):
+        run.add(quantity, J, rows, fd_tolerance(h, reach, reach), note=f"h = {h:g} on Pinocchio's pose of ee")
+    if ctx.arm is not None:
+
+        def psi(poses: Array) -> Array:
+            S, E, W = (poses[..., k, :3, 3] for k in (1, 2, 3))
+            return ctx.arm.sew.geometry(S, E, W, ctx.arm.tolerances).psi
+
+        dpsi = _wrapped(psi(plus) - psi(minus)) / (2 * h)
+        s = run.scale("J_psi", rows)  # as for the K-1207: third derivative of ψ ≲ 6 s³, noise ≈ 16 ε s
+        note = f"h = {h:g} on ψ of Pinocchio's S, E, W"
+        run.add("J_psi", dpsi[:, ctx.columns], rows, fd_tolerance(h, 6 * s**3, s), note=note)
+    return run.checks
