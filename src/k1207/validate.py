@@ -5,7 +5,8 @@ compared with independent routes: the package's own D-H iteration (eq. 1, eq. 7)
 kernels that ``K1207()`` uses by default (:mod:`k1207.fast`), the URDF as read
 by yourdfpy, MuJoCo and roboticstoolbox-python, a roboticstoolbox ``DHRobot`` built from Table 1,
 the paper's closed forms (eqs. 11–16) and central finite differences. ``--urdf FILE`` runs the
-same pose/Jacobian comparison for any URDF across the consumer libraries.
+same pose/Jacobian comparison for any URDF across the consumer libraries and, given the links of
+S, E, W (an :class:`~k1207.SEWArm`; ``--panda``), ψ and J^ψ from each library's S, E, W.
 
 Tolerances (the error is the largest absolute entry difference, metres or radians):
 
