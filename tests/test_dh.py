@@ -83,3 +83,13 @@ def test_zero_configuration_is_figure_2():
     T = dh.link_transforms(np.zeros(7), zero_offset=True)
     np.testing.assert_allclose(T[7][:3, 3], [0, 0, 43 * INCH], atol=1e-15)
     np.testing.assert_allclose(T[7][:3, :3], np.eye(3), atol=1e-15)
+
+
+@pytest.mark.parametrize("bad", [-1, 8, 2.5, True, "link_3", None])
+def test_reference_jacobian_refuses_point_and_frame_outside_0_to_7(bad):
+    """-1 would silently index F_7, True F_1: both must be refused like the arm's own jacobian."""
+    q = np.linspace(-1.0, 1.0, 7)
+    with pytest.raises(ValueError, match="point"):
+        dh.reference_jacobian(q, point=bad)
+    with pytest.raises(ValueError, match="frame"):
+        dh.reference_jacobian(q, frame=bad)

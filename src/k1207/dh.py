@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._checks import joint_vector
+from ._checks import index_in_range, joint_vector
 
 __all__ = [
     "INCH",
@@ -134,6 +134,7 @@ def reference_jacobian(q: ArrayLike, point: int = 7, frame: int = 0, zero_offset
 
     ``point`` a and ``frame`` r are link indices 0 … 7. Shape (6, 7) or (N, 6, 7).
     """
+    point, frame = index_in_range(point, 8, "point"), index_in_range(frame, 8, "frame")
     T = link_transforms(q, zero_offset)
     z = T[..., 1:, :3, 2]  # ẑ_1 … ẑ_7 in F_0, (…, 7, 3)
     origins = T[..., 1:, :3, 3]
