@@ -165,3 +165,11 @@ def test_single_and_batch_shapes():
 def test_bad_input():
     with pytest.raises(ValueError, match="7"):
         cf.j33(np.zeros(6))
+
+
+@pytest.mark.parametrize("offset", [[1.0, 2.0], np.zeros((6, 3)), [[1.0, 2.0, 3.0, 4.0]]])
+def test_shift_point_refuses_an_offset_that_is_not_a_3_vector(offset):
+    """A 2-vector was silently read as (x, y, 0) by np.cross; a mismatched batch must not broadcast."""
+    J = cf.j00(np.linspace(-1.0, 1.0, 7))
+    with pytest.raises(ValueError, match="offset"):
+        cf.shift_point(J, offset)

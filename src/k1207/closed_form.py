@@ -95,7 +95,12 @@ def shift_point(J: Array, offset: ArrayLike) -> Array:
     ``offset`` is P_{a,b} = a − b (…, 3) in the Jacobian's frame: v_a = v_b + ω × (a − b), i.e.
     the block below the diagonal is −P̃_{a,b} (= +P̃_{b,a}), not +P̃_{a,b} as printed in eq. (8).
     """
+    J = np.asarray(J, dtype=np.float64)
     offset = np.asarray(offset, dtype=np.float64)
+    if J.ndim < 2 or J.shape[-2] != 6:
+        raise ValueError(f"J must have shape (..., 6, n) with rows [omega; v], got shape {J.shape}")
+    if offset.shape not in ((3,), J.shape[:-2] + (3,)):
+        raise ValueError(f"offset must have shape (3,) or {J.shape[:-2] + (3,)} (a - b in metres), got {offset.shape}")
     omega = J[..., :3, :]
     dv = np.cross(omega, offset[..., :, None], axisa=-2, axisb=-2, axisc=-2)  # ω × (a − b), per column
     return np.concatenate((omega, J[..., 3:, :] + dv), axis=-2)
