@@ -43,3 +43,41 @@ def test_unknown_frame_is_a_value_error():
 def test_bad_vertical(vertical):
     with pytest.raises(ValueError, match="vertical"):
         K1207(vertical=vertical)
+
+
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+@pytest.mark.parametrize(
+    "method", ["fk", "link_transforms", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian", "margins"]
+)
+def test_boolean_q_is_refused(backend, method):
+    """True/False are not joint angles: a boolean array must not be read as 1.0/0.0 rad."""
+    arm = K1207(backend=backend)
+    for q in (np.ones(7, dtype=bool), [True] * 7, np.zeros((2, 7), dtype=bool)):
+        with pytest.raises(ValueError, match="real numbers"):
+            getattr(arm, method)(q)
+
+
+def test_boolean_q_is_refused_by_the_reference_iteration():
+    from k1207 import dh
+
+    with pytest.raises(ValueError, match="real numbers"):
+        dh.link_transforms(np.ones(7, dtype=bool))
+
+
+@pytest.mark.parametrize(
+    ("method", "shape"),
+    [
+        ("fk", (0, 4, 4)),
+        ("link_transforms", (0, 8, 4, 4)),
+        ("jacobian", (0, 6, 7)),
+        ("elbow_angle", (0,)),
+        ("elbow_jacobian", (0, 7)),
+        ("augmented_jacobian", (0, 7, 7)),
+    ],
+)
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+def test_empty_batch_gives_empty_stacked_results(backend, method, shape):
+    """A batch of N = 0 configurations returns N = 0 rows on both backends (numpy's convention)."""
+    arm = K1207(backend=backend)
+    assert getattr(arm, method)(np.zeros((0, 7))).shape == shape
+    assert arm.margins(np.zeros((0, 7)))["defined"].shape == (0,)

@@ -11,11 +11,11 @@ from numpy.typing import NDArray
 def joint_vector(q: Any, nq: int = 7, *, batch: bool = False, name: str = "q") -> NDArray[np.float64]:
     """Return ``q`` as a float array of shape (nq,) or, with ``batch``, (nq,) or (N, nq).
 
-    Raises ``ValueError`` naming the expected shape for anything else, and for NaN/inf or
-    non-numeric entries.
+    Raises ``ValueError`` naming the expected shape for anything else, and for NaN/inf,
+    non-numeric or boolean entries (True is not an angle). N = 0 is an empty batch.
     """
     raw = np.asarray(q)
-    if raw.dtype.kind not in "biuf":
+    if raw.dtype.kind not in "iuf":
         raise ValueError(f"{name} must be real numbers (joint angles in radians), got dtype {raw.dtype}")
     arr = raw.astype(np.float64, copy=False)
     shape_ok = arr.shape == (nq,) or (batch and arr.ndim == 2 and arr.shape[1] == nq)
