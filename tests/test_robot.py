@@ -101,3 +101,18 @@ def test_model_exposes_pinocchio_objects(offset_arm):
     assert isinstance(offset_arm.model, pin.Model) and isinstance(offset_arm.data, pin.Data)
     assert offset_arm.model.nq == 7
     assert [offset_arm.model.frames[i].name for i in offset_arm._link_ids] == [f"link_{i}" for i in range(8)]
+
+
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_forward_kinematics_only_paths_equal_the_full_state(random_q, sew):
+    """fk, link_transforms, elbow_angle and margins skip the Jacobians on the Pinocchio path: same values."""
+    arm = K1207(backend="pinocchio", sew=sew)
+    Q = random_q[:100]
+    st = arm.state(Q)
+    np.testing.assert_allclose(arm.fk(Q), st.end_effector, atol=EXACT)
+    np.testing.assert_allclose(arm.link_transforms(Q), st.frames, atol=EXACT)
+    np.testing.assert_allclose(arm.elbow_angle(Q), st.elbow.psi, atol=EXACT)  # NaN in the same rows
+    for key, value in arm.margins(Q).items():
+        np.testing.assert_allclose(value, arm.sew.margins(st.elbow)[key], atol=EXACT, err_msg=key)
+    np.testing.assert_allclose(arm.fk(Q[0]), st.end_effector[0], atol=EXACT)
+    assert isinstance(arm.elbow_angle(Q[0]), float)

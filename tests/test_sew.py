@@ -295,3 +295,28 @@ def test_jacobian_grows_like_two_over_the_margin():
         J = STEREO.jacobian(g, np.zeros((200, 3, 3)), np.zeros((200, 3, 3)), np.broadcast_to(np.eye(3), (200, 3, 3)))
         ratio = np.linalg.norm(J, axis=1) * g.singular_margin / 2
         assert np.all(np.abs(ratio - 1) <= 10 * m)
+
+
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+def test_a_conventional_sew_instance_sets_the_vertical(backend, random_q):
+    """K1207(sew=ConventionalSEW(V)) is K1207(vertical=V) on either backend, not the default +z."""
+    ref = K1207(vertical=(1.0, 0.0, 0.0), backend="pinocchio")
+    arm = K1207(sew=ConventionalSEW((1.0, 0.0, 0.0)), backend=backend)
+    np.testing.assert_allclose(arm.vertical, (1.0, 0.0, 0.0), atol=0)
+    Q = random_q[:50]
+    ok = ref.margins(Q)["defined"]
+    np.testing.assert_allclose(arm.elbow_angle(Q)[ok], ref.elbow_angle(Q)[ok], atol=EXACT)
+    np.testing.assert_allclose(arm.state(Q).elbow.psi[ok], ref.elbow_angle(Q)[ok], atol=EXACT)
+
+
+def test_conflicting_vertical_and_conventional_sew_are_refused():
+    with pytest.raises(ValueError, match="vertical"):
+        K1207(vertical=(0.0, 1.0, 0.0), sew=ConventionalSEW((1.0, 0.0, 0.0)))
+
+
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_single_margins_are_scalars(sew):
+    """margins(q) of one configuration holds numbers, not 0-d arrays, for either angle."""
+    m = K1207(sew=sew, backend="pinocchio").margins(np.linspace(-1.0, 1.0, 7))
+    for key, value in m.items():
+        assert np.ndim(value) == 0 and not isinstance(value, np.ndarray), key

@@ -19,12 +19,13 @@ from numpy.typing import ArrayLike, NDArray
 from ._checks import index_in_range, joint_vector, unit_vector
 from .elbow import ElbowGeometry, ElbowTolerances
 from .exceptions import UnknownFrame
-from .sew import SEWAngle, StereographicGeometry, make_sew
+from .sew import ConventionalSEW, SEWAngle, StereographicGeometry, make_sew
 
 __all__ = ["ArmState", "SEWArm"]
 
 Array = NDArray[np.float64]
 FrameRef = int | str | None
+_UP = np.array([0.0, 0.0, 1.0])  # the default V̂
 
 
 def _omega_v(J_pinocchio: Array) -> Array:
@@ -116,6 +117,12 @@ class SEWArm:
         self.vertical = unit_vector(vertical)
         self.tolerances = tolerances
         self.sew = make_sew(sew, self.vertical)
+        if isinstance(self.sew, ConventionalSEW):  # one V̂: the angle's (the fast kernels read self.vertical)
+            if not np.array_equal(self.vertical, self.sew.vertical) and not np.array_equal(self.vertical, _UP):
+                raise ValueError(
+                    f"vertical {tuple(self.vertical.tolist())} contradicts the vertical of {self.sew!r}: give one"
+                )
+            self.vertical = self.sew.vertical
         if link_frames is None:
             link_frames = [model.frames[self._base_frame()].name] + [
                 model.frames[i].name for i in self._joint_child_frames()
@@ -205,8 +212,8 @@ class SEWArm:
         """Raise if two of S, E, W coincide generically: within ``tol`` m at the neutral configuration
         and at four seeded random ones. (Meeting at a few special configurations is allowed: ψ is then
         undefined there, reported by the margins.)"""
-        qs = [pin.neutral(self.model), *np.random.default_rng(7).uniform(-np.pi, np.pi, (4, 7))]
-        points = np.array([self._evaluate(q)[3][[0, 1, 2, 0], :, 0] for q in qs])  # S, E, W, S per q
+        qs = np.array([pin.neutral(self.model), *np.random.default_rng(7).uniform(-np.pi, np.pi, (4, 7))])
+        points = self._placements(qs, self._sew_ids)[..., :3, 3][:, [0, 1, 2, 0]]  # S, E, W, S per q
         gaps = np.linalg.norm(np.diff(points, axis=1), axis=-1)  # |E − S|, |W − E|, |S − W|
         names = ((self.shoulder, self.elbow), (self.elbow, self.wrist), (self.wrist, self.shoulder))
         for k, (a, b) in enumerate(names):
@@ -248,11 +255,29 @@ class SEWArm:
         )  # (3 points, 3, 1 + nv): each point and its linear Jacobian (eqs. 17, 18)
         return frames, ee, J_ee, sew
 
+    def _placements(self, q: Array, ids: Sequence[int]) -> Array:
+        """^0T of the frames ``ids`` by forward kinematics alone (no Jacobians), for a validated q (nq,) or (N, nq):
+        (len(ids), 4, 4) or (N, len(ids), 4, 4)."""
+        model, data = self.model, self.data
+        Q = np.atleast_2d(q)
+        out = np.empty((len(Q), len(ids), 4, 4))
+        for n, qi in enumerate(Q):
+            pin.framesForwardKinematics(model, data, qi)
+            for k, i in enumerate(ids):
+                out[n, k] = data.oMf[i].homogeneous
+        return out[0] if q.ndim == 1 else out
+
+    def _geometry(self, q: ArrayLike) -> ElbowGeometry | StereographicGeometry:
+        """S, E, W geometry and ψ at q from forward kinematics alone (what ψ and the margins need)."""
+        P = self._placements(joint_vector(q, self.model.nq, batch=True), self._sew_ids)[..., :3, 3]
+        return self.sew.geometry(P[..., 0, :], P[..., 1, :], P[..., 2, :], self.tolerances)
+
     def state(self, q: ArrayLike) -> ArmState:
-        """Evaluate everything at q, shape (7,) or (N, 7)."""
+        """Evaluate everything at q, shape (7,) or (N, 7) (N = 0 gives empty stacked arrays)."""
         q = joint_vector(q, self.model.nq, batch=True)
-        rows = [self._evaluate(qi) for qi in np.atleast_2d(q)]
-        frames, ee, J_ee, sew = (np.array([r[k] for r in rows]) for k in range(4))
+        Q = np.atleast_2d(q)
+        rows = [self._evaluate(qi) for qi in Q] or [self._evaluate(pin.neutral(self.model))]  # N = 0: shapes only
+        frames, ee, J_ee, sew = (np.array([r[k] for r in rows])[: len(Q)] for k in range(4))
         if q.ndim == 1:
             frames, ee, J_ee, sew = frames[0], ee[0], J_ee[0], sew[0]
         points, jacobians = sew[..., 0], sew[..., 1:]
@@ -272,11 +297,11 @@ class SEWArm:
 
     def fk(self, q: ArrayLike) -> Array:
         """^0T_ee, (4, 4) or (N, 4, 4)."""
-        return self.state(q).end_effector
+        return self._placements(joint_vector(q, self.model.nq, batch=True), [self._ee_id])[..., 0, :, :]
 
     def link_transforms(self, q: ArrayLike) -> Array:
         """^0T_i of every link frame, (F, 4, 4) or (N, F, 4, 4)."""
-        return self.state(q).frames
+        return self._placements(joint_vector(q, self.model.nq, batch=True), self._link_ids)
 
     def _jacobian_from(self, st: ArmState, point: FrameRef, frame: FrameRef) -> Array:
         a = self._link_index(point, -1, "point")
@@ -306,8 +331,12 @@ class SEWArm:
 
         Raises :class:`k1207.ElbowAngleUndefined` for a single configuration where ψ is undefined.
         """
-        psi = self._defined_state(q).elbow.psi
-        return float(psi) if np.ndim(psi) == 0 else psi
+        geometry = self._geometry(q)
+        psi = geometry.psi
+        if np.ndim(psi) == 0:
+            self.sew.raise_if_undefined(geometry)  # type: ignore[arg-type]
+            return float(psi)
+        return psi
 
     def elbow_jacobian(self, q: ArrayLike) -> Array:
         """J^ψ (eq. 20 for the conventional angle), (7,) or (N, 7) with NaN rows where ψ is undefined."""
@@ -328,7 +357,7 @@ class SEWArm:
         metres (J^ψ grows like 1/‖w‖ as W nears S, and ψ is undefined at W = S); ``defined`` is
         False where any is at or below :attr:`tolerances`.
         """
-        return self.sew.margins(self.state(q).elbow)  # type: ignore[arg-type]
+        return self.sew.margins(self._geometry(q))  # type: ignore[arg-type]
 
     # -- redundancy resolution (k1207.ik) -------------------------------------------------------
 

@@ -121,7 +121,7 @@ def stereographic_geometry(
         psi = np.arctan2(_dot(w_hat, _cross(x_hat, p)), _dot(x_hat, p))  # as eq. 3 with ℓ → x
     p_norm = np.linalg.norm(p, axis=-1)
     singular_margin = np.linalg.norm(w_hat - t, axis=-1)
-    singular_margin = np.where(np.isfinite(singular_margin), singular_margin, 0.0)  # W = S: no direction
+    singular_margin = np.where(np.isfinite(singular_margin), singular_margin, 0.0)[()]  # W = S: no direction
     psi = np.where(psi == -np.pi, np.pi, psi)  # range (−π, π]
     geometry = StereographicGeometry(
         singular_direction=t,
