@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from . import arms, closed_form, dh, elbow, ik, sew  # submodules the README names as k1207.<module>.<name>
 from .arm import ArmState, SEWArm
 from .dh import INCH, dh_table, link_transforms
 from .elbow import ElbowGeometry, ElbowTolerances
 from .exceptions import ElbowAngleUndefined, K1207Error, SelfMotionDiscontinuity, UnknownFrame
+from .ik import IKResult, SelfMotionSweep, SingularityReport
 from .robot import K1207
 from .sew import ConventionalSEW, StereographicSEW
 from .urdf import urdf_text, write_urdf
@@ -17,14 +19,23 @@ __all__ = [
     "ElbowAngleUndefined",
     "ElbowGeometry",
     "ElbowTolerances",
+    "IKResult",
     "K1207",
     "K1207Error",
     "SEWArm",
     "SelfMotionDiscontinuity",
+    "SelfMotionSweep",
+    "SingularityReport",
     "StereographicSEW",
     "UnknownFrame",
+    "arms",
+    "closed_form",
+    "dh",
     "dh_table",
+    "elbow",
+    "ik",
     "link_transforms",
+    "sew",
     "urdf_text",
     "write_urdf",
 ]

@@ -7,6 +7,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+__all__ = ["index_in_range", "joint_vector", "unit_vector"]
+
 
 def joint_vector(q: Any, nq: int = 7, *, batch: bool = False, name: str = "q") -> NDArray[np.float64]:
     """Return ``q`` as a float array of shape (nq,) or, with ``batch``, (nq,) or (N, nq).

@@ -16,7 +16,7 @@ import numpy as np
 from .arm import SEWArm
 from .urdf import urdf_text
 
-__all__ = ["main"]
+__all__ = ["SAMPLE_Q", "add_arm_arguments", "arm_from_args", "build_parser", "main", "parse_numbers", "parse_q"]
 
 SAMPLE_Q = (0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2)  # rad: a generic configuration, ψ well defined
 
