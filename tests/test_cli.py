@@ -45,3 +45,67 @@ def test_bad_q_on_the_command_line(capsys):
     with pytest.raises(SystemExit):
         main(["fk", "--q", "1,2,3"])
     assert "7 comma-separated numbers" in capsys.readouterr().err
+
+
+def test_no_arguments_prints_usage_and_exits_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([])
+    assert exc.value.code == 2
+    assert "usage: k1207" in capsys.readouterr().err
+
+
+def test_top_level_help_names_every_subcommand_and_an_example(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    for sub in ("urdf", "fk", "ik", "self-motion", "view", "screenshot", "validate"):
+        assert sub in out
+    assert "``" not in out  # no reStructuredText markup from a docstring
+    assert "k1207 fk --q" in out and "k1207 <command> --help" in out
+
+
+@pytest.mark.parametrize("sub", ["urdf", "fk", "ik", "self-motion", "view", "screenshot", "validate"])
+def test_every_subcommand_help_has_a_description(sub, capsys):
+    with pytest.raises(SystemExit):
+        main([sub, "--help"])
+    out = capsys.readouterr().out
+    _usage, _, rest = out.partition("\n\n")
+    assert not rest.startswith("options:"), f"k1207 {sub} --help has no description"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["fk", "--panda", "--zero-offset"], "--zero-offset"),
+        (["fk", "--urdf", "x.urdf", "--zero-offset"], "--zero-offset"),
+        (["fk", "--shoulder", "link_3"], "--shoulder"),
+        (["fk", "--lock", "joint_7"], "--lock"),
+        (["fk", "--package-dir", "/tmp"], "--package-dir"),
+    ],
+)
+def test_arm_options_that_would_be_ignored_are_refused(argv, message, capsys):
+    """An option the chosen arm does not use is an error, not silently dropped."""
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_the_examples_of_the_top_level_help_parse():
+    from k1207.cli import EPILOG, build_parser
+
+    examples = [ln.split("  ")[1] for ln in EPILOG.splitlines() if ln.startswith("  k1207 ")]
+    assert len(examples) >= 4
+    for example in examples:
+        args = build_parser().parse_args(example.split()[1:])
+        assert callable(args.func)
+
+
+def test_panda_frame_options_override_the_defaults():
+    from k1207.cli import arm_from_args, build_parser
+
+    try:
+        pytest.importorskip("k1207.arms").panda_urdf_path()
+    except ModuleNotFoundError:
+        pytest.skip("example-robot-data not installed (extra 'panda')")
+    arm = arm_from_args(build_parser().parse_args(["fk", "--panda", "--wrist", "panda_link6"]))
+    assert (arm.shoulder, arm.elbow, arm.wrist) == ("panda_link1", "panda_link4", "panda_link6")

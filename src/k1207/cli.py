@@ -54,10 +54,10 @@ def add_arm_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--zero-offset", action="store_true", help="the zero-offset K-1207")
     g.add_argument("--panda", action="store_true", help="the Franka Panda from example-robot-data (extra 'panda')")
     g.add_argument("--urdf", metavar="FILE", help="any 7-DOF arm from a URDF; needs the four frame options below")
-    g.add_argument("--shoulder", metavar="LINK", help="link whose origin is S (with --urdf)")
-    g.add_argument("--elbow", metavar="LINK", help="link whose origin is E (with --urdf)")
-    g.add_argument("--wrist", metavar="LINK", help="link whose origin is W (with --urdf)")
-    g.add_argument("--end-effector", metavar="LINK", help="end-effector link (with --urdf)")
+    g.add_argument("--shoulder", metavar="LINK", help="link whose origin is S (with --urdf; --panda: to override)")
+    g.add_argument("--elbow", metavar="LINK", help="link whose origin is E (with --urdf; --panda: to override)")
+    g.add_argument("--wrist", metavar="LINK", help="link whose origin is W (with --urdf; --panda: to override)")
+    g.add_argument("--end-effector", metavar="LINK", help="end-effector link (with --urdf; --panda: to override)")
     g.add_argument("--lock", metavar="JOINT", action="append", default=[], help="joint to lock (repeatable, --urdf)")
     g.add_argument("--package-dir", metavar="DIR", action="append", default=[], help="package:// root (--urdf)")
     g.add_argument("--sew", choices=("conventional", "stereographic"), default="conventional", help="the SEW angle ψ")
@@ -69,12 +69,21 @@ def arm_from_args(args: argparse.Namespace) -> SEWArm:
 
     if args.urdf and args.panda:
         raise ValueError("give either --urdf or --panda, not both")
+    frames = {k: getattr(args, k) for k in ("shoulder", "elbow", "wrist", "end_effector")}
+    given = {k: v for k, v in frames.items() if v}
+    chosen = "--urdf" if args.urdf else "--panda" if args.panda else None
+    if chosen and args.zero_offset:
+        raise ValueError(f"--zero-offset chooses the zero-offset K-1207; it does not apply to {chosen}")
+    if not args.urdf:
+        unused = [f"--{k.replace('_', '-')}" for k in given] if not args.panda else []
+        unused += [o for o, v in (("--lock", args.lock), ("--package-dir", args.package_dir)) if v]
+        if unused:
+            raise ValueError(f"{', '.join(unused)} need(s) --urdf FILE (frames also work with --panda)")
     if args.panda:
         from .arms import panda
 
-        return panda(sew=args.sew)
+        return panda(sew=args.sew, **given)
     if args.urdf:
-        frames = {k: getattr(args, k) for k in ("shoulder", "elbow", "wrist", "end_effector")}
         missing = ["--" + k.replace("_", "-") for k, v in frames.items() if not v]
         if missing:
             raise ValueError(f"--urdf needs {', '.join(missing)} (names of links in the URDF)")
@@ -256,8 +265,17 @@ def _size(text: str) -> tuple[int, int]:
     return width, height
 
 
+def _q_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--q",
+        metavar="q1,…,q7",
+        default=",".join(map(str, SAMPLE_Q)),
+        help=f"joint angles, radians unless --deg (default {','.join(map(str, SAMPLE_Q))})",
+    )
+
+
 def _scene_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--q", default=",".join(map(str, SAMPLE_Q)), help="q1,…,q7 (radians unless --deg)")
+    _q_argument(p)
     p.add_argument("--deg", action="store_true", help="--q is in degrees")
     add_arm_arguments(p)
 
@@ -278,45 +296,94 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0 if report.passed and not (args.strict and report.skipped) else 1
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="k1207", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+DESCRIPTION = """\
+Kinematics of the Robotics Research K-1207 7R arm (Kreutz-Delgado, Long and Seraji) and of any
+7-DOF arm with shoulder, elbow and wrist points: forward kinematics, Jacobians in the paper's
+[omega; v] row order, the elbow angle psi, J^psi and the augmented Jacobian J^A, inverse
+kinematics, self-motion, a meshcat viewer and a cross-library validation. Metres and radians."""
 
-    p = sub.add_parser("urdf", help="print or write the URDF generated from Table 1")
+EPILOG = """\
+examples:
+  k1207 fk --q 0.3,-0.6,0.4,1.2,-0.5,0.7,0.2     0T7, 0J7, psi, J^psi, J^A and the margins
+  k1207 fk --panda --json                        the same for the Franka Panda, as JSON
+  k1207 ik --T=1,0,0,0.5,0,1,0,0,0,0,1,0.3,0,0,0,1 --psi 0.5
+  k1207 view --html out/k1207.html               a standalone viewer page
+  k1207 validate --n 100                         every implementation against Pinocchio
+
+Run k1207 <command> --help for the options of one command."""
+
+
+def _subcommand(sub: argparse._SubParsersAction, name: str, summary: str, details: str = "") -> argparse.ArgumentParser:
+    """A subcommand whose --help starts with ``summary`` (and ``details``), as ``k1207 --help`` lists it."""
+    description = f"{summary[0].upper()}{summary[1:]}." + (f" {details}" if details else "")
+    return sub.add_parser(name, help=summary, description=description)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="k1207", description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="<command>")
+
+    p = _subcommand(
+        sub, "urdf", "print or write the URDF generated from Table 1", "Link frame link_i is D-H frame F_i."
+    )
     p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm (a1 … a6 = 0)")
-    p.add_argument("-o", "--output", help="write to FILE instead of standard output")
+    p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
     p.set_defaults(func=_cmd_urdf)
 
-    p = sub.add_parser("fk", help="print 0T7, ^0J7, ψ, J^ψ, J^A and the margins at a configuration")
-    p.add_argument("--q", default=",".join(map(str, SAMPLE_Q)), help="q1,…,q7 (radians unless --deg)")
+    p = _subcommand(
+        sub,
+        "fk",
+        "print 0T7, ^0J7, ψ, J^ψ, J^A and the margins at a configuration",
+        "Jacobian rows are [ω; v] (the paper's eq. 7). For another arm, 0T7 and 0J7 are those of its end effector. "
+        "When ψ is undefined the output says why and still gives the rest.",
+    )
+    _q_argument(p)
     p.add_argument("--deg", action="store_true", help="--q is in degrees")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_fk)
 
-    p = sub.add_parser("ik", help="joint angles for an end-effector pose 0T7 and an elbow angle psi")
+    p = _subcommand(
+        sub,
+        "ik",
+        "joint angles for an end-effector pose 0T7 and an elbow angle psi",
+        "Exit status 1 when no solution is found (the reason is printed).",
+    )
     p.add_argument(
         "--T",
         required=True,
+        metavar="r11,…,1",
         help="0T7 as 16 comma-separated numbers, row-major 4x4, metres (write --T=-0.1,… if the first is negative)",
     )
     p.add_argument("--psi", required=True, type=float, help="elbow angle (radians unless --deg)")
-    p.add_argument("--q0", help="initial guess q1,…,q7 (default: deterministic seeds)")
+    p.add_argument("--q0", metavar="q1,…,q7", help="initial guess (default: deterministic seeds)")
     p.add_argument("--tol", type=float, default=1e-12, help="success threshold per residual (m, rad)")
     p.add_argument("--deg", action="store_true", help="--psi and --q0 in degrees (q also printed in degrees)")
     p.add_argument("--json", action="store_true", help="JSON instead of text")
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_ik)
 
-    p = sub.add_parser("self-motion", help="sweep psi over the self-motion manifold of 0T7(q); optional plot")
-    p.add_argument("--q", default=",".join(map(str, SAMPLE_Q)), help="q1,…,q7 (radians unless --deg)")
+    p = _subcommand(
+        sub,
+        "self-motion",
+        "sweep psi over the self-motion manifold of 0T7(q); optional plot",
+        "psi runs over linspace(-pi, pi, n), continued up and down from psi(q) on the branch of q.",
+    )
+    _q_argument(p)
     p.add_argument("--n", type=int, default=181, help="number of psi samples on [-pi, pi] (default 181)")
     p.add_argument("--plot", metavar="FILE.png", help="plot joint angles, manipulability, smin(J^A) vs psi")
     p.add_argument("--deg", action="store_true", help="--q is in degrees")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_self_motion)
-    p = sub.add_parser("view", help="meshcat viewer: the arm, S, E, W, plane SEW, the vertical plane and ψ")
+    p = _subcommand(
+        sub,
+        "view",
+        "meshcat viewer: the arm, S, E, W, plane SEW, the vertical plane and ψ",
+        "Live on 127.0.0.1 until Ctrl-C, or a standalone page with --html.",
+    )
     _scene_arguments(p)
     p.add_argument("--html", metavar="FILE", help="write a standalone page instead of starting a server")
     p.add_argument("--no-wait", action="store_true", help="return at once instead of serving until Ctrl-C")
@@ -330,7 +397,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repetitions", type=int, default=1, help="times the animation plays (default 1)")
     p.set_defaults(func=_cmd_view)
 
-    p = sub.add_parser("screenshot", help="render the viewer page to PNG with headless Chromium")
+    p = _subcommand(
+        sub, "screenshot", "render the viewer page to PNG with headless Chromium", "Takes the options of k1207 view."
+    )
     _scene_arguments(p)
     p.add_argument("--out", required=True, metavar="PNG", help="the PNG to write")
     p.add_argument("--html", metavar="FILE", help="also keep the rendered page here")
@@ -338,7 +407,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", action="store_true", help="show meshcat's ground grid")
     p.set_defaults(func=_cmd_screenshot)
 
-    p = sub.add_parser("validate", help="compare Pinocchio with every other implementation at random configurations")
+    p = _subcommand(
+        sub,
+        "validate",
+        "compare Pinocchio with every other implementation at random configurations",
+        "Exit status 1 when a check fails (with --strict also when a backend is not installed).",
+    )
     p.add_argument("--n", type=int, default=1000, help="number of random configurations (default 1000)")
     p.add_argument("--seed", type=int, default=1207, help="random seed (default 1207)")
     p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
