@@ -63,6 +63,17 @@ def test_coinciding_points_are_rejected():
         SEWArm.from_urdf(K1207_URDF, **{**K1207_FRAMES, "wrist": "link_0"})  # O_0 = O_1 on the base axis
 
 
+def test_jacobian_frame_0_is_the_first_link_frame_even_when_it_is_not_the_root(random_q):
+    """link_frames=(link_2, …): frame=0 means F_2, as the docstring says, not the world."""
+    names = tuple(f"link_{i}" for i in (2, 3, 4, 5, 6, 7, 1, 0))
+    arm = SEWArm.from_urdf(K1207_URDF, link_frames=names, **K1207_FRAMES)
+    ref = K1207(backend="pinocchio")
+    for q in random_q[:20]:
+        np.testing.assert_allclose(arm.jacobian(q, frame=0), ref.jacobian(q, point=7, frame=2), atol=EXACT)
+        np.testing.assert_allclose(arm.jacobian(q, frame="link_0"), ref.jacobian(q), atol=EXACT)
+        np.testing.assert_allclose(arm.augmented_jacobian(q)[:6], ref.jacobian(q, point=7, frame=2), atol=EXACT)
+
+
 def test_not_seven_dof():
     with pytest.raises(ValueError, match=r"7-DOF model \(nq = nv = 7\), got nq = 6"):
         SEWArm.from_urdf(K1207_URDF, locked_joints=["joint_7"], **{**K1207_FRAMES, "wrist": "link_6"})

@@ -109,3 +109,13 @@ def test_panda_frame_options_override_the_defaults():
         pytest.skip("example-robot-data not installed (extra 'panda')")
     arm = arm_from_args(build_parser().parse_args(["fk", "--panda", "--wrist", "panda_link6"]))
     assert (arm.shoulder, arm.elbow, arm.wrist) == ("panda_link1", "panda_link4", "panda_link6")
+
+
+def test_fk_summary_takes_one_configuration_as_any_array_like():
+    from k1207.report import fk_summary
+
+    arm = K1207()
+    q = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
+    assert fk_summary(arm, q)["psi"] == pytest.approx(arm.elbow_angle(q), abs=1e-15)
+    with pytest.raises(ValueError, match=r"shape \(7,\)"):
+        fk_summary(arm, np.zeros((2, 7)))

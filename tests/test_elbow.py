@@ -263,7 +263,7 @@ def test_vertical_tolerance_is_settable(offset_vertical_q):
     assert info.value.case == "vertical" and info.value.tolerance == 1e-4
 
 
-@pytest.mark.parametrize("bad", [-1e-9, float("nan"), float("inf")])
+@pytest.mark.parametrize("bad", [-1e-9, float("nan"), float("inf"), "1e-9", None, True])
 def test_bad_tolerances(bad):
     with pytest.raises(ValueError, match="tolerance"):
         ElbowTolerances(collinear=bad)
@@ -313,3 +313,17 @@ def test_margins_include_the_shoulder_wrist_distance(backend, random_q):
     np.testing.assert_allclose(arm.margins(random_q[:100])["w_norm"], expected, atol=1e-12)
     single = arm.margins(random_q[0])["w_norm"]
     assert isinstance(single, float) and abs(single - expected[0]) <= 1e-12
+
+
+@pytest.mark.parametrize("bad", [1e-6, None, {"collinear": 1e-6}])
+def test_tolerances_must_be_elbow_tolerances(bad):
+    with pytest.raises(ValueError, match="ElbowTolerances"):
+        K1207(tolerances=bad)
+
+
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_single_state_psi_is_a_number(backend, sew):
+    """state(q).elbow.psi of one configuration is a scalar like p_norm, not a 0-d array."""
+    st_ = K1207(backend=backend, sew=sew).state(np.linspace(-1.0, 1.0, 7))
+    assert np.ndim(st_.elbow.psi) == 0 and not isinstance(st_.elbow.psi, np.ndarray)

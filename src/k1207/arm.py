@@ -115,6 +115,8 @@ class SEWArm:
         self.model = model
         self.data = model.createData()
         self.vertical = unit_vector(vertical)
+        if not isinstance(tolerances, ElbowTolerances):
+            raise ValueError(f"tolerances must be an ElbowTolerances(collinear=…, vertical=…), got {tolerances!r}")
         self.tolerances = tolerances
         self.sew = make_sew(sew, self.vertical)
         if isinstance(self.sew, ConventionalSEW):  # one V̂: the angle's (the fast kernels read self.vertical)
@@ -129,6 +131,8 @@ class SEWArm:
             ]
         self.link_frame_names = tuple(link_frames)
         self._link_ids = [self._frame_id(n, "link frame") for n in self.link_frame_names]
+        base = model.frames[self._link_ids[0]]  # F_0: ^0J needs no rotation when it is the world frame
+        self._base_is_world = base.parentJoint == 0 and np.array_equal(base.placement.rotation, np.eye(3))
         self.shoulder, self.elbow, self.wrist, self.end_effector = shoulder, elbow, wrist, end_effector
         roles = ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))
         self._sew_ids = [self._frame_id(n, role) for n, role in roles]
@@ -311,7 +315,7 @@ class SEWArm:
             offset = st.frames[..., a, :3, 3] - st.end_effector[..., :3, 3]
             J = J.copy()
             J[..., 3:, :] -= _skew(offset) @ J[..., :3, :]  # v_a = v_ee + ω × (O_a − O_ee), eq. 8
-        if r != 0:
+        if r != 0 or not self._base_is_world:
             R = np.swapaxes(st.frames[..., r, :3, :3], -1, -2)  # ^rR_0
             J = np.concatenate((R @ J[..., :3, :], R @ J[..., 3:, :]), axis=-2)
         return J

@@ -7,6 +7,7 @@ accepts leading batch axes: points (…, 3), point Jacobians (…, 3, n).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,7 +46,8 @@ class ElbowTolerances:
     def __post_init__(self) -> None:
         for name in ("collinear", "vertical", "stereographic"):
             value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
+            number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+            if not (number and np.isfinite(value) and value >= 0):
                 raise ValueError(f"tolerance {name} must be a finite number >= 0, got {value!r}")
 
 
@@ -130,7 +132,7 @@ def elbow_geometry(
         vertical_margin = ell_norm / w_norm**2  # = ‖ŵ × V̂‖ since ‖ℓ‖ = ‖w‖² ‖ŵ × V̂‖
     vertical_margin = np.where(w_norm > tolerances.collinear, vertical_margin, 0.0)[()]  # W = S: ℓ = 0, no line SW
     psi = np.arctan2(_dot(w_hat, _cross(np.broadcast_to(vertical, p.shape), p)), _dot(vertical, p))  # eq. 6
-    psi = np.where(psi == -np.pi, np.pi, psi)  # range (−π, π]
+    psi = _wrap_pi(psi)  # range (−π, π]
     geometry = ElbowGeometry(
         vertical=np.asarray(vertical, dtype=np.float64),
         w=w,
@@ -146,8 +148,18 @@ def elbow_geometry(
         vertical_margin=vertical_margin,
         tolerances=tolerances,
     )
-    object.__setattr__(geometry, "psi", np.where(geometry.defined, psi, np.nan))
+    object.__setattr__(geometry, "psi", _defined_only(geometry, psi))
     return geometry
+
+
+def _wrap_pi(psi: Array) -> Array:
+    """ψ in (−π, π]: atan2's −π reported as +π."""
+    return np.where(psi == -np.pi, np.pi, psi)
+
+
+def _defined_only(geometry: ElbowGeometry | Any, psi: Array) -> Array:
+    """ψ with NaN where ``geometry`` says it is undefined; a scalar for one configuration."""
+    return np.where(geometry.defined, psi, np.nan)[()]
 
 
 def raise_if_undefined(geometry: ElbowGeometry) -> None:

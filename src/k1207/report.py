@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ._checks import joint_vector
 from .arm import SEWArm
 from .exceptions import ElbowAngleUndefined
 from .robot import K1207
@@ -19,6 +20,7 @@ def fk_summary(arm: SEWArm, q: np.ndarray) -> dict[str, Any]:
 
     For an arm other than the K-1207, "T07" and "J07" are 0T_ee and ^0J_ee of its end-effector frame.
     """
+    q = joint_vector(q, arm.model.nq)  # one configuration
     st = arm.state(q)
     margins = arm.sew.margins(st.elbow)  # type: ignore[arg-type]
     summary: dict[str, Any] = {

@@ -27,8 +27,10 @@ from .elbow import (
     ElbowGeometry,
     ElbowTolerances,
     _cross,
+    _defined_only,
     _dot,
     _unit,
+    _wrap_pi,
     elbow_geometry,
     elbow_jacobian,
     elbow_plane,
@@ -122,7 +124,7 @@ def stereographic_geometry(
     p_norm = np.linalg.norm(p, axis=-1)
     singular_margin = np.linalg.norm(w_hat - t, axis=-1)
     singular_margin = np.where(np.isfinite(singular_margin), singular_margin, 0.0)[()]  # W = S: no direction
-    psi = np.where(psi == -np.pi, np.pi, psi)  # range (−π, π]
+    psi = _wrap_pi(psi)  # range (−π, π]
     geometry = StereographicGeometry(
         singular_direction=t,
         reference_direction=r,
@@ -139,7 +141,7 @@ def stereographic_geometry(
         singular_margin=singular_margin,
         tolerances=tolerances,
     )
-    object.__setattr__(geometry, "psi", np.where(geometry.defined, psi, np.nan))
+    object.__setattr__(geometry, "psi", _defined_only(geometry, psi))
     return geometry
 
 
