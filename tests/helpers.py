@@ -33,3 +33,29 @@ def clear_for_fd(arm: K1207, q: np.ndarray) -> np.ndarray:
     g = arm.state(q).elbow
     w_norm = np.linalg.norm(g.w, axis=-1)
     return (g.p_norm > FD_MARGIN) & (g.vertical_margin * w_norm > FD_MARGIN) & (w_norm > FD_MARGIN)
+
+
+def central_differences(f, q: np.ndarray, step: float, difference=np.subtract) -> np.ndarray:
+    """(difference(f(q + h e_k), f(q − h e_k))) / 2h for every joint k, stacked on a new last axis.
+
+    ``q`` is (…, n); ``difference`` lets angles be subtracted with wrapping.
+    """
+    columns = []
+    for k in range(q.shape[-1]):
+        dq = np.zeros(q.shape[-1])
+        dq[k] = step
+        columns.append(difference(f(q + dq), f(q - dq)) / (2 * step))
+    return np.stack(columns, axis=-1)
+
+
+def fd_twist(fk, q: np.ndarray, step: float, offset: np.ndarray | None = None) -> np.ndarray:
+    """Central differences of the pose ``fk(q)`` (4, 4) as a Jacobian [ω; v] (6, n) in the base frame.
+
+    v is the velocity of the point fixed to the moving frame at ``offset`` (in that frame's axes).
+    """
+    R = fk(q)[:3, :3]
+    dT = central_differences(fk, q, step)  # (4, 4, n)
+    W = np.einsum("ijk,lj->ilk", dT[:3, :3], R)  # ω̃ = Ṙ Rᵀ per column
+    omega = np.stack((W[2, 1], W[0, 2], W[1, 0]))
+    v = dT[:3, 3] if offset is None else np.einsum("ijk,j->ik", dT[:3, :3], offset) + dT[:3, 3]
+    return np.concatenate((omega, v))

@@ -13,6 +13,7 @@ from k1207.cli import main
 from k1207.sew import StereographicSEW
 
 from .conftest import REPO
+from .helpers import fd_twist
 from .test_sew import FD_REL_TOL, FD_STEP, _arm_fd, _wrap
 
 EXACT = 1e-12
@@ -154,15 +155,7 @@ def test_panda_elbow_jacobian_matches_finite_differences(panda, panda_q, sew):
 def test_panda_jacobian_matches_finite_differences_of_fk(panda, panda_q):
     """^0J_ee [ω; v] against central differences of 0T_ee; named point/frame against index."""
     for q in panda_q[:30]:
-        T = panda.fk(q)
-        cols = []
-        for k in range(7):
-            dq = np.zeros(7)
-            dq[k] = FD_STEP
-            Tp, Tm = panda.fk(q + dq), panda.fk(q - dq)
-            W = (Tp[:3, :3] - Tm[:3, :3]) / (2 * FD_STEP) @ T[:3, :3].T
-            cols.append(np.r_[W[2, 1], W[0, 2], W[1, 0], (Tp[:3, 3] - Tm[:3, 3]) / (2 * FD_STEP)])
-        np.testing.assert_allclose(panda.jacobian(q), np.array(cols).T, atol=1e-8)
+        np.testing.assert_allclose(panda.jacobian(q), fd_twist(panda.fk, q, FD_STEP), atol=1e-8)
         np.testing.assert_array_equal(panda.jacobian(q, "panda_link4", "panda_link2"), panda.jacobian(q, 4, 2))
 
 

@@ -13,7 +13,7 @@ from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, dh
 from k1207.cli import main
 from k1207.elbow import elbow_geometry
 
-from .helpers import FD_REL, FD_STEP, VERTICALS, clear_for_fd, wrap
+from .helpers import FD_REL, FD_STEP, VERTICALS, central_differences, clear_for_fd, wrap
 
 EXACT = 1e-12
 
@@ -30,11 +30,7 @@ def test_eq20_elbow_jacobian_matches_central_differences(arm, vertical):
     assert len(q) >= 1000
     q = q[:1000]
     J = k.elbow_jacobian(q)
-    fd = np.empty_like(J)
-    for j in range(7):
-        dq = np.zeros(7)
-        dq[j] = FD_STEP
-        fd[:, j] = wrap(k.elbow_angle(q + dq) - k.elbow_angle(q - dq)) / (2 * FD_STEP)
+    fd = central_differences(k.elbow_angle, q, FD_STEP, lambda a, b: wrap(a - b))
     rel = np.linalg.norm(fd - J, axis=1) / np.linalg.norm(J, axis=1)
     assert rel.max() <= FD_REL
 

@@ -12,7 +12,7 @@ import pytest
 
 from k1207 import K1207, dh
 
-from .helpers import FD_REL, FD_STEP, VERTICALS, clear_for_fd, wrap
+from .helpers import FD_REL, FD_STEP, VERTICALS, central_differences, clear_for_fd, wrap
 
 EXACT = 1e-12  # two double-precision evaluations of the same quantity
 ANGLE = 1e-11  # ψ: rounding of ~1e-16 m in points, divided by margins ‖p‖, ‖ℓ‖/‖w‖² ≥ MARGIN below
@@ -149,14 +149,7 @@ def test_eq10_j00_columns(arm, random_q):
 
 def _point_jacobian_fd(q: np.ndarray, zero_offset: bool, link: int) -> np.ndarray:
     """Central differences of O_link from the reference iteration, (N, 3, 7)."""
-    cols = []
-    for k in range(7):
-        dq = np.zeros(7)
-        dq[k] = FD_STEP
-        plus = dh.link_transforms(q + dq, zero_offset)[..., link, :3, 3]
-        minus = dh.link_transforms(q - dq, zero_offset)[..., link, :3, 3]
-        cols.append((plus - minus) / (2 * FD_STEP))
-    return np.stack(cols, axis=-1)
+    return central_differences(lambda x: dh.link_transforms(x, zero_offset)[..., link, :3, 3], q, FD_STEP)
 
 
 def _link_point_jacobian(arm: K1207, q: np.ndarray, link: int) -> np.ndarray:

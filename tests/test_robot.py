@@ -8,6 +8,8 @@ import pytest
 
 from k1207 import K1207, dh
 
+from .helpers import fd_twist
+
 EXACT = 1e-12  # two double-precision evaluations of the same products
 FD_STEP = 1e-6  # central differences: truncation ~ h² ≈ 1e-12, rounding ~ 1e-16 / h ≈ 1e-10
 FD_TOL = 1e-8
@@ -50,18 +52,9 @@ def _fd_twist(arm: K1207, q: np.ndarray, point: int, frame: int) -> np.ndarray:
     """Central differences of the pose of the end-effector-fixed point O_point, in frame F_frame."""
     T = arm.link_transforms(q)
     offset_in_7 = np.linalg.solve(T[7], T[point])[:3, 3]  # O_point as a point fixed to link 7
-    cols = []
-    for k in range(7):
-        dq = np.zeros(7)
-        dq[k] = FD_STEP
-        Tp, Tm = arm.fk(q + dq), arm.fk(q - dq)
-        dR = (Tp[:3, :3] - Tm[:3, :3]) / (2 * FD_STEP)
-        W = dR @ T[7][:3, :3].T  # ω̃ in F_0
-        omega = np.array([W[2, 1], W[0, 2], W[1, 0]])
-        v = ((Tp[:3, :3] - Tm[:3, :3]) @ offset_in_7 + Tp[:3, 3] - Tm[:3, 3]) / (2 * FD_STEP)
-        R = T[frame][:3, :3].T
-        cols.append(np.concatenate((R @ omega, R @ v)))
-    return np.array(cols).T
+    J = fd_twist(arm.fk, q, FD_STEP, offset_in_7)  # in F_0
+    R = T[frame][:3, :3].T
+    return np.concatenate((R @ J[:3], R @ J[3:]))
 
 
 @pytest.mark.parametrize(("point", "frame"), [(7, 0), (7, 7), (0, 0), (3, 3), (4, 2)])

@@ -11,6 +11,8 @@ from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, SEWArm
 from k1207.elbow import elbow_geometry
 from k1207.sew import ConventionalSEW, StereographicSEW, make_sew
 
+from .helpers import central_differences
+
 FD_STEP = 1e-6
 # Central differences on well-conditioned points (‖p‖ ≥ 0.1, ‖ŵ − ê_t‖ ≥ 0.1, coordinates ~1):
 # truncation h²/6·|ψ'''| ≲ 1e-10 and rounding 1e-16/h ≈ 1e-10; measured max 1e-9 (points), 2.2e-9 (K-1207 arm).
@@ -63,12 +65,7 @@ def test_jacobian_wrt_points_matches_finite_differences():
 
 
 def _arm_fd(arm: SEWArm, Q: np.ndarray) -> np.ndarray:
-    cols = []
-    for k in range(7):
-        dq = np.zeros(7)
-        dq[k] = FD_STEP
-        cols.append(_wrap(arm.elbow_angle(Q + dq) - arm.elbow_angle(Q - dq)) / (2 * FD_STEP))
-    return np.stack(cols, axis=-1)
+    return central_differences(arm.elbow_angle, Q, FD_STEP, lambda a, b: _wrap(a - b))
 
 
 @pytest.fixture(scope="module")
