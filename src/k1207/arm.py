@@ -164,7 +164,7 @@ class SEWArm:
         """
         path = Path(path)
         if not path.is_file():
-            raise ValueError(f"URDF file {str(path)!r} does not exist")
+            raise ValueError(f"URDF file {str(path)!r} " + ("is not a file" if path.exists() else "does not exist"))
         model = pin.buildModelFromUrdf(str(path))
         unknown = [n for n in locked_joints if not model.existJointName(n)]
         if unknown:

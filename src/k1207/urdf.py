@@ -8,6 +8,7 @@ bodies.
 
 from __future__ import annotations
 
+import functools
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -114,6 +115,12 @@ def _add_visual(link: ET.Element, part: _Cylinder) -> None:
 
 def urdf_text(zero_offset: bool = False) -> str:
     """URDF of the K-1207 (or its zero-offset arm) generated from Table 1, as a string."""
+    return _urdf_text(bool(zero_offset))
+
+
+@functools.lru_cache(maxsize=2)
+def _urdf_text(zero_offset: bool) -> str:
+    """The generator behind :func:`urdf_text`, once per arm (every ``K1207()`` builds its model from it)."""
     table = dh_table(zero_offset)
     name = "k1207_zero_offset" if zero_offset else "k1207"
     robot = ET.Element("robot", name=name)
