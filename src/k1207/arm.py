@@ -311,7 +311,7 @@ class SEWArm:
         a = self._link_index(point, -1, "point")
         r = self._link_index(frame, 0, "frame")
         J = st.jacobian0
-        if point is not None:
+        if point is not None and self._link_ids[a] != self._ee_id:  # (K1207's default point 7 is the end effector)
             offset = st.frames[..., a, :3, 3] - st.end_effector[..., :3, 3]
             J = J.copy()
             J[..., 3:, :] -= _skew(offset) @ J[..., :3, :]  # v_a = v_ee + ω × (O_a − O_ee), eq. 8
