@@ -81,3 +81,15 @@ def test_empty_batch_gives_empty_stacked_results(backend, method, shape):
     arm = K1207(backend=backend)
     assert getattr(arm, method)(np.zeros((0, 7))).shape == shape
     assert arm.margins(np.zeros((0, 7)))["defined"].shape == (0,)
+
+
+@pytest.mark.parametrize("bad", ["False", "yes", None, 2, 0.5])
+def test_zero_offset_must_be_a_boolean(bad):
+    """K1207(zero_offset="False") must not silently build the zero-offset arm."""
+    with pytest.raises(ValueError, match="zero_offset"):
+        K1207(zero_offset=bad)
+
+
+def test_zero_offset_accepts_booleans_and_0_1():
+    assert K1207(zero_offset=np.bool_(True)).zero_offset is True
+    assert K1207(zero_offset=0).zero_offset is False

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
@@ -40,6 +41,8 @@ class K1207(FastArmMixin):
     ) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        if not (isinstance(zero_offset, (bool, np.bool_)) or (isinstance(zero_offset, int) and zero_offset in (0, 1))):
+            raise ValueError(f"zero_offset must be True or False, got {zero_offset!r}")
         self.zero_offset = bool(zero_offset)
         self.urdf = urdf_text(self.zero_offset)
         super().__init__(
