@@ -49,6 +49,7 @@ class ArmState:
     Attributes:
         q: the configuration(s), (…, nq).
         frames: ^0T of every link frame, (…, F, 4, 4).
+        end_effector: ^0T_ee, (…, 4, 4).
         jacobian0: ^0J_ee, the end-effector Jacobian at O_ee in F_0, rows [ω; v], (…, 6, nv).
         elbow: S, E, W geometry and ψ (NaN where undefined); a StereographicGeometry for that angle.
         elbow_jacobian: J^ψ, (…, nv), NaN where ψ is undefined.

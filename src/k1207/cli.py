@@ -265,18 +265,19 @@ def _size(text: str) -> tuple[int, int]:
     return width, height
 
 
-def _q_argument(p: argparse.ArgumentParser) -> None:
+def _q_arguments(p: argparse.ArgumentParser) -> None:
+    """--q (default: the sample configuration) and --deg."""
     p.add_argument(
         "--q",
         metavar="q1,…,q7",
         default=",".join(map(str, SAMPLE_Q)),
         help=f"joint angles, radians unless --deg (default {','.join(map(str, SAMPLE_Q))})",
     )
+    p.add_argument("--deg", action="store_true", help="--q is in degrees")
 
 
 def _scene_arguments(p: argparse.ArgumentParser) -> None:
-    _q_argument(p)
-    p.add_argument("--deg", action="store_true", help="--q is in degrees")
+    _q_arguments(p)
     add_arm_arguments(p)
 
 
@@ -339,8 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
         "Jacobian rows are [ω; v] (the paper's eq. 7). For another arm, 0T7 and 0J7 are those of its end effector. "
         "When ψ is undefined the output says why and still gives the rest.",
     )
-    _q_argument(p)
-    p.add_argument("--deg", action="store_true", help="--q is in degrees")
+    _q_arguments(p)
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_fk)
@@ -371,10 +371,9 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep psi over the self-motion manifold of 0T7(q); optional plot",
         "psi runs over linspace(-pi, pi, n), continued up and down from psi(q) on the branch of q.",
     )
-    _q_argument(p)
+    _q_arguments(p)
     p.add_argument("--n", type=int, default=181, help="number of psi samples on [-pi, pi] (default 181)")
     p.add_argument("--plot", metavar="FILE.png", help="plot joint angles, manipulability, smin(J^A) vs psi")
-    p.add_argument("--deg", action="store_true", help="--q is in degrees")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_self_motion)
