@@ -157,3 +157,10 @@ def test_scripts_the_readme_runs_exist_with_their_options():
         text = path.read_text(encoding="utf-8")
         for option in re.findall(r"--[a-z][a-z-]*", options.split("#", 1)[0]):
             assert f'"{option}"' in text, f"README passes {option} to {script}, which does not take it"
+
+
+def test_the_layout_table_lists_every_module_and_only_existing_ones():
+    layout = README[README.index("## Layout") :]
+    listed = set(re.findall(r"`(\w+\.py)`", layout.split("\n\n`tests/`", 1)[0]))
+    modules = {p.name for p in (REPO / "src" / "k1207").glob("*.py")} - {"__init__.py"}
+    assert listed == modules
