@@ -76,7 +76,9 @@ class SEWArm:
         end_effector: name of the end-effector frame.
         vertical: V̂, the reference direction of ψ, in the base frame (normalised here).
         link_frames: frames that ``point``/``frame`` indices refer to; the first is the base
-            F_0. Defaults to the base link plus the child link of every joint.
+            F_0. Defaults to the base link plus the child link of every joint. Poses (``fk``,
+            ``link_transforms``), S, E, W and V̂ are in the model's world frame, which is F_0
+            whenever the first link frame is the root link (the default).
         tolerances: margins below which ψ is reported undefined.
         sew: which SEW angle ψ is: ``"conventional"`` (eq. 6, about ``vertical``),
             ``"stereographic"`` (Elias and Wen; singular half-line along −``vertical``), or a
