@@ -13,6 +13,7 @@ from k1207.cli import main
 from k1207.sew import StereographicSEW
 
 from .conftest import REPO
+from .helpers import fd_twist
 from .test_sew import FD_REL_TOL, FD_STEP, _arm_fd, _wrap
 
 EXACT = 1e-12
@@ -61,6 +62,17 @@ def test_bad_urdf_inputs():
 def test_coinciding_points_are_rejected():
     with pytest.raises(ValueError, match="'link_0' and 'link_1' coincide"):
         SEWArm.from_urdf(K1207_URDF, **{**K1207_FRAMES, "wrist": "link_0"})  # O_0 = O_1 on the base axis
+
+
+def test_jacobian_frame_0_is_the_first_link_frame_even_when_it_is_not_the_root(random_q):
+    """link_frames=(link_2, …): frame=0 means F_2, as the docstring says, not the world."""
+    names = tuple(f"link_{i}" for i in (2, 3, 4, 5, 6, 7, 1, 0))
+    arm = SEWArm.from_urdf(K1207_URDF, link_frames=names, **K1207_FRAMES)
+    ref = K1207(backend="pinocchio")
+    for q in random_q[:20]:
+        np.testing.assert_allclose(arm.jacobian(q, frame=0), ref.jacobian(q, point=7, frame=2), atol=EXACT)
+        np.testing.assert_allclose(arm.jacobian(q, frame="link_0"), ref.jacobian(q), atol=EXACT)
+        np.testing.assert_allclose(arm.augmented_jacobian(q)[:6], ref.jacobian(q, point=7, frame=2), atol=EXACT)
 
 
 def test_not_seven_dof():
@@ -143,15 +155,7 @@ def test_panda_elbow_jacobian_matches_finite_differences(panda, panda_q, sew):
 def test_panda_jacobian_matches_finite_differences_of_fk(panda, panda_q):
     """^0J_ee [ω; v] against central differences of 0T_ee; named point/frame against index."""
     for q in panda_q[:30]:
-        T = panda.fk(q)
-        cols = []
-        for k in range(7):
-            dq = np.zeros(7)
-            dq[k] = FD_STEP
-            Tp, Tm = panda.fk(q + dq), panda.fk(q - dq)
-            W = (Tp[:3, :3] - Tm[:3, :3]) / (2 * FD_STEP) @ T[:3, :3].T
-            cols.append(np.r_[W[2, 1], W[0, 2], W[1, 0], (Tp[:3, 3] - Tm[:3, 3]) / (2 * FD_STEP)])
-        np.testing.assert_allclose(panda.jacobian(q), np.array(cols).T, atol=1e-8)
+        np.testing.assert_allclose(panda.jacobian(q), fd_twist(panda.fk, q, FD_STEP), atol=1e-8)
         np.testing.assert_array_equal(panda.jacobian(q, "panda_link4", "panda_link2"), panda.jacobian(q, 4, 2))
 
 

@@ -13,7 +13,7 @@ from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, dh
 from k1207.cli import main
 from k1207.elbow import elbow_geometry
 
-from .helpers import FD_REL, FD_STEP, VERTICALS, clear_for_fd, wrap
+from .helpers import FD_REL, FD_STEP, VERTICALS, central_differences, clear_for_fd, wrap
 
 EXACT = 1e-12
 
@@ -30,11 +30,7 @@ def test_eq20_elbow_jacobian_matches_central_differences(arm, vertical):
     assert len(q) >= 1000
     q = q[:1000]
     J = k.elbow_jacobian(q)
-    fd = np.empty_like(J)
-    for j in range(7):
-        dq = np.zeros(7)
-        dq[j] = FD_STEP
-        fd[:, j] = wrap(k.elbow_angle(q + dq) - k.elbow_angle(q - dq)) / (2 * FD_STEP)
+    fd = central_differences(k.elbow_angle, q, FD_STEP, lambda a, b: wrap(a - b))
     rel = np.linalg.norm(fd - J, axis=1) / np.linalg.norm(J, axis=1)
     assert rel.max() <= FD_REL
 
@@ -263,7 +259,7 @@ def test_vertical_tolerance_is_settable(offset_vertical_q):
     assert info.value.case == "vertical" and info.value.tolerance == 1e-4
 
 
-@pytest.mark.parametrize("bad", [-1e-9, float("nan"), float("inf")])
+@pytest.mark.parametrize("bad", [-1e-9, float("nan"), float("inf"), "1e-9", None, True])
 def test_bad_tolerances(bad):
     with pytest.raises(ValueError, match="tolerance"):
         ElbowTolerances(collinear=bad)
@@ -313,3 +309,17 @@ def test_margins_include_the_shoulder_wrist_distance(backend, random_q):
     np.testing.assert_allclose(arm.margins(random_q[:100])["w_norm"], expected, atol=1e-12)
     single = arm.margins(random_q[0])["w_norm"]
     assert isinstance(single, float) and abs(single - expected[0]) <= 1e-12
+
+
+@pytest.mark.parametrize("bad", [1e-6, None, {"collinear": 1e-6}])
+def test_tolerances_must_be_elbow_tolerances(bad):
+    with pytest.raises(ValueError, match="ElbowTolerances"):
+        K1207(tolerances=bad)
+
+
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_single_state_psi_is_a_number(backend, sew):
+    """state(q).elbow.psi of one configuration is a scalar like p_norm, not a 0-d array."""
+    st_ = K1207(backend=backend, sew=sew).state(np.linspace(-1.0, 1.0, 7))
+    assert np.ndim(st_.elbow.psi) == 0 and not isinstance(st_.elbow.psi, np.ndarray)

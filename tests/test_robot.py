@@ -8,6 +8,8 @@ import pytest
 
 from k1207 import K1207, dh
 
+from .helpers import fd_twist
+
 EXACT = 1e-12  # two double-precision evaluations of the same products
 FD_STEP = 1e-6  # central differences: truncation ~ h² ≈ 1e-12, rounding ~ 1e-16 / h ≈ 1e-10
 FD_TOL = 1e-8
@@ -50,18 +52,9 @@ def _fd_twist(arm: K1207, q: np.ndarray, point: int, frame: int) -> np.ndarray:
     """Central differences of the pose of the end-effector-fixed point O_point, in frame F_frame."""
     T = arm.link_transforms(q)
     offset_in_7 = np.linalg.solve(T[7], T[point])[:3, 3]  # O_point as a point fixed to link 7
-    cols = []
-    for k in range(7):
-        dq = np.zeros(7)
-        dq[k] = FD_STEP
-        Tp, Tm = arm.fk(q + dq), arm.fk(q - dq)
-        dR = (Tp[:3, :3] - Tm[:3, :3]) / (2 * FD_STEP)
-        W = dR @ T[7][:3, :3].T  # ω̃ in F_0
-        omega = np.array([W[2, 1], W[0, 2], W[1, 0]])
-        v = ((Tp[:3, :3] - Tm[:3, :3]) @ offset_in_7 + Tp[:3, 3] - Tm[:3, 3]) / (2 * FD_STEP)
-        R = T[frame][:3, :3].T
-        cols.append(np.concatenate((R @ omega, R @ v)))
-    return np.array(cols).T
+    J = fd_twist(arm.fk, q, FD_STEP, offset_in_7)  # in F_0
+    R = T[frame][:3, :3].T
+    return np.concatenate((R @ J[:3], R @ J[3:]))
 
 
 @pytest.mark.parametrize(("point", "frame"), [(7, 0), (7, 7), (0, 0), (3, 3), (4, 2)])
@@ -101,3 +94,18 @@ def test_model_exposes_pinocchio_objects(offset_arm):
     assert isinstance(offset_arm.model, pin.Model) and isinstance(offset_arm.data, pin.Data)
     assert offset_arm.model.nq == 7
     assert [offset_arm.model.frames[i].name for i in offset_arm._link_ids] == [f"link_{i}" for i in range(8)]
+
+
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_forward_kinematics_only_paths_equal_the_full_state(random_q, sew):
+    """fk, link_transforms, elbow_angle and margins skip the Jacobians on the Pinocchio path: same values."""
+    arm = K1207(backend="pinocchio", sew=sew)
+    Q = random_q[:100]
+    st = arm.state(Q)
+    np.testing.assert_allclose(arm.fk(Q), st.end_effector, atol=EXACT)
+    np.testing.assert_allclose(arm.link_transforms(Q), st.frames, atol=EXACT)
+    np.testing.assert_allclose(arm.elbow_angle(Q), st.elbow.psi, atol=EXACT)  # NaN in the same rows
+    for key, value in arm.margins(Q).items():
+        np.testing.assert_allclose(value, arm.sew.margins(st.elbow)[key], atol=EXACT, err_msg=key)
+    np.testing.assert_allclose(arm.fk(Q[0]), st.end_effector[0], atol=EXACT)
+    assert isinstance(arm.elbow_angle(Q[0]), float)

@@ -11,6 +11,8 @@ from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, SEWArm
 from k1207.elbow import elbow_geometry
 from k1207.sew import ConventionalSEW, StereographicSEW, make_sew
 
+from .helpers import central_differences
+
 FD_STEP = 1e-6
 # Central differences on well-conditioned points (‖p‖ ≥ 0.1, ‖ŵ − ê_t‖ ≥ 0.1, coordinates ~1):
 # truncation h²/6·|ψ'''| ≲ 1e-10 and rounding 1e-16/h ≈ 1e-10; measured max 1e-9 (points), 2.2e-9 (K-1207 arm).
@@ -63,12 +65,7 @@ def test_jacobian_wrt_points_matches_finite_differences():
 
 
 def _arm_fd(arm: SEWArm, Q: np.ndarray) -> np.ndarray:
-    cols = []
-    for k in range(7):
-        dq = np.zeros(7)
-        dq[k] = FD_STEP
-        cols.append(_wrap(arm.elbow_angle(Q + dq) - arm.elbow_angle(Q - dq)) / (2 * FD_STEP))
-    return np.stack(cols, axis=-1)
+    return central_differences(arm.elbow_angle, Q, FD_STEP, lambda a, b: _wrap(a - b))
 
 
 @pytest.fixture(scope="module")
@@ -295,3 +292,28 @@ def test_jacobian_grows_like_two_over_the_margin():
         J = STEREO.jacobian(g, np.zeros((200, 3, 3)), np.zeros((200, 3, 3)), np.broadcast_to(np.eye(3), (200, 3, 3)))
         ratio = np.linalg.norm(J, axis=1) * g.singular_margin / 2
         assert np.all(np.abs(ratio - 1) <= 10 * m)
+
+
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+def test_a_conventional_sew_instance_sets_the_vertical(backend, random_q):
+    """K1207(sew=ConventionalSEW(V)) is K1207(vertical=V) on either backend, not the default +z."""
+    ref = K1207(vertical=(1.0, 0.0, 0.0), backend="pinocchio")
+    arm = K1207(sew=ConventionalSEW((1.0, 0.0, 0.0)), backend=backend)
+    np.testing.assert_allclose(arm.vertical, (1.0, 0.0, 0.0), atol=0)
+    Q = random_q[:50]
+    ok = ref.margins(Q)["defined"]
+    np.testing.assert_allclose(arm.elbow_angle(Q)[ok], ref.elbow_angle(Q)[ok], atol=EXACT)
+    np.testing.assert_allclose(arm.state(Q).elbow.psi[ok], ref.elbow_angle(Q)[ok], atol=EXACT)
+
+
+def test_conflicting_vertical_and_conventional_sew_are_refused():
+    with pytest.raises(ValueError, match="vertical"):
+        K1207(vertical=(0.0, 1.0, 0.0), sew=ConventionalSEW((1.0, 0.0, 0.0)))
+
+
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_single_margins_are_scalars(sew):
+    """margins(q) of one configuration holds numbers, not 0-d arrays, for either angle."""
+    m = K1207(sew=sew, backend="pinocchio").margins(np.linspace(-1.0, 1.0, 7))
+    for key, value in m.items():
+        assert np.ndim(value) == 0 and not isinstance(value, np.ndarray), key

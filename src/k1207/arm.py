@@ -19,12 +19,13 @@ from numpy.typing import ArrayLike, NDArray
 from ._checks import index_in_range, joint_vector, unit_vector
 from .elbow import ElbowGeometry, ElbowTolerances
 from .exceptions import UnknownFrame
-from .sew import SEWAngle, StereographicGeometry, make_sew
+from .sew import ConventionalSEW, SEWAngle, StereographicGeometry, make_sew
 
 __all__ = ["ArmState", "SEWArm"]
 
 Array = NDArray[np.float64]
 FrameRef = int | str | None
+_UP = np.array([0.0, 0.0, 1.0])  # the default V̂
 
 
 def _omega_v(J_pinocchio: Array) -> Array:
@@ -48,6 +49,7 @@ class ArmState:
     Attributes:
         q: the configuration(s), (…, nq).
         frames: ^0T of every link frame, (…, F, 4, 4).
+        end_effector: ^0T_ee, (…, 4, 4).
         jacobian0: ^0J_ee, the end-effector Jacobian at O_ee in F_0, rows [ω; v], (…, 6, nv).
         elbow: S, E, W geometry and ψ (NaN where undefined); a StereographicGeometry for that angle.
         elbow_jacobian: J^ψ, (…, nv), NaN where ψ is undefined.
@@ -74,7 +76,9 @@ class SEWArm:
         end_effector: name of the end-effector frame.
         vertical: V̂, the reference direction of ψ, in the base frame (normalised here).
         link_frames: frames that ``point``/``frame`` indices refer to; the first is the base
-            F_0. Defaults to the base link plus the child link of every joint.
+            F_0. Defaults to the base link plus the child link of every joint. Poses (``fk``,
+            ``link_transforms``), S, E, W and V̂ are in the model's world frame, which is F_0
+            whenever the first link frame is the root link (the default).
         tolerances: margins below which ψ is reported undefined.
         sew: which SEW angle ψ is: ``"conventional"`` (eq. 6, about ``vertical``),
             ``"stereographic"`` (Elias and Wen; singular half-line along −``vertical``), or a
@@ -114,14 +118,24 @@ class SEWArm:
         self.model = model
         self.data = model.createData()
         self.vertical = unit_vector(vertical)
+        if not isinstance(tolerances, ElbowTolerances):
+            raise ValueError(f"tolerances must be an ElbowTolerances(collinear=…, vertical=…), got {tolerances!r}")
         self.tolerances = tolerances
         self.sew = make_sew(sew, self.vertical)
+        if isinstance(self.sew, ConventionalSEW):  # one V̂: the angle's (the fast kernels read self.vertical)
+            if not np.array_equal(self.vertical, self.sew.vertical) and not np.array_equal(self.vertical, _UP):
+                raise ValueError(
+                    f"vertical {tuple(self.vertical.tolist())} contradicts the vertical of {self.sew!r}: give one"
+                )
+            self.vertical = self.sew.vertical
         if link_frames is None:
             link_frames = [model.frames[self._base_frame()].name] + [
                 model.frames[i].name for i in self._joint_child_frames()
             ]
         self.link_frame_names = tuple(link_frames)
         self._link_ids = [self._frame_id(n, "link frame") for n in self.link_frame_names]
+        base = model.frames[self._link_ids[0]]  # F_0: ^0J needs no rotation when it is the world frame
+        self._base_is_world = base.parentJoint == 0 and np.array_equal(base.placement.rotation, np.eye(3))
         self.shoulder, self.elbow, self.wrist, self.end_effector = shoulder, elbow, wrist, end_effector
         roles = ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))
         self._sew_ids = [self._frame_id(n, role) for n, role in roles]
@@ -153,7 +167,7 @@ class SEWArm:
         """
         path = Path(path)
         if not path.is_file():
-            raise ValueError(f"URDF file {str(path)!r} does not exist")
+            raise ValueError(f"URDF file {str(path)!r} " + ("is not a file" if path.exists() else "does not exist"))
         model = pin.buildModelFromUrdf(str(path))
         unknown = [n for n in locked_joints if not model.existJointName(n)]
         if unknown:
@@ -205,8 +219,8 @@ class SEWArm:
         """Raise if two of S, E, W coincide generically: within ``tol`` m at the neutral configuration
         and at four seeded random ones. (Meeting at a few special configurations is allowed: ψ is then
         undefined there, reported by the margins.)"""
-        qs = [pin.neutral(self.model), *np.random.default_rng(7).uniform(-np.pi, np.pi, (4, 7))]
-        points = np.array([self._evaluate(q)[3][[0, 1, 2, 0], :, 0] for q in qs])  # S, E, W, S per q
+        qs = np.array([pin.neutral(self.model), *np.random.default_rng(7).uniform(-np.pi, np.pi, (4, 7))])
+        points = self._placements(qs, self._sew_ids)[..., :3, 3][:, [0, 1, 2, 0]]  # S, E, W, S per q
         gaps = np.linalg.norm(np.diff(points, axis=1), axis=-1)  # |E − S|, |W − E|, |S − W|
         names = ((self.shoulder, self.elbow), (self.elbow, self.wrist), (self.wrist, self.shoulder))
         for k, (a, b) in enumerate(names):
@@ -248,11 +262,29 @@ class SEWArm:
         )  # (3 points, 3, 1 + nv): each point and its linear Jacobian (eqs. 17, 18)
         return frames, ee, J_ee, sew
 
+    def _placements(self, q: Array, ids: Sequence[int]) -> Array:
+        """^0T of the frames ``ids`` by forward kinematics alone (no Jacobians), for a validated q (nq,) or (N, nq):
+        (len(ids), 4, 4) or (N, len(ids), 4, 4)."""
+        model, data = self.model, self.data
+        Q = np.atleast_2d(q)
+        out = np.empty((len(Q), len(ids), 4, 4))
+        for n, qi in enumerate(Q):
+            pin.framesForwardKinematics(model, data, qi)
+            for k, i in enumerate(ids):
+                out[n, k] = data.oMf[i].homogeneous
+        return out[0] if q.ndim == 1 else out
+
+    def _geometry(self, q: ArrayLike) -> ElbowGeometry | StereographicGeometry:
+        """S, E, W geometry and ψ at q from forward kinematics alone (what ψ and the margins need)."""
+        P = self._placements(joint_vector(q, self.model.nq, batch=True), self._sew_ids)[..., :3, 3]
+        return self.sew.geometry(P[..., 0, :], P[..., 1, :], P[..., 2, :], self.tolerances)
+
     def state(self, q: ArrayLike) -> ArmState:
-        """Evaluate everything at q, shape (7,) or (N, 7)."""
+        """Evaluate everything at q, shape (7,) or (N, 7) (N = 0 gives empty stacked arrays)."""
         q = joint_vector(q, self.model.nq, batch=True)
-        rows = [self._evaluate(qi) for qi in np.atleast_2d(q)]
-        frames, ee, J_ee, sew = (np.array([r[k] for r in rows]) for k in range(4))
+        Q = np.atleast_2d(q)
+        rows = [self._evaluate(qi) for qi in Q] or [self._evaluate(pin.neutral(self.model))]  # N = 0: shapes only
+        frames, ee, J_ee, sew = (np.array([r[k] for r in rows])[: len(Q)] for k in range(4))
         if q.ndim == 1:
             frames, ee, J_ee, sew = frames[0], ee[0], J_ee[0], sew[0]
         points, jacobians = sew[..., 0], sew[..., 1:]
@@ -272,21 +304,21 @@ class SEWArm:
 
     def fk(self, q: ArrayLike) -> Array:
         """^0T_ee, (4, 4) or (N, 4, 4)."""
-        return self.state(q).end_effector
+        return self._placements(joint_vector(q, self.model.nq, batch=True), [self._ee_id])[..., 0, :, :]
 
     def link_transforms(self, q: ArrayLike) -> Array:
         """^0T_i of every link frame, (F, 4, 4) or (N, F, 4, 4)."""
-        return self.state(q).frames
+        return self._placements(joint_vector(q, self.model.nq, batch=True), self._link_ids)
 
     def _jacobian_from(self, st: ArmState, point: FrameRef, frame: FrameRef) -> Array:
         a = self._link_index(point, -1, "point")
         r = self._link_index(frame, 0, "frame")
         J = st.jacobian0
-        if point is not None:
+        if point is not None and self._link_ids[a] != self._ee_id:  # (K1207's default point 7 is the end effector)
             offset = st.frames[..., a, :3, 3] - st.end_effector[..., :3, 3]
             J = J.copy()
             J[..., 3:, :] -= _skew(offset) @ J[..., :3, :]  # v_a = v_ee + ω × (O_a − O_ee), eq. 8
-        if r != 0:
+        if r != 0 or not self._base_is_world:
             R = np.swapaxes(st.frames[..., r, :3, :3], -1, -2)  # ^rR_0
             J = np.concatenate((R @ J[..., :3, :], R @ J[..., 3:, :]), axis=-2)
         return J
@@ -306,8 +338,12 @@ class SEWArm:
 
         Raises :class:`k1207.ElbowAngleUndefined` for a single configuration where ψ is undefined.
         """
-        psi = self._defined_state(q).elbow.psi
-        return float(psi) if np.ndim(psi) == 0 else psi
+        geometry = self._geometry(q)
+        psi = geometry.psi
+        if np.ndim(psi) == 0:
+            self.sew.raise_if_undefined(geometry)  # type: ignore[arg-type]
+            return float(psi)
+        return psi
 
     def elbow_jacobian(self, q: ArrayLike) -> Array:
         """J^ψ (eq. 20 for the conventional angle), (7,) or (N, 7) with NaN rows where ψ is undefined."""
@@ -328,7 +364,7 @@ class SEWArm:
         metres (J^ψ grows like 1/‖w‖ as W nears S, and ψ is undefined at W = S); ``defined`` is
         False where any is at or below :attr:`tolerances`.
         """
-        return self.sew.margins(self.state(q).elbow)  # type: ignore[arg-type]
+        return self.sew.margins(self._geometry(q))  # type: ignore[arg-type]
 
     # -- redundancy resolution (k1207.ik) -------------------------------------------------------
 
