@@ -19,8 +19,16 @@ from hypothesis import strategies as st
 from k1207 import K1207, ElbowAngleUndefined, SelfMotionDiscontinuity, SEWArm
 from k1207.cli import SAMPLE_Q as SAMPLE_CLI_Q
 from k1207.cli import main
-from k1207.dh import link_transforms, reference_jacobian
-from k1207.ik import IKResult, rigid_transform, self_motion, singularities, solve_ik
+from k1207.dh import INCH, link_transforms, reference_jacobian
+from k1207.ik import (
+    IKResult,
+    reach_bound,
+    reach_interval,
+    rigid_transform,
+    self_motion,
+    singularities,
+    solve_ik,
+)
 from k1207.robot import LINK_FRAMES
 from k1207.urdf import urdf_text
 
@@ -108,8 +116,63 @@ def test_unreachable_position_is_flagged_without_iterating(arm):
     T[:3, 3] = (2.0, 0.5, 0.3)  # 2.1 m away: the arm spans about 1.3 m
     r = solve_ik(arm, T, 0.3)
     assert not r.success and r.q is None and r.iterations == 0
-    assert "unreachable" in r.reason and "reach bound" in r.reason
+    assert "unreachable" in r.reason and "reach_interval" in r.reason
     assert np.isinf(r.position_residual)
+
+
+def test_reach_interval_never_rejects_a_reachable_position(arm):
+    origin, r_min, r_max = reach_interval(arm)
+    assert np.allclose(origin, link_transforms(np.zeros(7), arm.zero_offset)[1, :3, 3], atol=1e-15)
+    q = np.random.default_rng(6).uniform(-np.pi, np.pi, (20_000, 7))
+    d = np.linalg.norm(link_transforms(q, arm.zero_offset)[:, 7, :3, 3] - origin, axis=1)  # reference FK
+    assert np.all(d >= r_min) and np.all(d <= r_max)
+    if not arm.zero_offset:  # much tighter than the triangle inequality (1.41 m; exact for zero offsets)
+        assert r_max < reach_bound(arm)[1] - 0.09
+
+
+def test_reach_interval_is_tight():
+    # zero-offset arm: ‖W − S‖² = d3² + d5² + 2 d3 d5 cos q4 exactly, so the range is [0, d3 + d5]
+    d3_plus_d5 = 43.0 * INCH
+    _, r_min, r_max = reach_interval(K1207(zero_offset=True))
+    assert r_min == 0.0 and d3_plus_d5 <= r_max <= d3_plus_d5 + 1e-8  # no Lipschitz margin: all L_j = 0
+    # offset arm: gradient ascent on ‖W − S‖ over q2…q6 (finite differences) from the best of 2000
+    # samples finds a maximum the bound must exceed, by no more than its grid margin (~3 mm)
+    arm = K1207()
+    origin, _, r_max = reach_interval(arm)
+
+    def dist(q: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(link_transforms(q, False)[..., 7, :3, 3] - origin, axis=-1)
+
+    q = np.random.default_rng(7).uniform(-np.pi, np.pi, (2000, 7))
+    x = q[np.argmax(dist(q))]
+    for _ in range(200):
+        grad = np.array([(dist(x + h) - dist(x - h)) / 2e-6 for h in np.eye(7) * 1e-6])
+        x = x + 0.5 * grad
+    assert dist(x) <= r_max <= dist(x) + 5e-3
+
+
+def test_positions_just_outside_the_reach_interval_are_rejected_at_once(offset_arm):
+    origin, _, r_max = reach_interval(offset_arm)
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        u = rng.normal(size=3)
+        T = pin.exp6(rng.normal(size=6)).homogeneous
+        T[:3, 3] = origin + (r_max + 1e-6) * u / np.linalg.norm(u)
+        r = solve_ik(offset_arm, T, rng.uniform(-np.pi, np.pi))
+        assert not r.success and r.iterations == 0 and r.seeds_tried == 0 and "unreachable" in r.reason
+
+
+def test_reach_interval_on_a_generic_arm_with_an_offset_end_effector():
+    model = pin.buildModelFromXML(urdf_text())
+    tool = pin.SE3(np.eye(3), np.array([0.0, 0.05, 0.1]))
+    model.addFrame(pin.Frame("tool", 7, model.getFrameId("link_7"), tool, pin.FrameType.OP_FRAME))
+    arm = SEWArm(model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="tool", link_frames=LINK_FRAMES)
+    origin, r_min, r_max = reach_interval(arm)
+    _, _, w_max = reach_interval(K1207())
+    assert r_max == pytest.approx(w_max + np.hypot(0.05, 0.1), abs=1e-12) and r_min == 0.0
+    q = np.random.default_rng(9).uniform(-np.pi, np.pi, (2000, 7))
+    d = np.linalg.norm(arm.fk(q)[:, :3, 3] - origin, axis=1)
+    assert np.all(d <= r_max)
 
 
 def test_target_where_psi_is_undefined_is_flagged(offset_arm):
