@@ -202,7 +202,10 @@ def test_psi_outside_the_limited_self_motion_is_flagged():
     far = arm.ik(T, psi + np.pi)
     assert not far.success and far.q is not None
     assert np.all(far.q >= arm.model.lowerPositionLimit) and np.all(far.q <= arm.model.upperPositionLimit)
-    assert "pose was reached but not psi" in far.reason and "joint limit" in far.reason
+    # the only self-motion component in the limits was walked end to end (both ends at joint limits)
+    assert far.reason.startswith("psi not reached: the pose is reached") and "(whole component)" in far.reason
+    low, high = (float(x) for x in far.reason.split("limits): [")[1].split("] rad")[0].split(", "))
+    assert low <= psi <= high and high - low < 1.0  # the range walked contains ψ(q*), not ψ(q*) + π
     assert far.position_residual <= 1e-12 and far.orientation_residual <= 1e-12 and far.psi_residual > 0.1
 
 

@@ -51,6 +51,9 @@ N_SEEDS = 24  # seeds tried when q0 is None (the first is the middle of the limi
 UNDEFINED_NEAR = 1e-5  # margins below this at a failed IK's best q: the reason says ψ is nearly undefined
 RANK_TOL = 1e-9  # σ_min/σ_max at or below which a Jacobian counts as rank-deficient
 GAIN_TOL = 1e-9  # |J^ψ n| [rad/rad] at or below which the ψ task is dependent (algorithmic)
+SCAN_STEP = 0.4  # rad: joint step of the arc-length walk along a self-motion component
+SCAN_TOL = 1e-8  # pose residual (m, rad) of the walk's corrector; the final polish reaches tol
+SCAN_MAX_STEPS = 1000  # steps of one walk before it gives up
 REACH_GRID = 512  # samples per joint angle of each 2-joint half-chain in :func:`reach_interval`
 REACH_DIRECTIONS = 256  # support directions in :func:`reach_interval`
 _REACH_CACHE: dict[bytes, tuple[float, float]] = {}
@@ -407,6 +410,7 @@ def _lm(
     tol: float,
     max_iter: int,
     limits: _Limits | None,
+    scans: Any = None,
     pose_only: bool = False,
 ) -> _Run:
     """Levenberg–Marquardt on J^A dq = e from q (projected onto the limits when given).
@@ -463,20 +467,147 @@ def _lm(
     return _Run(q, e, max_iter, "converged" if done(e) else f"no convergence in max_iter = {max_iter}")
 
 
+@dataclass
+class _Scan:
+    """What an arc-length walk along one self-motion component of the target pose found."""
+
+    samples: Array  # (k, 7) configurations on the component, ≤ SCAN_STEP apart along it
+    psi_lo: float  # range of ψ visited, unwrapped from the start's ψ [rad]
+    psi_hi: float
+    complete: bool  # both ends accounted for: the walk closed the loop, or stopped at clamped joint limits
+    stops: tuple[str, ...]
+    hit: Array | None  # a configuration near (target, ψ_t) found on the way, to be polished
+
+    def describe(self) -> str:
+        if self.psi_hi - self.psi_lo >= 2 * np.pi:
+            return "all psi"
+        return f"[{_wrap(self.psi_lo):.6f}, {_wrap(self.psi_lo) + self.psi_hi - self.psi_lo:.6f}] rad (mod 2π)"
+
+
+def _pose_correct(arm: SEWArm, q: Array, target: Array) -> tuple[Array, ArmState, bool]:
+    """Gauss–Newton with minimum-norm steps on the pose error alone (the 6×7 task), to SCAN_TOL."""
+    for _ in range(8):
+        st = arm.state(q)
+        e = task_error(st, target, 0.0)
+        if max(_residuals(e)[:2]) <= SCAN_TOL:
+            return q, st, _valid(st)
+        q = q + np.linalg.lstsq(_error_jacobian(st, target)[:6], e[:6], rcond=None)[0]
+    return q, st, False
+
+
+def _walk(
+    arm: SEWArm, q0: Array, target: Array, psi_t: float, limits: _Limits, sign: float
+) -> tuple[list[Array], list[float], str, Array | None]:
+    """Arc-length continuation from q0 along ``sign`` × the null vector of J^ee, whatever ψ does.
+
+    Predictor along the unit null vector (kept continuous), corrector :func:`_pose_correct`; the
+    step halves when the corrector fails, moves more than half a step, the null direction turns
+    or ψ is undefined. Folds of ψ (algorithmic singularities) are passed. Stops when the walk
+    comes back to q0 (wrapped joints taken mod 2π), crosses ψ_t (returning the interpolated q),
+    or at a clamped joint limit, a kinematic singularity, a failed corrector or SCAN_MAX_STEPS.
+    Returns (samples, unwrapped ψ of each, why it stopped, hit or None).
+    """
+    st = arm.state(q0)
+    q, psi = q0, float(st.elbow.psi)
+    samples, psis = [q0], [psi]
+    t = sign * _null_direction(st.jacobian0)[0]
+    h, travelled = SCAN_STEP, 0.0
+    for _ in range(SCAN_MAX_STEPS):
+        n, rank = _null_direction(st.jacobian0)
+        if rank <= RANK_TOL:
+            return samples, psis, "kinematic singularity", None
+        n = n if n @ t >= 0 else -n
+        q_pred = q + h * n
+        q_new, st_new, ok = _pose_correct(arm, q_pred, target)
+        ok = ok and np.linalg.norm(q_new - q_pred) <= 0.5 * h and abs(_null_direction(st_new.jacobian0)[0] @ n) > 0.5
+        if not ok:
+            h /= 2
+            if h < 1e-6:
+                return samples, psis, "continuation failed (psi undefined or a singular point)", None
+            continue
+        if np.any(limits.clamp & ((q_new < limits.lower) | (q_new > limits.upper))):
+            return samples, psis, "joint limit", None
+        psi_new = psi + _wrap(float(st_new.elbow.psi) - psi)
+        lo, hi = min(psi, psi_new), max(psi, psi_new)
+        crossing = psi_t + 2 * np.pi * math.ceil((lo - psi_t) / (2 * np.pi))
+        if crossing <= hi:  # ψ_t (mod 2π) lies on this step: interpolate
+            frac = (crossing - psi) / (psi_new - psi) if psi_new != psi else 0.0
+            return samples, psis, "psi reached", q + frac * (q_new - q)
+        travelled += float(np.linalg.norm(q_new - q))
+        d = q0 - q_new
+        d[limits.wrap] = np.remainder(d[limits.wrap] + np.pi, 2 * np.pi) - np.pi
+        q, st, psi, t = q_new, st_new, psi_new, n
+        samples.append(q)
+        psis.append(psi)
+        if travelled > 3 * SCAN_STEP and np.linalg.norm(d) < SCAN_STEP:
+            return samples, psis, "closed", None
+        h = min(1.5 * h, SCAN_STEP)
+    return samples, psis, f"no closure in {SCAN_MAX_STEPS} steps", None
+
+
+def _scan(arm: SEWArm, q0: Array, target: Array, psi_t: float, limits: _Limits) -> _Scan:
+    """Walk the self-motion component through q0 (at the target pose): first the way ψ heads to ψ_t."""
+    st = arm.state(q0)
+    n = _null_direction(st.jacobian0)[0]
+    first = math.copysign(1.0, float(st.elbow_jacobian @ n) * _wrap(psi_t - float(st.elbow.psi)))
+    samples, psis, stops = [], [], []
+    for sign in (first, -first):
+        s, p, why, hit = _walk(arm, q0, target, psi_t, limits, sign)
+        samples += s
+        psis += p
+        stops.append(why)
+        if hit is not None or why == "closed":
+            break
+    complete = stops[0] == "closed" or stops == ["joint limit", "joint limit"]
+    return _Scan(np.array(samples), min(psis), max(psis), complete, tuple(stops), hit)
+
+
+def _branch_flips(q: Array) -> Array:
+    """The 7 other shoulder/elbow/wrist branches of q: (7, 7) seeds.
+
+    Flips (q_i + π, −q_{i+1}, q_{i+2} + π) of the joint triples (1, 2, 3), (3, 4, 5), (5, 6, 7)
+    and their compositions. For the zero-offset K-1207 they keep 0T7 and ψ exactly (tested); for
+    arms with offsets they are seeds near the corresponding branches of the pose's self-motion.
+    """
+    out = []
+    for mask in range(1, 8):
+        f = q.copy()
+        for bit, i in enumerate((0, 2, 4)):
+            if mask >> bit & 1:
+                f[i : i + 3] = f[i] + np.pi, -f[i + 1], f[i + 2] + np.pi
+        out.append(f)
+    return np.array(out)
+
+
 def _pose_then_psi(
-    arm: SEWArm, q: Array, target: Array, psi: float, tol: float, max_iter: int, limits: _Limits
+    arm: SEWArm,
+    q: Array,
+    target: Array,
+    psi: float,
+    tol: float,
+    max_iter: int,
+    limits: _Limits,
+    scans: list[_Scan],
 ) -> _Run:
-    """Second strategy: solve the pose alone, then continue along its self-motion to ψ, then polish."""
+    """Second strategy: solve the pose alone, then walk its self-motion component to ψ, then polish.
+
+    A component already in ``scans`` (the pose reached within SCAN_STEP of one of its samples) is
+    not walked again; a new one is appended.
+    """
     pose = _lm(arm, q, target, psi, tol, max_iter, limits, pose_only=True)
     if pose.q is None or pose.reason != "converged":
         return pose
-    try:
-        on_manifold = self_motion(arm, pose.q, [psi], max_step=0.1, tol=tol)[0]
-    except SelfMotionDiscontinuity as exc:
-        e = task_error(arm.state(exc.q_reached), target, psi)
-        return _Run(limits.project(exc.q_reached), e, pose.iterations, f"pose reached; {exc}")
-    final = _lm(arm, on_manifold, target, psi, tol, 5, limits)
-    return _Run(final.q, final.e, pose.iterations + final.iterations, final.reason)
+    for seen in scans:
+        d = seen.samples - pose.q
+        d[:, limits.wrap] = np.remainder(d[:, limits.wrap] + np.pi, 2 * np.pi) - np.pi
+        if np.min(np.linalg.norm(d, axis=1)) < SCAN_STEP:
+            return _Run(pose.q, pose.e, pose.iterations, f"pose reached; self-motion psi range {seen.describe()}")
+    scan = _scan(arm, pose.q, target, psi, limits)
+    if scan.hit is not None:
+        final = _lm(arm, scan.hit, target, psi, tol, 10, limits)
+        return _Run(final.q, final.e, pose.iterations + final.iterations, final.reason)
+    scans.append(scan)
+    return _Run(pose.q, pose.e, pose.iterations, f"pose reached; self-motion psi range {scan.describe()}")
 
 
 def solve_ik(
@@ -550,18 +681,37 @@ def solve_ik(
         )
     best: _Run | None = None
     total = 0
-    for k, start in enumerate(starts, 1):
-        for strategy in (_lm, _pose_then_psi):
-            run = strategy(arm, start, target, psi_t, tol, max_iter, limits)
+    scans: list[_Scan] = []
+    pending = list(starts)
+    tried, flipped = 0, False
+    while pending:
+        start = pending.pop(0)
+        tried += 1
+        # the first start tries plain LM on J^A first (fast near a solution); later seeds go pose first, then ψ
+        for strategy in (_lm, _pose_then_psi) if tried == 1 else (_pose_then_psi,):
+            run = strategy(arm, start, target, psi_t, tol, max_iter, limits, scans)
             total += run.iterations
             if run.q is not None and (best is None or _rank(run, tol) < _rank(best, tol)):
                 best = run
             if best is not None and _converged(best.e, tol):
-                return result(best, "converged", total, k)
+                return result(best, "converged", total, tried)
+        if scans and not flipped:  # the pose is reached, not ψ: the other branches come next
+            pending[:0] = list(_branch_flips(scans[0].samples[0]))
+            flipped = True
     if best is None:
-        return result(None, "psi is undefined at every seed", total, len(starts))
+        return result(None, "psi is undefined at every seed", total, tried)
     pos, ori, dpsi = _residuals(best.e)
-    if max(pos, ori) <= tol:
+    if scans:
+        walked = "; ".join(
+            f"{s.describe()} ({'whole component' if s.complete else 'walks stopped: ' + ', '.join(s.stops)})"
+            for s in scans
+        )
+        why = (
+            f"psi not reached: the pose is reached, but psi = {psi_t:.6f} rad is outside the psi range of each "
+            f"of the {len(scans)} self-motion component(s) of the pose found from {tried} seed(s), walked end "
+            f"to end by arc-length continuation (within the joint limits): {walked}; other components may exist"
+        )
+    elif max(pos, ori) <= tol:
         why = (
             f"the pose was reached but not psi = {psi_t:.6f} rad (closest |dpsi| = {dpsi:.3e} rad): "
             "psi is likely outside the range the self-motion manifold (within the joint limits) reaches; "
@@ -569,7 +719,7 @@ def solve_ik(
         )
     else:
         why = (
-            f"no configuration found within tol = {tol:g} from {len(starts)} seed(s); best: {best.reason}; "
+            f"no configuration found within tol = {tol:g} from {tried} seed(s); best: {best.reason}; "
             "the target is probably outside the workspace within the joint limits (or needs another seed)"
         )
     assert best.q is not None
@@ -581,7 +731,7 @@ def solve_ik(
             f"; psi is nearly undefined at the best configuration ({shown}): S, E, W collinear or W on the "
             "SEW angle's singular set (the vertical through S, or the stereographic singular half-line) has no psi"
         )
-    return result(best, why, total, len(starts))
+    return result(best, why, total, tried)
 
 
 # -- self-motion -------------------------------------------------------------------------------------
