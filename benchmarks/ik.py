@@ -5,6 +5,7 @@
 Three modes per target: the seed q + N(0, 0.4 rad) alone (``restarts=False``), the same seed with
 the default fallback to the deterministic seeds, and no seed. Reports success rate, worst residual
 (as reported, and recomputed independently from the reference D-H iteration), median and p99 time.
+Then the time to fail on targets with no solution (:func:`failure_cases`), median of 5 runs each.
 """
 
 from __future__ import annotations
@@ -15,9 +16,14 @@ import platform
 import time
 
 import numpy as np
+import pinocchio as pin
 
-from k1207 import K1207
+from k1207 import K1207, SEWArm
 from k1207.dh import link_transforms
+from k1207.robot import LINK_FRAMES
+from k1207.urdf import urdf_text
+
+SAMPLE_Q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
 
 
 def _independent_error(q: np.ndarray, T: np.ndarray, psi: float, zero_offset: bool) -> float:
@@ -67,7 +73,67 @@ def run(n: int, zero_offset: bool, seed: int) -> dict:
             "p99_ms": float(np.percentile(t, 99)),
             "median_iterations": float(np.median(iters)),
         }
+    out["failure_cases"] = failure_cases(zero_offset)
     out["machine"] = f"{platform.processor() or platform.machine()}, Python {platform.python_version()}"
+    return out
+
+
+def failure_cases(zero_offset: bool) -> dict:
+    """Seconds (median of 5) and reason of ``arm.ik`` on targets without a solution, no seed given.
+
+    Positions along a fixed direction from O_1 at 1.35 m (beyond the reach interval of either arm)
+    and 1 mm below the interval's upper end (inside the certified bound but beyond the largest
+    distance found by gradient ascent; the offset arm only, the zero-offset bound d3 + d5 is exact); the
+    farthest position with its orientation turned by 1.5 rad about y_7; and a ψ that the pose's
+    self-motion cannot reach on the K-1207 with joint limits q* ± 0.3 rad.
+    """
+    from k1207.ik import reach_interval
+
+    arm = K1207(zero_offset=zero_offset)
+    _, _, r_max = reach_interval(arm)
+    u = np.array([0.6, 0.0, 0.8])
+    stretched = SAMPLE_Q.copy()  # gradient ascent on ‖W − O_1‖: the farthest reach, up to rounding
+    for _ in range(300):
+        f = [
+            np.linalg.norm(arm.fk(stretched + h)[:3, 3]) - np.linalg.norm(arm.fk(stretched - h)[:3, 3])
+            for h in np.eye(7) * 1e-6
+        ]
+        stretched = stretched + 0.5 * np.array(f) / 2e-6
+    model = pin.buildModelFromXML(urdf_text(zero_offset))
+    model.lowerPositionLimit, model.upperPositionLimit = SAMPLE_Q - 0.3, SAMPLE_Q + 0.3
+    limited = SEWArm(
+        model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7", link_frames=LINK_FRAMES
+    )
+    cases = {}
+    farthest = float(np.linalg.norm(arm.fk(stretched)[:3, 3]))
+    distances = {"position 1.35 m from O_1": 1.35}
+    if r_max - 1e-3 > farthest + 1e-4:  # the offset arm: certified bound 3 mm above the farthest reach found
+        distances["position 1 mm inside the reach interval"] = r_max - 1e-3
+    for name, d in distances.items():
+        T = arm.fk(SAMPLE_Q)
+        T[:3, 3] = d * u
+        cases[name] = (arm, T, 0.3)
+    T = arm.fk(stretched)
+    T[:3, :3] = T[:3, :3] @ pin.exp3(np.array([0.0, 1.5, 0.0]))
+    cases["farthest position, orientation turned 1.5 rad"] = (arm, T, 0.3)
+    cases["psi + pi with joint limits q* ± 0.3 rad"] = (
+        limited,
+        limited.fk(SAMPLE_Q),
+        limited.elbow_angle(SAMPLE_Q) + np.pi,
+    )
+    out = {}
+    for name, (a, T, psi) in cases.items():
+        times = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            r = a.ik(T, psi)
+            times.append(time.perf_counter() - t0)
+        out[name] = {
+            "success": r.success,
+            "median_ms": 1e3 * float(np.median(times)),
+            "seeds_tried": r.seeds_tried,
+            "reason": r.reason,
+        }
     return out
 
 
@@ -89,6 +155,12 @@ def main() -> None:
             f"{name:48} {100 * m['success_rate']:8.2f}% {m['worst_residual_reported']:11.1e} "
             f"{m['worst_error_independent']:9.1e} {m['median_ms']:7.2f}ms {m['p99_ms']:7.1f}ms "
             f"{m['median_iterations']:6.0f}"
+        )
+    print("no solution (no seed), median of 5 runs:")
+    for name, m in res["failure_cases"].items():
+        print(
+            f"  {name:48} {m['median_ms']:8.1f}ms {m['seeds_tried']:3d} seeds  success={m['success']}  "
+            f"{m['reason'][:55]}…"
         )
 
 
