@@ -22,6 +22,7 @@ from k1207.cli import main
 from k1207.dh import INCH, link_transforms, reference_jacobian
 from k1207.ik import (
     IKResult,
+    _branch_flips,
     reach_bound,
     reach_interval,
     rigid_transform,
@@ -207,6 +208,16 @@ def test_psi_outside_the_limited_self_motion_is_flagged():
     low, high = (float(x) for x in far.reason.split("limits): [")[1].split("] rad")[0].split(", "))
     assert low <= psi <= high and high - low < 1.0  # the range walked contains ψ(q*), not ψ(q*) + π
     assert far.position_residual <= 1e-12 and far.orientation_residual <= 1e-12 and far.psi_residual > 0.1
+
+
+def test_branch_flips_keep_pose_and_psi_of_the_zero_offset_arm(random_q):
+    for q in random_q[:50]:
+        T, psi = _reference(q, True)
+        flips = _branch_flips(q)
+        assert flips.shape == (7, 7) and np.min(np.abs(flips - q).max(axis=1)) > 0.1  # all different from q
+        for f in flips:
+            T_f, psi_f = _reference(f, True)
+            assert np.max(np.abs(T_f - T)) <= 1e-12 and _wrapped(psi_f - psi) <= 1e-12
 
 
 def test_round_trip_on_a_generic_arm_with_clamped_limits():
