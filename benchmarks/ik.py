@@ -84,7 +84,7 @@ def failure_cases(zero_offset: bool) -> dict:
     Positions along a fixed direction from O_1 at 1.35 m (beyond the reach interval of either arm)
     and 1 mm below the interval's upper end (inside the certified bound but beyond the largest
     distance found by gradient ascent; the offset arm only, the zero-offset bound d3 + d5 is exact); the
-    farthest position with its orientation turned by 1.5 rad about y_7; and a ψ that the pose's
+    farthest position with its orientation turned by 1.5 rad about y_7 (offset arm); and a ψ that the pose's
     self-motion cannot reach on the K-1207 with joint limits q* ± 0.3 rad.
     """
     from k1207.ik import reach_interval
@@ -113,9 +113,10 @@ def failure_cases(zero_offset: bool) -> dict:
         T = arm.fk(SAMPLE_Q)
         T[:3, 3] = d * u
         cases[name] = (arm, T, 0.3)
-    T = arm.fk(stretched)
-    T[:3, :3] = T[:3, :3] @ pin.exp3(np.array([0.0, 1.5, 0.0]))
-    cases["farthest position, orientation turned 1.5 rad"] = (arm, T, 0.3)
+    if not zero_offset:  # (the zero-offset arm's spherical wrist reaches every orientation there)
+        T = arm.fk(stretched)
+        T[:3, :3] = T[:3, :3] @ pin.exp3(np.array([0.0, 1.5, 0.0]))
+        cases["farthest position, orientation turned 1.5 rad"] = (arm, T, 0.3)
     cases["psi + pi with joint limits q* ± 0.3 rad"] = (
         limited,
         limited.fk(SAMPLE_Q),
