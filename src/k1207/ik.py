@@ -54,6 +54,7 @@ GAIN_TOL = 1e-9  # |J^ψ n| [rad/rad] at or below which the ψ task is dependent
 SCAN_STEP = 0.4  # rad: joint step of the arc-length walk along a self-motion component
 SCAN_TOL = 1e-8  # pose residual (m, rad) of the walk's corrector; the final polish reaches tol
 SCAN_MAX_STEPS = 1000  # steps of one walk before it gives up
+LM_STARTS = 8  # starts that try LM on J^A before the pose-then-walk strategy; later ones only the latter
 REACH_GRID = 512  # samples per joint angle of each 2-joint half-chain in :func:`reach_interval`
 REACH_DIRECTIONS = 256  # support directions in :func:`reach_interval`
 _REACH_CACHE: dict[bytes, tuple[float, float]] = {}
@@ -687,8 +688,7 @@ def solve_ik(
     while pending:
         start = pending.pop(0)
         tried += 1
-        # the first start tries plain LM on J^A first (fast near a solution); later seeds go pose first, then ψ
-        for strategy in (_lm, _pose_then_psi) if tried == 1 else (_pose_then_psi,):
+        for strategy in (_lm, _pose_then_psi) if tried <= LM_STARTS else (_pose_then_psi,):
             run = strategy(arm, start, target, psi_t, tol, max_iter, limits, scans)
             total += run.iterations
             if run.q is not None and (best is None or _rank(run, tol) < _rank(best, tol)):
