@@ -306,6 +306,12 @@ class _Limits:
         q[c] = np.clip(q[c], self.lower[c], self.upper[c])
         return q
 
+    def difference(self, a: Array, b: Array) -> Array:
+        """a − b, (…, 7), with the wrapped joints' differences taken into [−π, π)."""
+        d = a - b
+        d[..., self.wrap] = np.remainder(d[..., self.wrap] + np.pi, 2 * np.pi) - np.pi
+        return d
+
     def seeds(self, count: int) -> Array:
         lo = np.where(self.wrap | self.clamp, self.lower, -np.pi)
         hi = np.where(self.wrap | self.clamp, self.upper, np.pi)
@@ -535,8 +541,7 @@ def _walk(
             frac = (crossing - psi) / (psi_new - psi) if psi_new != psi else 0.0
             return samples, psis, "psi reached", q + frac * (q_new - q)
         travelled += float(np.linalg.norm(q_new - q))
-        d = q0 - q_new
-        d[limits.wrap] = np.remainder(d[limits.wrap] + np.pi, 2 * np.pi) - np.pi
+        d = limits.difference(q0, q_new)
         q, st, psi, t = q_new, st_new, psi_new, n
         samples.append(q)
         psis.append(psi)
@@ -599,9 +604,7 @@ def _pose_then_psi(
     if pose.q is None or pose.reason != "converged":
         return pose
     for seen in scans:
-        d = seen.samples - pose.q
-        d[:, limits.wrap] = np.remainder(d[:, limits.wrap] + np.pi, 2 * np.pi) - np.pi
-        if np.min(np.linalg.norm(d, axis=1)) < SCAN_STEP:
+        if np.min(np.linalg.norm(limits.difference(seen.samples, pose.q), axis=1)) < SCAN_STEP:
             return _Run(pose.q, pose.e, pose.iterations, f"pose reached; self-motion psi range {seen.describe()}")
     scan = _scan(arm, pose.q, target, psi, limits)
     if scan.hit is not None:
@@ -631,6 +634,11 @@ def solve_ik(
         tol: success threshold for each residual (m, rad, rad).
         max_iter: LM iterations per seed.
         seeds: number of deterministic seeds (the middle of the limits, then uniform draws).
+
+    Each start (the first LM_STARTS) runs LM on J^A; then, from the same start, LM on the pose
+    alone followed by :func:`_scan`, an arc-length walk along the pose's self-motion component to ψ.
+    When a walked component misses ψ, the :func:`_branch_flips` of its configuration are the next
+    seeds. A position outside :func:`reach_interval` is rejected before any iteration.
 
     Joint limits of ``arm.model`` are honoured where finite: revolute joints whose range spans
     ≥ 2π are wrapped into it, other joints clamped. Never raises for an unreachable target:
