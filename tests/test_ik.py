@@ -23,6 +23,8 @@ from k1207.dh import INCH, link_transforms, reference_jacobian
 from k1207.ik import (
     IKResult,
     _branch_flips,
+    _Limits,
+    _scan,
     reach_bound,
     reach_interval,
     rigid_transform,
@@ -207,6 +209,11 @@ def test_psi_outside_the_limited_self_motion_is_flagged():
     assert far.reason.startswith("psi not reached: the pose is reached") and "(whole component)" in far.reason
     low, high = (float(x) for x in far.reason.split("limits): [")[1].split("] rad")[0].split(", "))
     assert low <= psi <= high and high - low < 1.0  # the range walked contains ψ(q*), not ψ(q*) + π
+    # its ends are where a joint limit is met: ψ-continuation (self_motion) gets just inside, not outside
+    for end, inward in ((low, 1.0), (high, -1.0)):
+        assert self_motion(arm, q_star, [end + inward * 1e-3]).shape == (1, 7)
+        with pytest.raises(SelfMotionDiscontinuity, match="joint limit"):
+            self_motion(arm, q_star, [end - inward * 1e-3])
     assert far.position_residual <= 1e-12 and far.orientation_residual <= 1e-12 and far.psi_residual > 0.1
 
 
@@ -218,6 +225,23 @@ def test_branch_flips_keep_pose_and_psi_of_the_zero_offset_arm(random_q):
         for f in flips:
             T_f, psi_f = _reference(f, True)
             assert np.max(np.abs(T_f - T)) <= 1e-12 and _wrapped(psi_f - psi) <= 1e-12
+
+
+def test_the_walk_stays_on_the_pose_and_reports_the_psi_it_visited():
+    q_star = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    arm = _limited_arm(q_star, 0.3)
+    T, psi = arm.fk(q_star), arm.elbow_angle(q_star)
+    scan = _scan(arm, q_star, T, psi + np.pi, _Limits.of(arm))
+    assert scan.hit is None and scan.complete and scan.stops == ("joint limit", "joint limit")
+    assert len(scan.samples) > 3
+    psis = []
+    for q in scan.samples:  # every sample on the pose (corrector tolerance 1e-8), inside the limits
+        T_ref, psi_ref = _reference(q, False)
+        assert np.max(np.abs(T_ref - T)) <= 1e-8
+        assert np.all(q >= arm.model.lowerPositionLimit) and np.all(q <= arm.model.upperPositionLimit)
+        psis.append(psi_ref)
+    psis = np.unwrap(np.array(psis))  # the samples of both walks start at q*: no 2π jump in between here
+    assert scan.psi_lo == pytest.approx(psis.min(), abs=1e-7) and scan.psi_hi == pytest.approx(psis.max(), abs=1e-7)
 
 
 def test_round_trip_on_a_generic_arm_with_clamped_limits():

@@ -508,9 +508,10 @@ def _walk(
     """Arc-length continuation from q0 along ``sign`` × the null vector of J^ee, whatever ψ does.
 
     Predictor along the unit null vector (kept continuous), corrector :func:`_pose_correct`; the
-    step halves when the corrector fails, moves more than half a step, the null direction turns
-    or ψ is undefined. Folds of ψ (algorithmic singularities) are passed. Stops when the walk
-    comes back to q0 (wrapped joints taken mod 2π), crosses ψ_t (returning the interpolated q),
+    step halves when the corrector fails, moves more than half a step, the null direction turns,
+    ψ is undefined or a clamped joint limit is crossed (so a walk ends within 1e-6 rad of a
+    limit). Folds of ψ (algorithmic singularities) are passed. Stops when the walk comes back to
+    q0 (wrapped joints taken mod 2π), crosses ψ_t (returning the interpolated q),
     or at a clamped joint limit, a kinematic singularity, a failed corrector or SCAN_MAX_STEPS.
     Returns (samples, unwrapped ψ of each, why it stopped, hit or None).
     """
@@ -533,7 +534,10 @@ def _walk(
                 return samples, psis, "continuation failed (psi undefined or a singular point)", None
             continue
         if np.any(limits.clamp & ((q_new < limits.lower) | (q_new > limits.upper))):
-            return samples, psis, "joint limit", None
+            h /= 2  # close in on the limit: the ψ range visited ends within 1e-6 rad of it
+            if h < 1e-6:
+                return samples, psis, "joint limit", None
+            continue
         psi_new = psi + _wrap(float(st_new.elbow.psi) - psi)
         lo, hi = min(psi, psi_new), max(psi, psi_new)
         crossing = psi_t + 2 * np.pi * math.ceil((lo - psi_t) / (2 * np.pi))
