@@ -423,7 +423,8 @@ def _lm(
     """Levenberg–Marquardt on J^A dq = e from q (projected onto the limits when given).
 
     ``pose_only`` drops the ψ row: the 6×7 pose task alone (minimum-norm steps), whose basins of
-    convergence are wider; :func:`_pose_then_psi` then reaches ψ along the self-motion.
+    convergence are wider; :func:`_pose_then_psi` then reaches ψ along the self-motion. ``scans``
+    is unused (the call signature of :func:`_pose_then_psi`).
     """
     m = 6 if pose_only else 7
     project = limits.project if limits is not None else (lambda x: x)
