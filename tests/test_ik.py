@@ -19,8 +19,19 @@ from hypothesis import strategies as st
 from k1207 import K1207, ElbowAngleUndefined, SelfMotionDiscontinuity, SEWArm
 from k1207.cli import SAMPLE_Q as SAMPLE_CLI_Q
 from k1207.cli import main
-from k1207.dh import link_transforms, reference_jacobian
-from k1207.ik import IKResult, rigid_transform, self_motion, singularities, solve_ik
+from k1207.dh import INCH, link_transforms, reference_jacobian
+from k1207.ik import (
+    IKResult,
+    _branch_flips,
+    _Limits,
+    _scan,
+    reach_bound,
+    reach_interval,
+    rigid_transform,
+    self_motion,
+    singularities,
+    solve_ik,
+)
 from k1207.robot import LINK_FRAMES
 from k1207.urdf import urdf_text
 
@@ -108,8 +119,63 @@ def test_unreachable_position_is_flagged_without_iterating(arm):
     T[:3, 3] = (2.0, 0.5, 0.3)  # 2.1 m away: the arm spans about 1.3 m
     r = solve_ik(arm, T, 0.3)
     assert not r.success and r.q is None and r.iterations == 0
-    assert "unreachable" in r.reason and "reach bound" in r.reason
+    assert "unreachable" in r.reason and "reach_interval" in r.reason
     assert np.isinf(r.position_residual)
+
+
+def test_reach_interval_never_rejects_a_reachable_position(arm):
+    origin, r_min, r_max = reach_interval(arm)
+    assert np.allclose(origin, link_transforms(np.zeros(7), arm.zero_offset)[1, :3, 3], atol=1e-15)
+    q = np.random.default_rng(6).uniform(-np.pi, np.pi, (20_000, 7))
+    d = np.linalg.norm(link_transforms(q, arm.zero_offset)[:, 7, :3, 3] - origin, axis=1)  # reference FK
+    assert np.all(d >= r_min) and np.all(d <= r_max)
+    if not arm.zero_offset:  # much tighter than the triangle inequality (1.41 m; exact for zero offsets)
+        assert r_max < reach_bound(arm)[1] - 0.09
+
+
+def test_reach_interval_is_tight():
+    # zero-offset arm: ‖W − S‖² = d3² + d5² + 2 d3 d5 cos q4 exactly, so the range is [0, d3 + d5]
+    d3_plus_d5 = 43.0 * INCH
+    _, r_min, r_max = reach_interval(K1207(zero_offset=True))
+    assert r_min == 0.0 and d3_plus_d5 <= r_max <= d3_plus_d5 + 1e-8  # no Lipschitz margin: all L_j = 0
+    # offset arm: gradient ascent on ‖W − S‖ over q2…q6 (finite differences) from the best of 2000
+    # samples finds a maximum the bound must exceed, by no more than its grid margin (~3 mm)
+    arm = K1207()
+    origin, _, r_max = reach_interval(arm)
+
+    def dist(q: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(link_transforms(q, False)[..., 7, :3, 3] - origin, axis=-1)
+
+    q = np.random.default_rng(7).uniform(-np.pi, np.pi, (2000, 7))
+    x = q[np.argmax(dist(q))]
+    for _ in range(200):
+        grad = np.array([(dist(x + h) - dist(x - h)) / 2e-6 for h in np.eye(7) * 1e-6])
+        x = x + 0.5 * grad
+    assert dist(x) <= r_max <= dist(x) + 5e-3
+
+
+def test_positions_just_outside_the_reach_interval_are_rejected_at_once(offset_arm):
+    origin, _, r_max = reach_interval(offset_arm)
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        u = rng.normal(size=3)
+        T = pin.exp6(rng.normal(size=6)).homogeneous
+        T[:3, 3] = origin + (r_max + 1e-6) * u / np.linalg.norm(u)
+        r = solve_ik(offset_arm, T, rng.uniform(-np.pi, np.pi))
+        assert not r.success and r.iterations == 0 and r.seeds_tried == 0 and "unreachable" in r.reason
+
+
+def test_reach_interval_on_a_generic_arm_with_an_offset_end_effector():
+    model = pin.buildModelFromXML(urdf_text())
+    tool = pin.SE3(np.eye(3), np.array([0.0, 0.05, 0.1]))
+    model.addFrame(pin.Frame("tool", 7, model.getFrameId("link_7"), tool, pin.FrameType.OP_FRAME))
+    arm = SEWArm(model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="tool", link_frames=LINK_FRAMES)
+    origin, r_min, r_max = reach_interval(arm)
+    _, _, w_max = reach_interval(K1207())
+    assert r_max == pytest.approx(w_max + np.hypot(0.05, 0.1), abs=1e-12) and r_min == 0.0
+    q = np.random.default_rng(9).uniform(-np.pi, np.pi, (2000, 7))
+    d = np.linalg.norm(arm.fk(q)[:, :3, 3] - origin, axis=1)
+    assert np.all(d <= r_max)
 
 
 def test_target_where_psi_is_undefined_is_flagged(offset_arm):
@@ -139,8 +205,43 @@ def test_psi_outside_the_limited_self_motion_is_flagged():
     far = arm.ik(T, psi + np.pi)
     assert not far.success and far.q is not None
     assert np.all(far.q >= arm.model.lowerPositionLimit) and np.all(far.q <= arm.model.upperPositionLimit)
-    assert "pose was reached but not psi" in far.reason and "joint limit" in far.reason
+    # the only self-motion component in the limits was walked end to end (both ends at joint limits)
+    assert far.reason.startswith("psi not reached: the pose is reached") and "(whole component)" in far.reason
+    low, high = (float(x) for x in far.reason.split("limits): [")[1].split("] rad")[0].split(", "))
+    assert low <= psi <= high and high - low < 1.0  # the range walked contains ψ(q*), not ψ(q*) + π
+    # its ends are where a joint limit is met: ψ-continuation (self_motion) gets just inside, not outside
+    for end, inward in ((low, 1.0), (high, -1.0)):
+        assert self_motion(arm, q_star, [end + inward * 1e-3]).shape == (1, 7)
+        with pytest.raises(SelfMotionDiscontinuity, match="joint limit"):
+            self_motion(arm, q_star, [end - inward * 1e-3])
     assert far.position_residual <= 1e-12 and far.orientation_residual <= 1e-12 and far.psi_residual > 0.1
+
+
+def test_branch_flips_keep_pose_and_psi_of_the_zero_offset_arm(random_q):
+    for q in random_q[:50]:
+        T, psi = _reference(q, True)
+        flips = _branch_flips(q)
+        assert flips.shape == (7, 7) and np.min(np.abs(flips - q).max(axis=1)) > 0.1  # all different from q
+        for f in flips:
+            T_f, psi_f = _reference(f, True)
+            assert np.max(np.abs(T_f - T)) <= 1e-12 and _wrapped(psi_f - psi) <= 1e-12
+
+
+def test_the_walk_stays_on_the_pose_and_reports_the_psi_it_visited():
+    q_star = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    arm = _limited_arm(q_star, 0.3)
+    T, psi = arm.fk(q_star), arm.elbow_angle(q_star)
+    scan = _scan(arm, q_star, T, psi + np.pi, _Limits.of(arm))
+    assert scan.hit is None and scan.complete and scan.stops == ("joint limit", "joint limit")
+    assert len(scan.samples) > 3
+    psis = []
+    for q in scan.samples:  # every sample on the pose (corrector tolerance 1e-8), inside the limits
+        T_ref, psi_ref = _reference(q, False)
+        assert np.max(np.abs(T_ref - T)) <= 1e-8
+        assert np.all(q >= arm.model.lowerPositionLimit) and np.all(q <= arm.model.upperPositionLimit)
+        psis.append(psi_ref)
+    psis = np.unwrap(np.array(psis))  # the samples of both walks start at q*: no 2π jump in between here
+    assert scan.psi_lo == pytest.approx(psis.min(), abs=1e-7) and scan.psi_hi == pytest.approx(psis.max(), abs=1e-7)
 
 
 def test_round_trip_on_a_generic_arm_with_clamped_limits():

@@ -33,6 +33,7 @@ __all__ = [
     "SelfMotionSweep",
     "SingularityReport",
     "reach_bound",
+    "reach_interval",
     "rigid_transform",
     "self_motion",
     "singularities",
@@ -50,6 +51,13 @@ N_SEEDS = 24  # seeds tried when q0 is None (the first is the middle of the limi
 UNDEFINED_NEAR = 1e-5  # margins below this at a failed IK's best q: the reason says ψ is nearly undefined
 RANK_TOL = 1e-9  # σ_min/σ_max at or below which a Jacobian counts as rank-deficient
 GAIN_TOL = 1e-9  # |J^ψ n| [rad/rad] at or below which the ψ task is dependent (algorithmic)
+SCAN_STEP = 0.4  # rad: joint step of the arc-length walk along a self-motion component
+SCAN_TOL = 1e-8  # pose residual (m, rad) of the walk's corrector; the final polish reaches tol
+SCAN_MAX_STEPS = 1000  # steps of one walk before it gives up
+LM_STARTS = 8  # starts that try LM on J^A before the pose-then-walk strategy; later ones only the latter
+REACH_GRID = 512  # samples per joint angle of each 2-joint half-chain in :func:`reach_interval`
+REACH_DIRECTIONS = 256  # support directions in :func:`reach_interval`
+_REACH_CACHE: dict[bytes, tuple[float, float]] = {}
 
 
 # -- input and small geometry ----------------------------------------------------------------------
@@ -139,7 +147,8 @@ def reach_bound(arm: SEWArm) -> tuple[Array, float]:
     """(O, r): every end-effector position lies within r metres of O, the origin of the first joint.
 
     p_ee = O + R_1 t_2 + … + R_7 t_ee with t_i the fixed joint-to-joint translations of the model,
-    so ‖p_ee − O‖ ≤ Σ‖t_i‖ (triangle inequality). A rigorous, not tight, bound.
+    so ‖p_ee − O‖ ≤ Σ‖t_i‖ (triangle inequality). A rigorous, loose bound, valid for any chain;
+    :func:`reach_interval` is tight for chains of 7 revolute joints.
     """
     model = arm.model
     origin = model.jointPlacements[1].translation.copy()
@@ -147,6 +156,121 @@ def reach_bound(arm: SEWArm) -> tuple[Array, float]:
     ee = model.frames[model.getFrameId(arm.end_effector)]
     total += float(np.linalg.norm(ee.placement.translation))
     return origin, total
+
+
+def _revolute_axes(model: pin.Model) -> list[Array] | None:
+    """Unit axis of each joint in its own frame; None unless the model is a chain of 7 one-dof revolute joints."""
+    if model.njoints != 8 or any(model.parents[j] != j - 1 or model.joints[j].nq != 1 for j in range(1, 8)):
+        return None
+    data = model.createData()
+    axes = []
+    for j in range(1, 8):
+        q = pin.neutral(model)
+        q[model.joints[j].idx_q] += 1.0
+        pin.forwardKinematics(model, data, q)
+        X = model.jointPlacements[j].inverse() * data.liMi[j]  # the joint's own motion at 1 rad
+        w = pin.log3(X.rotation)
+        if np.linalg.norm(X.translation) > 1e-12 or abs(np.linalg.norm(w) - 1.0) > 1e-9:
+            return None  # not a rotation by 1 rad about an axis through the joint origin
+        axes.append(w / np.linalg.norm(w))
+    return axes
+
+
+def _turn(axis: Array, angles: Array, v: Array) -> Array:
+    """Rodrigues: each row of v (N, 3) rotated by its angle (N,) about the unit ``axis``."""
+    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    return c * v + s * np.cross(axis, v) + (1 - c) * (v @ axis)[:, None] * axis
+
+
+def _perp(axis: Array, v: Array) -> float:
+    """‖v − (v·a)a‖: the distance of v from the line through 0 along the unit a."""
+    return float(np.linalg.norm(v - (v @ axis) * axis))
+
+
+def _cylindrical(axis: Array, p: Array) -> Array:
+    """(N, 2) coordinates (along a, distance from a) of points p (N, 3) about the line through 0 along a."""
+    z = p @ axis
+    return np.column_stack((z, np.linalg.norm(p - z[:, None] * axis, axis=1)))
+
+
+def _support(points: Array, directions: Array) -> Array:
+    """max over the points of u·x for each unit direction u (rows of ``directions``)."""
+    out = np.full(len(directions), -np.inf)
+    for chunk in np.array_split(points, max(1, len(points) // 8192)):
+        out = np.maximum(out, (chunk @ directions.T).max(axis=0))
+    return out
+
+
+def reach_interval(arm: SEWArm) -> tuple[Array, float, float]:
+    """(O, r_min, r_max): every end-effector position p has r_min ≤ ‖p − O‖ ≤ r_max, O = origin of joint 1.
+
+    Rigorous and, for chains of 7 revolute joints, tight to a few mm. The argument, with P_j the
+    fixed placement of joint j in its parent, X_j(q_j) its rotation about the unit axis a_j through
+    its origin, and W = O_7 the origin of joint 7 (on axis 7, so W does not depend on q7):
+
+    * O lies on axis 1, so ‖W − O‖ does not depend on q1. In the frame F of joint 4 before its
+      rotation, O is at A(q2, q3) = (P_2 X_2 P_3 X_3 P_4)⁻¹·0 and W at X_4(q4) B(q5, q6) with
+      B = P_5 X_5 P_6 X_6 P_7·0. X_4 turns B about a_4, so with cylindrical coordinates about axis 4,
+      A ↦ (z_A, ρ_A) and B ↦ (z_B, ρ_B), ‖W − O‖² = (z_A − z_B)² + ρ_A² + ρ_B² − 2ρ_Aρ_B cos φ over
+      a full turn φ. Hence r_max = max ‖(z_A, ρ_A) − (z_B, −ρ_B)‖ and r_min ≥ min ‖(z_A, ρ_A) − (z_B, ρ_B)‖,
+      distances between two planar sets, each the image of a 2-torus. Joint limits only shrink them.
+    * Each set is sampled on a periodic n × n grid (spacing h = 2π/n): every angle is within h/2 of
+      a node. ∂A/∂q_j has norm dist(O, axis j) ≤ L_j (L_2 = ‖(P_2⁻¹·0)_⊥a_2‖, L_3 = ‖(P_3⁻¹·0)_⊥a_3‖ +
+      ‖t_2‖), likewise for B (L_6 = ‖(t_7)_⊥a_6‖, L_5 = ‖(t_6)_⊥a_5‖ + ‖t_7‖), and the cylindrical
+      map is 1-Lipschitz, so every point of a set is within ε = (L_j + L_k)·h/2 of a sample.
+    * Distances between the sample sets come from their support functions h(u) = max u·x on K
+      directions u_k: for any pair, u·(x − y) over the nearest u_k is ≥ ‖x − y‖ cos(π/K), so
+      max ‖x − y‖ ≤ max_k [h_A(u_k) + h_B'(−u_k)] / cos(π/K); and any u separates:
+      ‖x − y‖ ≥ −h_A(−u) − h_B(u) for every u (nonzero only when the convex hulls are disjoint).
+    * r_max = that bound + ε_A + ε_B, r_min = max(0, separation − ε_A − ε_B), each widened by 1e-9 m
+      for rounding. An end effector at a fixed offset δ from W widens the interval by δ.
+
+    Other models (not 7 revolute joints in a chain) get (0, :func:`reach_bound`). Cached per geometry.
+    """
+    model = arm.model
+    origin, loose = reach_bound(arm)
+    frame = model.frames[model.getFrameId(arm.end_effector)]
+    axes = _revolute_axes(model)
+    if axes is None or frame.parentJoint != 7:
+        return origin, 0.0, loose
+    delta = float(np.linalg.norm(frame.placement.translation))  # |p_ee − W|, fixed in link 7
+    P = [None] + [model.jointPlacements[j] for j in range(1, 8)]
+    key = b"".join(P[j].homogeneous.tobytes() + axes[j - 1].tobytes() for j in range(1, 8))
+    if key not in _REACH_CACHE:
+        _REACH_CACHE[key] = _reach_w(P, axes)
+    r_lo, r_hi = _REACH_CACHE[key]
+    return origin, max(0.0, r_lo - delta), min(loose, r_hi + delta)
+
+
+def _reach_w(P: list[Any], axes: list[Array]) -> tuple[float, float]:
+    """(r_min, r_max) of ‖O_7 − O_1‖ for joint placements P[1..7] and axes (see :func:`reach_interval`)."""
+    n = REACH_GRID
+    h = 2 * np.pi / n
+    a, b = np.meshgrid(np.arange(n) * h - np.pi, np.arange(n) * h - np.pi, indexing="ij")
+    a, b = a.reshape(-1), b.reshape(-1)
+    # O_1 in the frame of joint 4 before its rotation: A = P_4⁻¹ X_3(b)ᵀ P_3⁻¹ X_2(a)ᵀ P_2⁻¹·0
+    A = _turn(axes[1], -a, np.broadcast_to(P[2].inverse().translation, (len(a), 3)))
+    A = _turn(axes[2], -b, (A - P[3].translation) @ P[3].rotation)
+    A = (A - P[4].translation) @ P[4].rotation
+    # O_7 in the frame of joint 4 after its rotation: B = P_5 X_5(a) P_6 X_6(b) P_7·0
+    B = _turn(axes[5], b, np.broadcast_to(P[7].translation, (len(a), 3)))
+    B = _turn(axes[4], a, B @ P[6].rotation.T + P[6].translation)
+    B = B @ P[5].rotation.T + P[5].translation
+    t = [None] + [P[j].translation for j in range(1, 8)]
+    a4 = axes[3]
+    cA, cB = _cylindrical(a4, A), _cylindrical(a4, B)
+    L2 = _perp(axes[1], P[2].inverse().translation)
+    L3 = _perp(axes[2], P[3].inverse().translation) + float(np.linalg.norm(t[2]))
+    L6 = _perp(axes[5], t[7])
+    L5 = _perp(axes[4], t[6]) + float(np.linalg.norm(t[7]))
+    eps = (L2 + L3 + L5 + L6) * h / 2 + 1e-9
+    K = REACH_DIRECTIONS
+    angle = 2 * np.pi * np.arange(K) / K
+    U = np.column_stack((np.cos(angle), np.sin(angle)))
+    mirrored = cB * (1.0, -1.0)  # (z_B, −ρ_B)
+    r_max = float(np.max(_support(cA, U) + _support(mirrored, -U))) / math.cos(math.pi / K) + eps
+    separation = float(np.max(-_support(cA, -U) - _support(cB, U)))
+    return max(0.0, separation - eps), r_max
 
 
 # -- joint limits ------------------------------------------------------------------------------------
@@ -181,6 +305,12 @@ class _Limits:
         c = self.clamp | self.wrap  # clip after wrapping too: a range just short of 2π loses a sliver
         q[c] = np.clip(q[c], self.lower[c], self.upper[c])
         return q
+
+    def difference(self, a: Array, b: Array) -> Array:
+        """a − b, (…, 7), with the wrapped joints' differences taken into [−π, π)."""
+        d = a - b
+        d[..., self.wrap] = np.remainder(d[..., self.wrap] + np.pi, 2 * np.pi) - np.pi
+        return d
 
     def seeds(self, count: int) -> Array:
         lo = np.where(self.wrap | self.clamp, self.lower, -np.pi)
@@ -287,12 +417,14 @@ def _lm(
     tol: float,
     max_iter: int,
     limits: _Limits | None,
+    scans: Any = None,
     pose_only: bool = False,
 ) -> _Run:
     """Levenberg–Marquardt on J^A dq = e from q (projected onto the limits when given).
 
     ``pose_only`` drops the ψ row: the 6×7 pose task alone (minimum-norm steps), whose basins of
-    convergence are wider; :func:`_pose_then_psi` then reaches ψ along the self-motion.
+    convergence are wider; :func:`_pose_then_psi` then reaches ψ along the self-motion. ``scans``
+    is unused (the call signature of :func:`_pose_then_psi`).
     """
     m = 6 if pose_only else 7
     project = limits.project if limits is not None else (lambda x: x)
@@ -343,20 +475,148 @@ def _lm(
     return _Run(q, e, max_iter, "converged" if done(e) else f"no convergence in max_iter = {max_iter}")
 
 
+@dataclass
+class _Scan:
+    """What an arc-length walk along one self-motion component of the target pose found."""
+
+    samples: Array  # (k, 7) configurations on the component, ≤ SCAN_STEP apart along it
+    psi_lo: float  # range of ψ visited, unwrapped from the start's ψ [rad]
+    psi_hi: float
+    complete: bool  # both ends accounted for: the walk closed the loop, or stopped at clamped joint limits
+    stops: tuple[str, ...]
+    hit: Array | None  # a configuration near (target, ψ_t) found on the way, to be polished
+
+    def describe(self) -> str:
+        if self.psi_hi - self.psi_lo >= 2 * np.pi:
+            return "all psi"
+        return f"[{_wrap(self.psi_lo):.6f}, {_wrap(self.psi_lo) + self.psi_hi - self.psi_lo:.6f}] rad (mod 2π)"
+
+
+def _pose_correct(arm: SEWArm, q: Array, target: Array) -> tuple[Array, ArmState, bool]:
+    """Gauss–Newton with minimum-norm steps on the pose error alone (the 6×7 task), to SCAN_TOL."""
+    for _ in range(8):
+        st = arm.state(q)
+        e = task_error(st, target, 0.0)
+        if max(_residuals(e)[:2]) <= SCAN_TOL:
+            return q, st, _valid(st)
+        q = q + np.linalg.lstsq(_error_jacobian(st, target)[:6], e[:6], rcond=None)[0]
+    return q, st, False
+
+
+def _walk(
+    arm: SEWArm, q0: Array, target: Array, psi_t: float, limits: _Limits, sign: float
+) -> tuple[list[Array], list[float], str, Array | None]:
+    """Arc-length continuation from q0 along ``sign`` × the null vector of J^ee, whatever ψ does.
+
+    Predictor along the unit null vector (kept continuous), corrector :func:`_pose_correct`; the
+    step halves when the corrector fails, moves more than half a step, the null direction turns,
+    ψ is undefined or a clamped joint limit is crossed (so a walk ends within 1e-6 rad of a
+    limit). Folds of ψ (algorithmic singularities) are passed. Stops when the walk comes back to
+    q0 (wrapped joints taken mod 2π), crosses ψ_t (returning the interpolated q),
+    or at a clamped joint limit, a kinematic singularity, a failed corrector or SCAN_MAX_STEPS.
+    Returns (samples, unwrapped ψ of each, why it stopped, hit or None).
+    """
+    st = arm.state(q0)
+    q, psi = q0, float(st.elbow.psi)
+    samples, psis = [q0], [psi]
+    t = sign * _null_direction(st.jacobian0)[0]
+    h, travelled = SCAN_STEP, 0.0
+    for _ in range(SCAN_MAX_STEPS):
+        n, rank = _null_direction(st.jacobian0)
+        if rank <= RANK_TOL:
+            return samples, psis, "kinematic singularity", None
+        n = n if n @ t >= 0 else -n
+        q_pred = q + h * n
+        q_new, st_new, ok = _pose_correct(arm, q_pred, target)
+        ok = ok and np.linalg.norm(q_new - q_pred) <= 0.5 * h and abs(_null_direction(st_new.jacobian0)[0] @ n) > 0.5
+        if not ok:
+            h /= 2
+            if h < 1e-6:
+                return samples, psis, "continuation failed (psi undefined or a singular point)", None
+            continue
+        if np.any(limits.clamp & ((q_new < limits.lower) | (q_new > limits.upper))):
+            h /= 2  # close in on the limit: the ψ range visited ends within 1e-6 rad of it
+            if h < 1e-6:
+                return samples, psis, "joint limit", None
+            continue
+        psi_new = psi + _wrap(float(st_new.elbow.psi) - psi)
+        lo, hi = min(psi, psi_new), max(psi, psi_new)
+        crossing = psi_t + 2 * np.pi * math.ceil((lo - psi_t) / (2 * np.pi))
+        if crossing <= hi:  # ψ_t (mod 2π) lies on this step: interpolate
+            frac = (crossing - psi) / (psi_new - psi) if psi_new != psi else 0.0
+            return samples, psis, "psi reached", q + frac * (q_new - q)
+        travelled += float(np.linalg.norm(q_new - q))
+        d = limits.difference(q0, q_new)
+        q, st, psi, t = q_new, st_new, psi_new, n
+        samples.append(q)
+        psis.append(psi)
+        if travelled > 3 * SCAN_STEP and np.linalg.norm(d) < SCAN_STEP:
+            return samples, psis, "closed", None
+        h = min(1.5 * h, SCAN_STEP)
+    return samples, psis, f"no closure in {SCAN_MAX_STEPS} steps", None
+
+
+def _scan(arm: SEWArm, q0: Array, target: Array, psi_t: float, limits: _Limits) -> _Scan:
+    """Walk the self-motion component through q0 (at the target pose): first the way ψ heads to ψ_t."""
+    st = arm.state(q0)
+    n = _null_direction(st.jacobian0)[0]
+    first = math.copysign(1.0, float(st.elbow_jacobian @ n) * _wrap(psi_t - float(st.elbow.psi)))
+    samples, psis, stops = [], [], []
+    for sign in (first, -first):
+        s, p, why, hit = _walk(arm, q0, target, psi_t, limits, sign)
+        samples += s
+        psis += p
+        stops.append(why)
+        if hit is not None or why == "closed":
+            break
+    complete = stops[0] == "closed" or stops == ["joint limit", "joint limit"]
+    return _Scan(np.array(samples), min(psis), max(psis), complete, tuple(stops), hit)
+
+
+def _branch_flips(q: Array) -> Array:
+    """The 7 other shoulder/elbow/wrist branches of q: (7, 7) seeds.
+
+    Flips (q_i + π, −q_{i+1}, q_{i+2} + π) of the joint triples (1, 2, 3), (3, 4, 5), (5, 6, 7)
+    and their compositions. For the zero-offset K-1207 they keep 0T7 and ψ exactly (tested); for
+    arms with offsets they are seeds near the corresponding branches of the pose's self-motion.
+    """
+    out = []
+    for mask in range(1, 8):
+        f = q.copy()
+        for bit, i in enumerate((0, 2, 4)):
+            if mask >> bit & 1:
+                f[i : i + 3] = f[i] + np.pi, -f[i + 1], f[i + 2] + np.pi
+        out.append(f)
+    return np.array(out)
+
+
 def _pose_then_psi(
-    arm: SEWArm, q: Array, target: Array, psi: float, tol: float, max_iter: int, limits: _Limits
+    arm: SEWArm,
+    q: Array,
+    target: Array,
+    psi: float,
+    tol: float,
+    max_iter: int,
+    limits: _Limits,
+    scans: list[_Scan],
 ) -> _Run:
-    """Second strategy: solve the pose alone, then continue along its self-motion to ψ, then polish."""
+    """Second strategy: solve the pose alone, then walk its self-motion component to ψ, then polish.
+
+    A component already in ``scans`` (the pose reached within SCAN_STEP of one of its samples) is
+    not walked again; a new one is appended.
+    """
     pose = _lm(arm, q, target, psi, tol, max_iter, limits, pose_only=True)
     if pose.q is None or pose.reason != "converged":
         return pose
-    try:
-        on_manifold = self_motion(arm, pose.q, [psi], max_step=0.1, tol=tol)[0]
-    except SelfMotionDiscontinuity as exc:
-        e = task_error(arm.state(exc.q_reached), target, psi)
-        return _Run(limits.project(exc.q_reached), e, pose.iterations, f"pose reached; {exc}")
-    final = _lm(arm, on_manifold, target, psi, tol, 5, limits)
-    return _Run(final.q, final.e, pose.iterations + final.iterations, final.reason)
+    for seen in scans:
+        if np.min(np.linalg.norm(limits.difference(seen.samples, pose.q), axis=1)) < SCAN_STEP:
+            return _Run(pose.q, pose.e, pose.iterations, f"pose reached; self-motion psi range {seen.describe()}")
+    scan = _scan(arm, pose.q, target, psi, limits)
+    if scan.hit is not None:
+        final = _lm(arm, scan.hit, target, psi, tol, 10, limits)
+        return _Run(final.q, final.e, pose.iterations + final.iterations, final.reason)
+    scans.append(scan)
+    return _Run(pose.q, pose.e, pose.iterations, f"pose reached; self-motion psi range {scan.describe()}")
 
 
 def solve_ik(
@@ -379,6 +639,11 @@ def solve_ik(
         tol: success threshold for each residual (m, rad, rad).
         max_iter: LM iterations per seed.
         seeds: number of deterministic seeds (the middle of the limits, then uniform draws).
+
+    Each start (the first LM_STARTS) runs LM on J^A; then, from the same start, LM on the pose
+    alone followed by :func:`_scan`, an arc-length walk along the pose's self-motion component to ψ.
+    When a walked component misses ψ, the :func:`_branch_flips` of its configuration are the next
+    seeds. A position outside :func:`reach_interval` is rejected before any iteration.
 
     Joint limits of ``arm.model`` are honoured where finite: revolute joints whose range spans
     ≥ 2π are wrapped into it, other joints clamped. Never raises for an unreachable target:
@@ -418,30 +683,48 @@ def solve_ik(
             seeds_tried=tried,
         )
 
-    origin, reach = reach_bound(arm)
+    origin, r_min, r_max = reach_interval(arm)
     distance = float(np.linalg.norm(target[:3, 3] - origin))
-    if distance > reach:
+    if not r_min <= distance <= r_max:
         return result(
             None,
-            f"unreachable: the target position is {distance:.6f} m from the first joint's origin, "
-            f"beyond the arm's reach bound {reach:.6f} m",
+            f"unreachable: the target position is {distance:.6f} m from the first joint's origin, outside "
+            f"the interval [{r_min:.6f}, {r_max:.6f}] m that bounds every end-effector position (reach_interval)",
             0,
             0,
         )
     best: _Run | None = None
     total = 0
-    for k, start in enumerate(starts, 1):
-        for strategy in (_lm, _pose_then_psi):
-            run = strategy(arm, start, target, psi_t, tol, max_iter, limits)
+    scans: list[_Scan] = []
+    pending = list(starts)
+    tried, flipped = 0, False
+    while pending:
+        start = pending.pop(0)
+        tried += 1
+        for strategy in (_lm, _pose_then_psi) if tried <= LM_STARTS else (_pose_then_psi,):
+            run = strategy(arm, start, target, psi_t, tol, max_iter, limits, scans)
             total += run.iterations
             if run.q is not None and (best is None or _rank(run, tol) < _rank(best, tol)):
                 best = run
             if best is not None and _converged(best.e, tol):
-                return result(best, "converged", total, k)
+                return result(best, "converged", total, tried)
+        if scans and not flipped:  # the pose is reached, not ψ: the other branches come next
+            pending[:0] = list(_branch_flips(scans[0].samples[0]))
+            flipped = True
     if best is None:
-        return result(None, "psi is undefined at every seed", total, len(starts))
+        return result(None, "psi is undefined at every seed", total, tried)
     pos, ori, dpsi = _residuals(best.e)
-    if max(pos, ori) <= tol:
+    if scans:
+        walked = "; ".join(
+            f"{s.describe()} ({'whole component' if s.complete else 'walks stopped: ' + ', '.join(s.stops)})"
+            for s in scans
+        )
+        why = (
+            f"psi not reached: the pose is reached, but psi = {psi_t:.6f} rad is outside the psi range of each "
+            f"of the {len(scans)} self-motion component(s) of the pose found from {tried} seed(s), walked end "
+            f"to end by arc-length continuation (within the joint limits): {walked}; other components may exist"
+        )
+    elif max(pos, ori) <= tol:
         why = (
             f"the pose was reached but not psi = {psi_t:.6f} rad (closest |dpsi| = {dpsi:.3e} rad): "
             "psi is likely outside the range the self-motion manifold (within the joint limits) reaches; "
@@ -449,7 +732,7 @@ def solve_ik(
         )
     else:
         why = (
-            f"no configuration found within tol = {tol:g} from {len(starts)} seed(s); best: {best.reason}; "
+            f"no configuration found within tol = {tol:g} from {tried} seed(s); best: {best.reason}; "
             "the target is probably outside the workspace within the joint limits (or needs another seed)"
         )
     assert best.q is not None
@@ -461,7 +744,7 @@ def solve_ik(
             f"; psi is nearly undefined at the best configuration ({shown}): S, E, W collinear or W on the "
             "SEW angle's singular set (the vertical through S, or the stereographic singular half-line) has no psi"
         )
-    return result(best, why, total, len(starts))
+    return result(best, why, total, tried)
 
 
 # -- self-motion -------------------------------------------------------------------------------------
