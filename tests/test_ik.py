@@ -491,3 +491,15 @@ def test_cli_self_motion_json_and_plot(capsys, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert main(["self-motion", "--n", "13", "--zero-offset"]) == 0
     assert "manipul." in capsys.readouterr().out
+
+
+def test_boolean_and_misshapen_inputs_are_refused():
+    arm = K1207()
+    q = np.linspace(-1, 1, 7)
+    T = arm.fk(q)
+    with pytest.raises(ValueError, match="psi must be a real number"):
+        arm.ik(T, True)
+    with pytest.raises(ValueError, match="4x4 homogeneous transform"):
+        arm.ik(np.eye(4, dtype=bool), 0.0)
+    with pytest.raises(ValueError, match="1-D sequence"):
+        arm.self_motion(q, np.zeros((2, 2)))

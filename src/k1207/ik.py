@@ -72,7 +72,7 @@ def rigid_transform(T: ArrayLike, name: str = "T") -> Array:
     projected R, which :attr:`IKResult.target` holds.
     """
     raw = np.asarray(T)
-    if raw.dtype.kind not in "biuf" or raw.shape != (4, 4):
+    if raw.dtype.kind not in "iuf" or raw.shape != (4, 4):
         raise ValueError(
             f"{name} must be a 4x4 homogeneous transform (metres), got shape {raw.shape}, dtype {raw.dtype}"
         )
@@ -97,6 +97,8 @@ def rigid_transform(T: ArrayLike, name: str = "T") -> Array:
 
 
 def _psi_value(psi: Any) -> float:
+    if isinstance(psi, (bool, np.bool_)):
+        raise ValueError(f"psi must be a real number (elbow angle in radians), got {psi!r}")
     try:
         value = float(psi)
     except (TypeError, ValueError) as exc:
@@ -794,7 +796,12 @@ def self_motion(
     itself is undefined.
     """
     q = joint_vector(q, 7)
-    psis_arr = np.asarray(psis, dtype=np.float64).reshape(-1)
+    raw = np.asarray(psis)
+    if raw.dtype.kind not in "iuf" or raw.ndim > 1:
+        raise ValueError(
+            f"psis must be a 1-D sequence of elbow angles in radians, got shape {raw.shape}, dtype {raw.dtype}"
+        )
+    psis_arr = raw.astype(np.float64).reshape(-1)
     if not np.all(np.isfinite(psis_arr)):
         raise ValueError("psis must be finite elbow angles in radians")
     if not (math.isfinite(max_step) and max_step > 0):
