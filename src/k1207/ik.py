@@ -419,14 +419,12 @@ def _lm(
     tol: float,
     max_iter: int,
     limits: _Limits | None,
-    scans: Any = None,
     pose_only: bool = False,
 ) -> _Run:
     """Levenberg–Marquardt on J^A dq = e from q (projected onto the limits when given).
 
     ``pose_only`` drops the ψ row: the 6×7 pose task alone (minimum-norm steps), whose basins of
-    convergence are wider; :func:`_pose_then_psi` then reaches ψ along the self-motion. ``scans``
-    is unused (the call signature of :func:`_pose_then_psi`).
+    convergence are wider; :func:`_pose_then_psi` then reaches ψ along the self-motion.
     """
     m = 6 if pose_only else 7
     project = limits.project if limits is not None else (lambda x: x)
@@ -703,8 +701,11 @@ def solve_ik(
     while pending:
         start = pending.pop(0)
         tried += 1
-        for strategy in (_lm, _pose_then_psi) if tried <= LM_STARTS else (_pose_then_psi,):
-            run = strategy(arm, start, target, psi_t, tol, max_iter, limits, scans)
+        for walk in (False, True) if tried <= LM_STARTS else (True,):
+            if walk:
+                run = _pose_then_psi(arm, start, target, psi_t, tol, max_iter, limits, scans)
+            else:
+                run = _lm(arm, start, target, psi_t, tol, max_iter, limits)
             total += run.iterations
             if run.q is not None and (best is None or _rank(run, tol) < _rank(best, tol)):
                 best = run
