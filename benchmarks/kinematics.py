@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from k1207 import K1207, dh, elbow, fast
+from k1207 import K1207, dh, elbow, kernels
+from k1207.kernels import _api, paper
 
 LWA = pin.LOCAL_WORLD_ALIGNED
 FUNCTIONS = ("fk", "link_transforms", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian")
@@ -322,7 +323,8 @@ def batches(arm: K1207, pw: PinocchioWork, n: int, repeat: int) -> str:
 
 
 def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int) -> str:
-    prm = arm._prm
+    prm = paper.pack(dh.dh_table(arm.zero_offset))
+    c = arm.compiled
     table_si = dh.dh_table(arm.zero_offset)
     generic = generic_iteration_kernel()
     q = np.random.default_rng(9).uniform(-np.pi, np.pi, 7)
@@ -331,12 +333,12 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
     q1 = q[None].copy()
     out11 = np.empty((1, 6, 7))
     generic(q1, table_si, out11)
-    fast._j07_route1(q, prm, out1)
-    fast._j07_route_batch(Q[:10], prm, outN[:10])
+    paper.j07_route1(q, prm, out1)
+    paper.j07_route_batch(Q[:10], prm, outN[:10])
     ref = arm.jacobian(Q)
     generic(Q, table_si, outN)
     assert np.abs(outN - ref).max() < 1e-12
-    fast._j07_route_batch(Q, prm, outN)
+    paper.j07_route_batch(Q, prm, outN)
     assert np.abs(outN - ref).max() < 1e-12
     pin_single = pw.single("jacobian", q)
     m, d = pw.model, pw.data
@@ -347,27 +349,18 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
             pin.computeJointJacobians(m, d, row)
             pin.getJointJacobian(m, d, 7, LWA)
 
-    what = fast.JACOBIAN
+    what = kernels.JACOBIAN
     routes = {
-        "structure-exploiting iteration, eq. (1) + (7) (our kernel)": (
-            lambda: fast._jacobian1(q, prm, 7, 0, out1),
-            lambda: fast._batch(
-                Q,
-                prm,
-                7,
-                0,
-                what,
-                np.empty((0, 8, 4, 4)),
-                empty[0],
-                outN,
-                np.empty(0),
-                np.empty((0, 3)),
+        "chain iteration, eq. (1) + (7) (our generic kernel, signed-permutation placements)": (
+            lambda: _api.jacobian1(q, c.chain, c.sew, 11, -1, out1),
+            lambda: _api.batch(
+                Q, c.chain, c.sew, 11, -1, what, np.empty((0, 8, 4, 4)), empty[0], outN, np.empty((0, 36)),
                 np.empty((0, 7)),
             ),
         ),
         "3J3 route: eq. (12), shift by ³P₇ (eq. 8), rotate by ⁰R₃ (eq. 15)": (
-            lambda: fast._j07_route1(q, prm, out1),
-            lambda: fast._j07_route_batch(Q, prm, outN),
+            lambda: paper.j07_route1(q, prm, out1),
+            lambda: paper.j07_route_batch(Q, prm, outN),
         ),
         "generic D-H iteration: full 4×4 products, same compiler": (
             lambda: generic(q1, table_si, out11),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import pkgutil
 import subprocess
 import sys
 
@@ -11,10 +12,9 @@ import pytest
 
 import k1207
 
-MODULES = [
-    "_checks", "arm", "arms", "cli", "closed_form", "dh", "elbow", "exceptions", "fast_arm", "report", "robot", "sew",
-    "urdf",
-]  # fmt: skip
+MODULES = sorted(
+    m.name.removeprefix("k1207.") for m in pkgutil.walk_packages(k1207.__path__, "k1207.") if m.name != "k1207.__main__"
+)
 
 
 @pytest.mark.parametrize("name", MODULES)
@@ -48,6 +48,6 @@ def test_submodules_named_in_the_readme_are_attributes_after_import_k1207():
         "import k1207, sys; "
         "k1207.ik.solve_ik, k1207.ik.self_motion, k1207.arms.panda, k1207.arms.panda_urdf_path, "
         "k1207.closed_form.j07, k1207.dh.reference_jacobian, k1207.elbow.elbow_geometry, k1207.sew.make_sew; "
-        "assert 'numba' not in sys.modules and 'meshcat' not in sys.modules"
+        "assert 'meshcat' not in sys.modules and 'pinocchio.visualize' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

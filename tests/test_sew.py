@@ -252,10 +252,10 @@ def test_conventional_names_alias_the_stereographic_reference():
 
 def test_k1207_stereographic_is_the_stereographic_angle_of_the_dh_points(stereo_k1207, random_q):
     """ψ of K1207(sew="stereographic") from S, E, W of the D-H iteration (eq. 1) with x written out,
-    not the kernels' eq. 6 (the fast backend computes the conventional angle only)."""
+    not through k1207.sew's formula (which both evaluators compile)."""
     from k1207.dh import link_transforms
 
-    assert stereo_k1207.backend == "pinocchio" and K1207().backend == "fast"
+    assert stereo_k1207.backend == "fast" and K1207(sew="stereographic", backend="pinocchio").backend == "pinocchio"
     T = link_transforms(random_q, False)
     S, E, W = T[:, 1, :3, 3], T[:, 4, :3, 3], T[:, 7, :3, 3]
     w_hat = (W - S) / np.linalg.norm(W - S, axis=1)[:, None]

@@ -254,21 +254,21 @@ def test_closed_form_missing_is_skipped_with_reason(monkeypatch):
 def test_reference_is_the_pinocchio_backend_and_the_fast_kernels_are_checked(monkeypatch):
     """Perturb only the compiled kernels: their rows must fail and nothing else, which can only happen
     when the reference values come from the Pinocchio path and not from the default fast backend."""
-    from k1207.fast_arm import FastArmMixin
+    from k1207.evaluators.compiled import CompiledEvaluator
 
     report = validate_k1207(n=20)
     assert "backend='pinocchio'" in report.reference_arm and report.to_dict()["reference_arm"] == report.reference_arm
     fast = {c.quantity: c.passed for c in report.checks if c.against == "k1207 fast kernels"}
     assert fast == {"0T_i": True, "0J_7": True, "7J_7": True, "psi": True, "J_psi": True}
 
-    real = FastArmMixin._fast_batch
+    real = CompiledEvaluator._batch
 
-    def shifted(self, Q, what, a=7, r=0):
+    def shifted(self, Q, what, a=-1, r=-1):
         res = real(self, Q, what, a, r)
         res["frames"] += 1e-9
         return res
 
-    monkeypatch.setattr(FastArmMixin, "_fast_batch", shifted)
+    monkeypatch.setattr(CompiledEvaluator, "_batch", shifted)
     report = validate_k1207(n=20)
     failed = {(c.against, c.quantity) for c in report.checks if not c.passed}
     assert failed == {("k1207 fast kernels", "0T_i")}

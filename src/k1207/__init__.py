@@ -5,11 +5,11 @@ from __future__ import annotations
 from . import arms, closed_form, dh, elbow, ik, sew  # submodules the README names as k1207.<module>.<name>
 from .arm import ArmState, SEWArm
 from .dh import INCH, dh_table, link_transforms
-from .elbow import ElbowGeometry, ElbowTolerances
-from .exceptions import ElbowAngleUndefined, K1207Error, SelfMotionDiscontinuity, UnknownFrame
+from .elbow import ElbowGeometry
+from .exceptions import ElbowAngleUndefined, K1207Error, ModelNotSupported, SelfMotionDiscontinuity, UnknownFrame
 from .ik import IKResult, SelfMotionSweep, SingularityReport
 from .robot import K1207
-from .sew import ConventionalSEW, StereographicSEW
+from .sew import ConventionalSEW, ElbowTolerances, SEWGeometry, StereographicSEW
 from .urdf import urdf_text, write_urdf
 
 __all__ = [
@@ -22,7 +22,9 @@ __all__ = [
     "IKResult",
     "K1207",
     "K1207Error",
+    "ModelNotSupported",
     "SEWArm",
+    "SEWGeometry",
     "SelfMotionDiscontinuity",
     "SelfMotionSweep",
     "SingularityReport",

@@ -1,14 +1,17 @@
-"""SEWArm: a 7-DOF arm as a Pinocchio model plus the frames whose origins are S, E, W.
+"""SEWArm: a 7-DOF arm as a chain evaluator plus a SEW angle.
 
-One evaluation per configuration: :meth:`SEWArm.state` runs Pinocchio once
-(``computeJointJacobians`` and the frame placements) and returns an immutable :class:`ArmState`
-from which every quantity (0T_ee, ^rJ_a, ψ, J^ψ, J^A, the margins) is read.
+The arm owns the names (link frames, S, E, W, end effector), checks ``point``/``frame``
+arguments and hands every evaluation to its evaluator (:mod:`k1207.evaluators`: the compiled
+kernels, or Pinocchio for models they cannot take). The SEW angle (:mod:`k1207.sew`) says what ψ
+is. Redundancy resolution (:mod:`k1207.ik`) is a client of the arm.
+
+No evaluation state is kept on the arm: one arm may be shared between threads.
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,55 +19,17 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ._checks import index_in_range, joint_vector, unit_vector
-from .elbow import ElbowGeometry, ElbowTolerances
+from ._checks import index_in_range, unit_vector
+from .evaluators import ArmState, FrameSet, make_evaluator
 from .exceptions import UnknownFrame
-from .sew import ConventionalSEW, SEWAngle, StereographicGeometry, make_sew
+from .sew import ConventionalSEW, SEWAngle, SEWGeometry, make_sew
+from .sew.base import ElbowTolerances
+from .spatial import jacobian_from_state
 
 __all__ = ["ArmState", "SEWArm"]
 
 Array = NDArray[np.float64]
 FrameRef = int | str | None
-_UP = np.array([0.0, 0.0, 1.0])  # the default V̂
-
-
-def _omega_v(J_pinocchio: Array) -> Array:
-    """Pinocchio's [v; ω] rows reordered to the paper's [ω; v] (eq. 7). The only place this happens."""
-    return np.concatenate((J_pinocchio[..., 3:, :], J_pinocchio[..., :3, :]), axis=-2)
-
-
-def _skew(r: Array) -> Array:
-    """r̃ with r̃ y = r × y, batched over leading axes."""
-    S = np.zeros(r.shape[:-1] + (3, 3))
-    S[..., 0, 1], S[..., 0, 2] = -r[..., 2], r[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = r[..., 2], -r[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -r[..., 1], r[..., 0]
-    return S
-
-
-@dataclass(frozen=True)
-class ArmState:
-    """Everything the arm computes at q (leading axis N when q was a batch).
-
-    Attributes:
-        q: the configuration(s), (…, nq).
-        frames: ^0T of every link frame, (…, F, 4, 4).
-        end_effector: ^0T_ee, (…, 4, 4).
-        jacobian0: ^0J_ee, the end-effector Jacobian at O_ee in F_0, rows [ω; v], (…, 6, nv).
-        elbow: S, E, W geometry and ψ (NaN where undefined); a StereographicGeometry for that angle.
-        elbow_jacobian: J^ψ, (…, nv), NaN where ψ is undefined.
-    """
-
-    q: Array
-    frames: Array
-    end_effector: Array
-    jacobian0: Array
-    elbow: ElbowGeometry | StereographicGeometry
-    elbow_jacobian: Array
-
-    @property
-    def batched(self) -> bool:
-        return self.q.ndim == 2
 
 
 class SEWArm:
@@ -80,15 +45,17 @@ class SEWArm:
             ``link_transforms``), S, E, W and V̂ are in the model's world frame, which is F_0
             whenever the first link frame is the root link (the default).
         tolerances: margins below which ψ is reported undefined.
-        sew: which SEW angle ψ is: ``"conventional"`` (eq. 6, about ``vertical``),
-            ``"stereographic"`` (Elias and Wen; singular half-line along −``vertical``), or a
-            :class:`~k1207.sew.ConventionalSEW` / :class:`~k1207.sew.StereographicSEW`.
+        sew: which SEW angle ψ is: a name from :data:`k1207.sew.CONVENTIONS` (``"conventional"``,
+            eq. 6 about ``vertical``; ``"stereographic"``, singular half-line along −``vertical``)
+            or an instance such as :class:`~k1207.sew.StereographicSEW`.
+        evaluator: ``"auto"`` (the compiled kernels when they take the model, else Pinocchio),
+            ``"compiled"`` or ``"pinocchio"`` (:mod:`k1207.evaluators`).
 
     Attributes ``urdf`` (text), ``urdf_path``, ``locked_joints`` and ``package_dirs`` describe
     where the model came from (set by :meth:`from_urdf`; ``urdf`` also by :class:`~k1207.K1207`).
 
     Raises :class:`~k1207.UnknownFrame` for frame names the model lacks, and ``ValueError`` for a
-    model that is not 7-DOF or S, E, W that coincide (:meth:`_check_distinct_points`).
+    model that is not 7-DOF or S, E, W that coincide.
     """
 
     urdf: str | None = None
@@ -108,6 +75,7 @@ class SEWArm:
         link_frames: Sequence[str] | None = None,
         tolerances: ElbowTolerances = ElbowTolerances(),
         sew: str | SEWAngle = "conventional",
+        evaluator: str = "auto",
     ) -> None:
         if model.nq != 7 or model.nv != 7:
             raise ValueError(
@@ -115,31 +83,35 @@ class SEWArm:
                 f"(joints: {', '.join(model.names[1:])}); lock extra joints with SEWArm.from_urdf(locked_joints=...) "
                 "or pinocchio.buildReducedModel"
             )
-        self.model = model
-        self.data = model.createData()
-        self.vertical = unit_vector(vertical)
         if not isinstance(tolerances, ElbowTolerances):
             raise ValueError(f"tolerances must be an ElbowTolerances(collinear=…, vertical=…), got {tolerances!r}")
+        self.model = model
         self.tolerances = tolerances
-        self.sew = make_sew(sew, self.vertical)
-        if isinstance(self.sew, ConventionalSEW):  # one V̂: the angle's (the fast kernels read self.vertical)
-            if not np.array_equal(self.vertical, self.sew.vertical) and not np.array_equal(self.vertical, _UP):
-                raise ValueError(
-                    f"vertical {tuple(self.vertical.tolist())} contradicts the vertical of {self.sew!r}: give one"
-                )
-            self.vertical = self.sew.vertical
+        self.sew: SEWAngle = make_sew(sew, vertical)
+        up = unit_vector(vertical)
+        if isinstance(self.sew, ConventionalSEW):  # one V̂: the angle's
+            given = not np.array_equal(np.asarray(vertical, dtype=np.float64), (0.0, 0.0, 1.0))
+            if given and np.max(np.abs(up - self.sew.vertical)) > 1e-12:
+                raise ValueError(f"vertical {tuple(up.tolist())} contradicts the vertical of {self.sew!r}: give one")
+            up = self.sew.vertical
+        self.vertical = up
         if link_frames is None:
             link_frames = [model.frames[self._base_frame()].name] + [
                 model.frames[i].name for i in self._joint_child_frames()
             ]
         self.link_frame_names = tuple(link_frames)
-        self._link_ids = [self._frame_id(n, "link frame") for n in self.link_frame_names]
+        self._link_ids = tuple(self._frame_id(n, "link frame") for n in self.link_frame_names)
         base = model.frames[self._link_ids[0]]  # F_0: ^0J needs no rotation when it is the world frame
-        self._base_is_world = base.parentJoint == 0 and np.array_equal(base.placement.rotation, np.eye(3))
+        base_is_world = base.parentJoint == 0 and np.array_equal(base.placement.homogeneous, np.eye(4))
+        self._frame0 = -1 if base_is_world else 0
         self.shoulder, self.elbow, self.wrist, self.end_effector = shoulder, elbow, wrist, end_effector
         roles = ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))
         self._sew_ids = [self._frame_id(n, role) for n, role in roles]
         self._ee_id = self._frame_id(end_effector, "end_effector")
+        frames = FrameSet(self._link_ids, *self._sew_ids, self._ee_id)
+        self.evaluator = make_evaluator(model, frames, self.sew, tolerances, evaluator)
+        self._ee_is_link = [i == self._ee_id for i in self._link_ids]
+        self._local = threading.local()
         self._check_distinct_points()
 
     @classmethod
@@ -163,11 +135,16 @@ class SEWArm:
         The URDF text, its path, the locked joints and ``package_dirs`` (where ``package://`` mesh
         paths resolve) are kept as :attr:`urdf`, :attr:`urdf_path`, :attr:`locked_joints` and
         :attr:`package_dirs` so a viewer can rebuild the visual model. Other keyword arguments
-        (``link_frames``, ``tolerances``) go to :class:`SEWArm`.
+        (``link_frames``, ``tolerances``, ``evaluator``) go to :class:`SEWArm`. The URDF is checked
+        first (:func:`k1207.urdf_checks.check_urdf`): unit axes, lower ≤ upper limits, a bounded chain.
         """
+        from .urdf_checks import check_urdf
+
         path = Path(path)
         if not path.is_file():
             raise ValueError(f"URDF file {str(path)!r} " + ("is not a file" if path.exists() else "does not exist"))
+        text = path.read_text(encoding="utf-8")
+        check_urdf(text, str(path))
         model = pin.buildModelFromUrdf(str(path))
         unknown = [n for n in locked_joints if not model.existJointName(n)]
         if unknown:
@@ -179,8 +156,8 @@ class SEWArm:
         arm = cls(
             model, shoulder=shoulder, elbow=elbow, wrist=wrist, end_effector=end_effector, vertical=vertical, sew=sew,
             **kwargs,
-        )
-        arm.urdf = path.read_text(encoding="utf-8")
+        )  # fmt: skip
+        arm.urdf = text
         arm.urdf_path = path
         arm.locked_joints = tuple(locked_joints)
         arm.package_dirs = tuple(str(p) for p in package_dirs)
@@ -193,7 +170,27 @@ class SEWArm:
             f"end_effector={self.end_effector!r}, sew={self.sew!r})"
         )
 
-    # -- frames ---------------------------------------------------------------------------------
+    # -- what evaluates ------------------------------------------------------------------------------
+
+    @property
+    def compiled(self) -> Any:
+        """The kernels' data (``.chain``, ``.sew`` for ``k1207.kernels.task_jacobian``), or None when Pinocchio evaluates."""
+        return self.evaluator.compiled  # type: ignore[attr-defined]
+
+    @property
+    def backend(self) -> str:
+        """``"fast"`` when the compiled kernels evaluate, ``"pinocchio"`` otherwise."""
+        return "fast" if self.compiled is not None else "pinocchio"
+
+    @property
+    def data(self) -> pin.Data:
+        """A ``pinocchio.Data`` of :attr:`model` for the calling thread (one per thread)."""
+        d = getattr(self._local, "data", None)
+        if d is None:
+            d = self._local.data = self.model.createData()
+        return d
+
+    # -- frames --------------------------------------------------------------------------------------
 
     def _joint_child_frames(self) -> list[int]:
         ids = []
@@ -220,8 +217,10 @@ class SEWArm:
         and at four seeded random ones. (Meeting at a few special configurations is allowed: ψ is then
         undefined there, reported by the margins.)"""
         qs = np.array([pin.neutral(self.model), *np.random.default_rng(7).uniform(-np.pi, np.pi, (4, 7))])
-        points = self._placements(qs, self._sew_ids)[..., :3, 3][:, [0, 1, 2, 0]]  # S, E, W, S per q
-        gaps = np.linalg.norm(np.diff(points, axis=1), axis=-1)  # |E − S|, |W − E|, |S − W|
+        g = self.evaluator.geometry(qs)
+        gaps = np.column_stack(
+            (np.linalg.norm(g.e, axis=-1), np.linalg.norm(g.w - g.e, axis=-1), np.linalg.norm(g.w, axis=-1))
+        )  # |E − S|, |W − E|, |S − W|
         names = ((self.shoulder, self.elbow), (self.elbow, self.wrist), (self.wrist, self.shoulder))
         for k, (a, b) in enumerate(names):
             if np.all(gaps[:, k] <= tol):
@@ -239,89 +238,31 @@ class SEWArm:
             return self.link_frame_names.index(ref)
         return index_in_range(ref, len(self.link_frame_names), role)
 
-    # -- the one evaluation ---------------------------------------------------------------------
+    def _point(self, point: FrameRef) -> int:
+        """The evaluators' point: a link index, or −1 for the end effector (also when the link is it)."""
+        if point is None:
+            return -1
+        a = self._link_index(point, -1, "point")
+        return -1 if self._ee_is_link[a] else a
 
-    def _evaluate(self, q: Array) -> tuple[Array, Array, Array, Array]:
-        """One Pinocchio pass: link frames, ^0T_ee, ^0J_ee [ω; v], and S/E/W points and point Jacobians."""
-        model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        frames = np.array([data.oMf[i].homogeneous for i in self._link_ids])
-        ee = data.oMf[self._ee_id].homogeneous
-        J_ee = _omega_v(pin.getFrameJacobian(model, data, self._ee_id, pin.LOCAL_WORLD_ALIGNED))
-        sew = np.array(
-            [
-                np.column_stack(
-                    (
-                        data.oMf[i].translation,
-                        pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3],
-                    )
-                )
-                for i in self._sew_ids
-            ]
-        )  # (3 points, 3, 1 + nv): each point and its linear Jacobian (eqs. 17, 18)
-        return frames, ee, J_ee, sew
+    def _frame(self, frame: FrameRef) -> int:
+        """The evaluators' frame: a link index, or −1 for the world (link 0 when it is the world)."""
+        r = self._link_index(frame, 0, "frame")
+        return self._frame0 if r == 0 else r
 
-    def _placements(self, q: Array, ids: Sequence[int]) -> Array:
-        """^0T of the frames ``ids`` by forward kinematics alone (no Jacobians), for a validated q (nq,) or (N, nq):
-        (len(ids), 4, 4) or (N, len(ids), 4, 4)."""
-        model, data = self.model, self.data
-        Q = np.atleast_2d(q)
-        out = np.empty((len(Q), len(ids), 4, 4))
-        for n, qi in enumerate(Q):
-            pin.framesForwardKinematics(model, data, qi)
-            for k, i in enumerate(ids):
-                out[n, k] = data.oMf[i].homogeneous
-        return out[0] if q.ndim == 1 else out
-
-    def _geometry(self, q: ArrayLike) -> ElbowGeometry | StereographicGeometry:
-        """S, E, W geometry and ψ at q from forward kinematics alone (what ψ and the margins need)."""
-        P = self._placements(joint_vector(q, self.model.nq, batch=True), self._sew_ids)[..., :3, 3]
-        return self.sew.geometry(P[..., 0, :], P[..., 1, :], P[..., 2, :], self.tolerances)
+    # -- quantities ----------------------------------------------------------------------------------
 
     def state(self, q: ArrayLike) -> ArmState:
         """Evaluate everything at q, shape (7,) or (N, 7) (N = 0 gives empty stacked arrays)."""
-        q = joint_vector(q, self.model.nq, batch=True)
-        Q = np.atleast_2d(q)
-        rows = [self._evaluate(qi) for qi in Q] or [self._evaluate(pin.neutral(self.model))]  # N = 0: shapes only
-        frames, ee, J_ee, sew = (np.array([r[k] for r in rows])[: len(Q)] for k in range(4))
-        if q.ndim == 1:
-            frames, ee, J_ee, sew = frames[0], ee[0], J_ee[0], sew[0]
-        points, jacobians = sew[..., 0], sew[..., 1:]
-        geometry = self.sew.geometry(points[..., 0, :], points[..., 1, :], points[..., 2, :], self.tolerances)
-        J_S, J_E, J_W = (jacobians[..., k, :, :] for k in range(3))
-        J_psi = self.sew.jacobian(geometry, J_S, J_E, J_W)  # type: ignore[arg-type]
-        return ArmState(q, frames, ee, J_ee, geometry, J_psi)
-
-    def _defined_state(self, q: ArrayLike) -> ArmState:
-        """The state, raising ElbowAngleUndefined for a single configuration where ψ is undefined."""
-        st = self.state(q)
-        if not st.batched:
-            self.sew.raise_if_undefined(st.elbow)  # type: ignore[arg-type]
-        return st
-
-    # -- quantities -----------------------------------------------------------------------------
+        return self.evaluator.state(q)
 
     def fk(self, q: ArrayLike) -> Array:
         """^0T_ee, (4, 4) or (N, 4, 4)."""
-        return self._placements(joint_vector(q, self.model.nq, batch=True), [self._ee_id])[..., 0, :, :]
+        return self.evaluator.fk(q)
 
     def link_transforms(self, q: ArrayLike) -> Array:
         """^0T_i of every link frame, (F, 4, 4) or (N, F, 4, 4)."""
-        return self._placements(joint_vector(q, self.model.nq, batch=True), self._link_ids)
-
-    def _jacobian_from(self, st: ArmState, point: FrameRef, frame: FrameRef) -> Array:
-        a = self._link_index(point, -1, "point")
-        r = self._link_index(frame, 0, "frame")
-        J = st.jacobian0
-        if point is not None and self._link_ids[a] != self._ee_id:  # (K1207's default point 7 is the end effector)
-            offset = st.frames[..., a, :3, 3] - st.end_effector[..., :3, 3]
-            J = J.copy()
-            J[..., 3:, :] -= _skew(offset) @ J[..., :3, :]  # v_a = v_ee + ω × (O_a − O_ee), eq. 8
-        if r != 0 or not self._base_is_world:
-            R = np.swapaxes(st.frames[..., r, :3, :3], -1, -2)  # ^rR_0
-            J = np.concatenate((R @ J[..., :3, :], R @ J[..., 3:, :]), axis=-2)
-        return J
+        return self.evaluator.link_transforms(q)
 
     def jacobian(self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None) -> Array:
         """^rJ_a, rows [ω; v] as in eq. 7 (Pinocchio orders [v; ω]), (6, 7) or (N, 6, 7).
@@ -330,30 +271,34 @@ class SEWArm:
         ``point`` (default: the end effector), represented in link frame ``frame`` (default: the
         base F_0). Both are indices into :attr:`link_frame_names` or names from it.
         """
-        return self._jacobian_from(self.state(q), point, frame)
+        return self.evaluator.jacobian(q, self._point(point), self._frame(frame))
 
     def elbow_angle(self, q: ArrayLike) -> Any:
-        """ψ (eq. 6, or the stereographic angle: :attr:`sew`) in (−π, π]: a float, or (N,) with NaN
-        where undefined (see :meth:`margins`).
+        """ψ (eq. 6, or the angle of :attr:`sew`) in (−π, π]: a float, or (N,) with NaN where undefined.
 
         Raises :class:`k1207.ElbowAngleUndefined` for a single configuration where ψ is undefined.
         """
-        geometry = self._geometry(q)
-        psi = geometry.psi
-        if np.ndim(psi) == 0:
-            self.sew.raise_if_undefined(geometry)  # type: ignore[arg-type]
-            return float(psi)
-        return psi
+        return self.evaluator.elbow_angle(q)
 
     def elbow_jacobian(self, q: ArrayLike) -> Array:
         """J^ψ (eq. 20 for the conventional angle), (7,) or (N, 7) with NaN rows where ψ is undefined."""
-        return self._defined_state(q).elbow_jacobian
+        return self.evaluator.elbow_jacobian(q)
 
     def augmented_jacobian(self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None) -> Array:
         """J^A = [^rJ_a; J^ψ], rows [ω; v; ψ̇], (7, 7) or (N, 7, 7); the top block as in :meth:`jacobian`."""
-        st = self._defined_state(q)
-        top = self._jacobian_from(st, point, frame)
-        return np.concatenate((top, st.elbow_jacobian[..., None, :]), axis=-2)
+        return self.evaluator.augmented_jacobian(q, self._point(point), self._frame(frame))
+
+    def jacobian_of(self, state: ArmState, point: FrameRef = None, frame: FrameRef = None) -> Array:
+        """^rJ_a [ω; v] from an evaluated :meth:`state`, as :meth:`jacobian` would give it at state.q."""
+        return jacobian_from_state(
+            state.frames, state.end_effector, state.jacobian0, self._point(point), self._frame(frame)
+        )
+
+    _jacobian_from = jacobian_of
+
+    def geometry(self, q: ArrayLike) -> SEWGeometry:
+        """S, E, W geometry and ψ at q (the vectors of section 2.2; k1207.sew.SEWGeometry)."""
+        return self.evaluator.geometry(q)
 
     def margins(self, q: ArrayLike) -> dict[str, Any]:
         """Distances to the sets where ψ is undefined.
@@ -364,7 +309,7 @@ class SEWArm:
         metres (J^ψ grows like 1/‖w‖ as W nears S, and ψ is undefined at W = S); ``defined`` is
         False where any is at or below :attr:`tolerances`.
         """
-        return self.sew.margins(self._geometry(q))  # type: ignore[arg-type]
+        return self.evaluator.geometry(q).margins()
 
     # -- redundancy resolution (k1207.ik) -------------------------------------------------------
 

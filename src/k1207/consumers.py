@@ -22,9 +22,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .arm import _omega_v
+from .spatial import omega_v
 
 __all__ = [
+    "MujocoConsumer",
+    "PinocchioConsumer",
+    "RtbUrdfConsumer",
+    "YourdfpyConsumer",
     "CONSUMERS",
     "INSTALL_HINT",
     "BackendUnavailable",
@@ -179,12 +183,6 @@ class Consumer:
         raise NotProvided(f"{self.name} provides no Jacobians")
 
 
-def _local(J: Array, T: Array) -> Array:
-    """Re-represent [ω; v] Jacobians (…, 6, n) given in the root frame in the frame of pose T (…, 4, 4)."""
-    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    return np.concatenate((Rt @ J[..., :3, :], Rt @ J[..., 3:, :]), axis=-2)
-
-
 class PinocchioConsumer(Consumer):
     name, package = "pinocchio", "pin"
     routines = ("framesForwardKinematics", "getFrameJacobian LOCAL_WORLD_ALIGNED", "getFrameJacobian LOCAL")
@@ -225,7 +223,7 @@ class PinocchioConsumer(Consumer):
         for k, q in enumerate(Q):
             pin.computeJointJacobians(self.model, self.data, self._q(q))
             pin.updateFramePlacements(self.model, self.data)
-            out[k] = [_omega_v(pin.getFrameJacobian(self.model, self.data, i, ref))[:, cols] for i in ids]
+            out[k] = [omega_v(pin.getFrameJacobian(self.model, self.data, i, ref))[:, cols] for i in ids]
         return out
 
 
@@ -422,7 +420,7 @@ class RtbUrdfConsumer(Consumer):
                 continue
             method = self.robot.jacobe if local else self.robot.jacob0
             for k, q in enumerate(Qr):
-                out[k, f][:, cols] = _omega_v(method(q, end=name))
+                out[k, f][:, cols] = omega_v(method(q, end=name))
         return out
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ElbowAngleUndefined", "K1207Error", "SelfMotionDiscontinuity", "UnknownFrame"]
+__all__ = ["ElbowAngleUndefined", "K1207Error", "ModelNotSupported", "SelfMotionDiscontinuity", "UnknownFrame"]
 
 
 class K1207Error(ValueError):
@@ -11,6 +11,11 @@ class K1207Error(ValueError):
 
 class UnknownFrame(K1207Error):
     """A point or frame index or name that the arm does not have."""
+
+
+class ModelNotSupported(K1207Error):
+    """A model the compiled kernels cannot take (not 7 revolute joints in one chain); the arm then
+    evaluates through Pinocchio. The message says which joint and why."""
 
 
 class ElbowAngleUndefined(K1207Error):

@@ -6,29 +6,24 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .arm import Array
-from .dh import dh_table
-from .elbow import ElbowTolerances
-from .fast_arm import FastArmMixin
+from .arm import Array, SEWArm
 from .sew import SEWAngle
+from .sew.base import ElbowTolerances
 from .urdf import urdf_text
 
-__all__ = ["K1207"]
+__all__ = ["BACKENDS", "K1207", "LINK_FRAMES"]
 
 LINK_FRAMES = tuple(f"link_{i}" for i in range(8))
+BACKENDS = {"fast": "compiled", "pinocchio": "pinocchio"}  # backend name → evaluator (k1207.evaluators)
 
 
-BACKENDS = ("fast", "pinocchio")
-
-
-class K1207(FastArmMixin):
+class K1207(SEWArm):
     """The K-1207 (or its zero-offset arm) with S = O_1, E = O_4, W = O_7 and end effector F_7.
 
     ``point`` and ``frame`` arguments are link indices 0 … 7: ``link_i`` is the D-H frame F_i.
-    ``backend="fast"`` (default) evaluates with the compiled kernels of :mod:`k1207.fast`;
-    ``"pinocchio"`` with Pinocchio, the reference. ``model``/``data`` are Pinocchio's either way.
-    ``sew="stereographic"`` swaps the paper's ψ for the stereographic SEW angle (:mod:`k1207.sew`);
-    the kernels compute eq. 6 only, so such an arm evaluates with Pinocchio (``backend`` says so).
+    ``backend="fast"`` (default) evaluates with the compiled kernels (k1207.kernels);
+    ``"pinocchio"`` with Pinocchio, the reference. ``sew`` chooses the SEW angle (k1207.sew);
+    both conventions are compiled.
     """
 
     def __init__(
@@ -40,7 +35,7 @@ class K1207(FastArmMixin):
         sew: str | SEWAngle = "conventional",
     ) -> None:
         if backend not in BACKENDS:
-            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+            raise ValueError(f"backend must be one of {tuple(BACKENDS)}, got {backend!r}")
         if not (isinstance(zero_offset, (bool, np.bool_)) or (isinstance(zero_offset, int) and zero_offset in (0, 1))):
             raise ValueError(f"zero_offset must be True or False, got {zero_offset!r}")
         self.zero_offset = bool(zero_offset)
@@ -55,13 +50,8 @@ class K1207(FastArmMixin):
             link_frames=LINK_FRAMES,
             tolerances=tolerances,
             sew=sew,
+            evaluator=BACKENDS[backend],
         )
-        if backend == "fast" and self.sew.name == "conventional":  # the kernels compute eq. 6's ψ only
-            self._use_fast(dh_table(self.zero_offset))
-
-    def link_transforms(self, q: ArrayLike) -> Array:
-        """^0T_0 … ^0T_7, (8, 4, 4) or (N, 8, 4, 4)."""
-        return super().link_transforms(q)
 
     def jacobian(self, q: ArrayLike, point: int | str | None = 7, frame: int | str | None = 0) -> Array:
         """^rJ_a with a = ``point``, r = ``frame`` ∈ 0 … 7; rows [ω; v] (eq. 7; Pinocchio uses [v; ω]).

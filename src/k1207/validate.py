@@ -2,7 +2,7 @@
 
 For N random configurations the reference, Pinocchio (``K1207(backend="pinocchio")``), is
 compared with independent routes: the package's own D-H iteration (eq. 1, eq. 7), the compiled
-kernels that ``K1207()`` uses by default (:mod:`k1207.fast`), the URDF as read
+kernels that ``K1207()`` uses by default (:mod:`k1207.kernels`), the URDF as read
 by yourdfpy, MuJoCo and roboticstoolbox-python, a roboticstoolbox ``DHRobot`` built from Table 1,
 the paper's closed forms (eqs. 11–16) and central finite differences. ``--urdf FILE`` runs the
 same pose/Jacobian comparison for any URDF across the consumer libraries and, given the links of
@@ -46,7 +46,6 @@ from numpy.typing import NDArray
 
 from . import dh
 from . import elbow as _elbow
-from .arm import _omega_v
 from .consumers import (
     BackendUnavailable,
     NotProvided,
@@ -55,6 +54,8 @@ from .consumers import (
     open_consumer,
     package_version,
 )
+from .sew import psi_jacobian, sew_geometry
+from .spatial import omega_v
 from .urdf import urdf_text
 
 __all__ = [
@@ -324,10 +325,10 @@ def _elbow_checks(
     """ψ of ``arm.sew`` (eq. 6 for the conventional angle) from a backend's S, E, W points (N, 3, 3) and,
     given their point Jacobians (N, 3, 6, n) [ω; v], J^ψ (eq. 20), its columns reordered by ``columns``."""
     eq6, eq20 = ("eq. 6", "eq. 20") if arm.sew.name == "conventional" else (f"{arm.sew.name} ψ", "its J^ψ")
-    geometry = arm.sew.geometry(points[..., 0, :], points[..., 1, :], points[..., 2, :], arm.tolerances)
+    geometry = sew_geometry(arm.sew, points[..., 0, :], points[..., 1, :], points[..., 2, :], arm.tolerances)
     run.add("psi", geometry.psi, rows, note=f"{eq6} on its S, E, W")
     if J_points is not None:
-        J_psi = arm.sew.jacobian(geometry, *(J_points[..., k, 3:, :] for k in range(3)))
+        J_psi = psi_jacobian(geometry, *(J_points[..., k, 3:, :] for k in range(3)))
         J_psi = J_psi if columns is None else J_psi[..., columns]
         run.add("J_psi", J_psi, rows, note=f"{eq20} on its S, E, W and {how}")
 
@@ -361,7 +362,7 @@ def _dh_iteration(ctx: _K1207Context) -> list[Check]:
 
 
 def _fast_kernels(ctx: _K1207Context) -> list[Check]:
-    """The default backend of K1207: the compiled kernels of k1207.fast (numba)."""
+    """The default backend of K1207: the compiled kernels of k1207.kernels (numba)."""
     from .robot import K1207
 
     try:
@@ -414,8 +415,8 @@ def _rtb_dh(ctx: _K1207Context) -> list[Check]:
     run, Q, rows = ctx.run("roboticstoolbox DHRobot"), ctx.Q, np.arange(len(ctx.Q))
     frames = np.array([[T.A for T in robot.fkine_all(q)] for q in Q])
     run.add("0T_i", frames, rows, note="fkine_all; RevoluteMDH links from dh.dh_table")
-    run.add("0J_7", _omega_v(np.array([robot.jacob0(q) for q in Q])), rows, note="jacob0")
-    run.add("7J_7", _omega_v(np.array([robot.jacobe(q) for q in Q])), rows, note="jacobe")
+    run.add("0J_7", omega_v(np.array([robot.jacob0(q) for q in Q])), rows, note="jacob0")
+    run.add("7J_7", omega_v(np.array([robot.jacobe(q) for q in Q])), rows, note="jacobe")
     ctx.elbow_checks(run, rows, frames)
     ctx.versions["roboticstoolbox-python"] = package_version("roboticstoolbox-python")
     return run.checks
@@ -486,7 +487,7 @@ def _psi_comparable(g: Any) -> Array:
     """Where ψ is well conditioned: rounding in eq. 20 is amplified by (1 + ‖e‖/‖w‖)/‖p‖ + 1/‖w × V̂‖
     (for the stereographic angle, ‖w‖ ‖ŵ − ê_t‖ in place of ‖w × V̂‖)."""
     w_norm = np.linalg.norm(g.w, axis=-1)
-    margin = g.vertical_margin if isinstance(g, _elbow.ElbowGeometry) else g.singular_margin
+    margin = g.margin
     return (g.p_norm >= PSI_MARGIN) & (w_norm >= PSI_MIN_REACH) & (w_norm * margin >= PSI_MARGIN)
 
 
@@ -522,11 +523,11 @@ def _k1207_report(arm: Any, chain: UrdfChain, Q: Array, seed: int, subject: str,
     reference = {
         "0T_i": st.frames,
         "0J_7": st.jacobian0,
-        "7J_7": arm._jacobian_from(st, 7, 7),
+        "7J_7": arm.jacobian_of(st, 7, 7),
         "psi": st.elbow.psi,
         "J_psi": st.elbow_jacobian,
-        "3J_3": arm._jacobian_from(st, 3, 3),
-        "0J_0": arm._jacobian_from(st, 0, 0),
+        "3J_3": arm.jacobian_of(st, 3, 3),
+        "0J_0": arm.jacobian_of(st, 0, 0),
         "0P_3": st.frames[:, 3, :3, 3],
         "0R_3": st.frames[:, 3, :3, :3],
     }
@@ -669,7 +670,7 @@ def _urdf_differences(ctx: _UrdfContext, pinocchio: Any) -> list[Check]:
 
         def psi(poses: Array) -> Array:
             S, E, W = (poses[..., k, :3, 3] for k in (1, 2, 3))
-            return ctx.arm.sew.geometry(S, E, W, ctx.arm.tolerances).psi
+            return sew_geometry(ctx.arm.sew, S, E, W, ctx.arm.tolerances).psi
 
         dpsi = _wrapped(psi(plus) - psi(minus)) / (2 * h)
         s = run.scale("J_psi", rows)  # as for the K-1207: third derivative of ψ ≲ 6 s³, noise ≈ 16 ε s

@@ -31,6 +31,8 @@ __all__ = [
     "SEW_PLANE_COLOUR",
     "VECTOR_COLOURS",
     "VERTICAL_PLANE_COLOUR",
+    "caption_html",
+    "overlay_pose",
     "RecordingWindow",
     "SEWScene",
     "ScenePose",

@@ -1,4 +1,4 @@
-"""The fast backend (numba kernels) against the Pinocchio backend, numpy references and itself."""
+"""The compiled kernels (k1207.kernels) against the Pinocchio evaluator, numpy references and themselves."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, closed_form, dh, elbow, fast
+from k1207 import K1207, ElbowAngleUndefined, ElbowTolerances, closed_form, dh, elbow
 
 EXACT = 1e-12  # two double-precision evaluations of the same products (observed ≤ 2e-15)
 FUNCTIONS = ("fk", "link_transforms", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian")
@@ -199,7 +199,9 @@ def test_any_array_like_is_accepted(offset_arm, random_q, name):
 
 
 def test_cos_sin_matches_libm():
-    """The kernels' own sin/cos: within 2 ulp of 1 (absolute 2.3e-16) of numpy's, scalar = vectorised bits."""
+    """The kernels' own sin/cos: within 2 ulp of 1 (absolute 2.3e-16) of numpy's, scalar = block bits."""
+    from k1207.kernels._trig import cos_sin_array
+
     rng = np.random.default_rng(4)
     x = np.concatenate(
         (
@@ -210,69 +212,109 @@ def test_cos_sin_matches_libm():
         )
     )
     scalar = np.empty((len(x), 2))
-    fast._cos_sin_array(x, scalar)
-    C, S = np.empty_like(x), np.empty_like(x)
-    fast._cos_sin_vector(x, C, S)
-    assert np.array_equal(scalar[:, 0], C) and np.array_equal(scalar[:, 1], S)
-    assert np.abs(C - np.cos(x)).max() <= 2.3e-16
-    assert np.abs(S - np.sin(x)).max() <= 2.3e-16
+    cos_sin_array(x, scalar)
+    assert np.abs(scalar[:, 0] - np.cos(x)).max() <= 2.3e-16
+    assert np.abs(scalar[:, 1] - np.sin(x)).max() <= 2.3e-16
+    # the batch kernel computes cos/sin in blocks: its rows equal single calls bit for bit
+    arm = K1207()
+    Q = x[: 7 * 3000].reshape(-1, 7)
+    batch = arm.fk(Q)
+    assert all(np.array_equal(batch[n], arm.fk(Q[n])) for n in range(0, len(Q), 97))
 
 
-def test_generic_table_against_numpy_iteration():
-    """Any modified-D-H table with α ∈ {0, ±90°}: the kernel against dh.interlink_transform products."""
+def _random_chain_urdf(rng: np.random.Generator) -> str:
+    """A 7R URDF with random joint placements (rpy and xyz) and random unit axes."""
+    links = "".join(f'<link name="l{i}"/>' for i in range(8))
+    joints = ""
+    for i in range(1, 8):
+        xyz = " ".join(f"{v:.17g}" for v in rng.uniform(-0.3, 0.3, 3))
+        rpy = " ".join(f"{v:.17g}" for v in rng.uniform(-np.pi, np.pi, 3))
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        joints += (
+            f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/><child link="l{i}"/>'
+            f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{" ".join(f"{v:.17g}" for v in axis)}"/>'
+            '<limit lower="-3.14" upper="3.14" effort="1" velocity="1"/></joint>'
+        )
+    return f'<robot name="random">{links}{joints}</robot>'
+
+
+def test_any_chain_compiled_matches_pinocchio(tmp_path):
+    """Random 7R chains (unaligned axes, arbitrary placements): compiled = Pinocchio on every quantity."""
+    from k1207 import SEWArm
+
     rng = np.random.default_rng(5)
-    table = np.column_stack(
-        (np.deg2rad([0, 90, 0, -90, -90, 90, 0]), rng.uniform(-0.3, 0.3, 7), rng.uniform(-0.5, 0.5, 7))
-    )
-    prm = fast.pack(table, np.array([1.0, 0.0, 0.0]), ElbowTolerances(), (1, 3, 6))
-    q = rng.uniform(-np.pi, np.pi, (100, 7))
-    frames, empty = np.empty((100, 8, 4, 4)), np.empty((0, 7))
-    fast._batch(
-        q,
-        prm,
-        7,
-        0,
-        fast.FRAMES,
-        frames,
-        np.empty((0, 4, 4)),
-        np.empty((0, 6, 7)),
-        np.empty(0),
-        np.empty((0, 3)),
-        empty,
-    )
-    ref = np.empty((100, 8, 4, 4))
-    ref[:, 0] = np.eye(4)
-    for i, (alpha, a, d) in enumerate(table, start=1):
-        ref[:, i] = ref[:, i - 1] @ dh.interlink_transform(alpha, a, d, q[:, i - 1])  # eq. 1
-    assert np.abs(frames - ref).max() <= EXACT
+    for k in range(3):
+        path = tmp_path / f"random{k}.urdf"
+        path.write_text(_random_chain_urdf(rng))
+        frames = {"shoulder": "l1", "elbow": "l4", "wrist": "l7", "end_effector": "l7"}
+        ours = SEWArm.from_urdf(path, **frames)
+        ref = SEWArm.from_urdf(path, evaluator="pinocchio", **frames)
+        assert ours.backend == "fast" and ref.backend == "pinocchio"
+        q = rng.uniform(-np.pi, np.pi, (200, 7))
+        _close(ours.link_transforms(q), ref.link_transforms(q))
+        for a, r in ((None, None), (3, 5), ("l2", "l6")):
+            _close(ours.jacobian(q, a, r), ref.jacobian(q, a, r))
+        _close(ours.elbow_angle(q), ref.elbow_angle(q))
+        _close(ours.elbow_jacobian(q), ref.elbow_jacobian(q), _jpsi_scale(ref, q))
 
 
-@pytest.mark.parametrize("alpha", [45.0, 180.0, 270.0])
-def test_pack_rejects_other_twists(alpha):
-    table = dh.dh_table()
-    table[2, 0] = np.deg2rad(alpha)
-    with pytest.raises(ValueError, match="twist"):
-        fast.pack(table, np.array([0.0, 0.0, 1.0]), ElbowTolerances())
+def test_models_the_kernels_cannot_take_fall_back_to_pinocchio(tmp_path):
+    """A prismatic joint: the chain builder refuses it, and the arm evaluates through Pinocchio."""
+    from k1207 import ModelNotSupported, SEWArm
+    from k1207.urdf import urdf_text
+
+    text = urdf_text().replace('<joint name="joint_3" type="revolute">', '<joint name="joint_3" type="prismatic">')
+    path = tmp_path / "prismatic.urdf"
+    path.write_text(text)
+    frames = {"shoulder": "link_1", "elbow": "link_4", "wrist": "link_7", "end_effector": "link_7"}
+    arm = SEWArm.from_urdf(path, **frames)
+    assert arm.backend == "pinocchio" and arm.compiled is None
+    with pytest.raises(ModelNotSupported, match="joint_3"):
+        SEWArm.from_urdf(path, evaluator="compiled", **frames)
+    q = np.random.default_rng(6).uniform(-1, 1, (20, 7))
+    T = arm.fk(q)  # Pinocchio's own forward kinematics: joint 3 now translates along z_3
+    for n in range(len(q)):
+        moved = q[n].copy()
+        moved[2] += 1e-3
+        dp = arm.fk(moved)[:3, 3] - T[n, :3, 3]
+        assert abs(np.linalg.norm(dp) - 1e-3) <= 1e-12  # a prismatic joint moves the end effector by dq
 
 
 def test_j33_closed_form_matches_pinocchio(pair, random_q):
     """Eq. 12 (with the S5 → S3 correction in column 1) against Pinocchio's ^3J_3, both arms."""
+    from k1207.kernels import paper
+
     fast_arm, ref_arm = pair
-    assert tuple(fast_arm._prm[:7]) == fast.TABLE1_CODES
+    prm = paper.pack(dh.dh_table(fast_arm.zero_offset))
+    assert tuple(prm[:7]) == paper.TABLE1_CODES
     out = np.empty((len(random_q), 6, 7))
-    fast._j33_batch(random_q, fast_arm._prm, out)
+    paper.j33_batch(random_q, prm, out)
     _close(out, ref_arm.jacobian(random_q, 3, 3))
     _close(out, closed_form.j33(random_q, fast_arm.zero_offset))  # the numpy closed forms of k1207.closed_form
 
 
 def test_3j3_route_gives_j07(pair, random_q):
+    from k1207.kernels import paper
+
     fast_arm, ref_arm = pair
+    prm = paper.pack(dh.dh_table(fast_arm.zero_offset))
     out = np.empty((len(random_q), 6, 7))
-    fast._j07_route_batch(random_q, fast_arm._prm, out)
+    paper.j07_route_batch(random_q, prm, out)
     _close(out, ref_arm.jacobian(random_q))
     one = np.empty((6, 7))
-    fast._j07_route1(random_q[0], fast_arm._prm, one)
+    paper.j07_route1(random_q[0], prm, one)
     assert np.abs(one - out[0]).max() <= EXACT
+
+
+@pytest.mark.parametrize("alpha", [45.0, 180.0, 270.0])
+def test_route_pack_rejects_other_twists(alpha):
+    from k1207.kernels import paper
+
+    table = dh.dh_table()
+    table[2, 0] = np.deg2rad(alpha)
+    with pytest.raises(ValueError, match="twist"):
+        paper.pack(table)
 
 
 def test_batch_kernel_in_threads_gives_the_same_rows(offset_arm, random_q):

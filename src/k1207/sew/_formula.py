@@ -1,0 +1,129 @@
+"""ψ and its Jacobian rows from S, E, W: the one formula every path runs, compiled.
+
+:func:`geometry` is inlined into the chain kernels (k1207.kernels) and run by
+:func:`geometry_rows` for the Pinocchio path and the viewer. A convention enters only through its
+``reference`` function, chosen by the code in the parameter vector (the one switch to extend
+when a convention is added).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._numba import cross, dot, inline, jit_nogil
+from . import conventional, stereographic
+from .base import (
+    COLLINEAR_CASE,
+    DEFINED,
+    G_CASE,
+    G_D,
+    G_DEFINED,
+    G_E,
+    G_MARGIN,
+    G_P,
+    G_P_HAT,
+    G_P_NORM,
+    G_PSI,
+    G_ROW_E,
+    G_ROW_W,
+    G_W,
+    G_W_HAT,
+    G_W_NORM,
+    G_X,
+    G_X_HAT,
+    MARGIN_CASE,
+    P_CODE,
+    P_TOL_COLLINEAR,
+    P_TOL_MARGIN,
+)
+
+__all__ = ["geometry", "geometry_rows", "psi_jacobian", "psi_jacobian_rows"]
+
+
+@inline
+def _put(G, k, a, b, c):  # type: ignore[no-untyped-def]
+    G[k], G[k + 1], G[k + 2] = a, b, c
+
+
+@inline
+def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G):  # type: ignore[no-untyped-def]
+    """Fill G (G_SIZE,) from S, E, W and the parameter vector; returns (ψ, defined).
+
+    ψ in (−π, π] (atan2's −π reported as +π); G's rows of J^ψ are NaN-free only where defined.
+    """
+    w0, w1, w2 = W0 - S0, W1 - S1, W2 - S2  # w = W − S
+    e0, e1, e2 = E0 - S0, E1 - S1, E2 - S2  # e = E − S
+    w_norm = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    h0, h1, h2 = w0 / w_norm, w1 / w_norm, w2 / w_norm  # ŵ
+    we = dot(h0, h1, h2, e0, e1, e2)
+    d0, d1, d2 = h0 * we, h1 * we, h2 * we  # d = ŵ(ŵᵀe)
+    p0, p1, p2 = e0 - d0, e1 - d1, e2 - d2  # p = (I − ŵŵᵀ)e
+    p_norm = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    if prm[P_CODE] == conventional.CODE:
+        x0, x1, x2, u0, u1, u2, margin, r0, r1, r2 = conventional.reference(prm, w0, w1, w2, w_norm, h0, h1, h2)
+    else:
+        x0, x1, x2, u0, u1, u2, margin, r0, r1, r2 = stereographic.reference(prm, w0, w1, w2, w_norm, h0, h1, h2)
+    c0, c1, c2 = cross(u0, u1, u2, p0, p1, p2)
+    psi = np.arctan2(dot(h0, h1, h2, c0, c1, c2), dot(u0, u1, u2, p0, p1, p2))  # eq. 6 (u = V̂)
+    if psi == -np.pi:
+        psi = np.pi  # the range is (−π, π]
+    x_norm = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    q0, q1, q2 = p0 / p_norm, p1 / p_norm, p2 / p_norm  # p̂
+    a0, a1, a2 = cross(h0, h1, h2, q0, q1, q2)
+    a0, a1, a2 = a0 / p_norm, a1 / p_norm, a2 / p_norm  # (ŵ × p̂)/‖p‖, eq. 20's row for ė
+    g = we / w_norm  # eq. 20: ŵᵀe/‖w‖
+    tol = prm[P_TOL_COLLINEAR]
+    if margin <= prm[P_TOL_MARGIN]:
+        case = MARGIN_CASE
+    elif p_norm <= tol or w_norm <= tol:
+        case = COLLINEAR_CASE
+    else:
+        case = DEFINED
+    _put(G, G_W, w0, w1, w2)
+    _put(G, G_E, e0, e1, e2)
+    _put(G, G_D, d0, d1, d2)
+    _put(G, G_P, p0, p1, p2)
+    _put(G, G_X, x0, x1, x2)
+    _put(G, G_W_HAT, h0, h1, h2)
+    _put(G, G_P_HAT, q0, q1, q2)
+    _put(G, G_X_HAT, x0 / x_norm, x1 / x_norm, x2 / x_norm)
+    G[G_PSI], G[G_P_NORM], G[G_MARGIN], G[G_W_NORM] = psi, p_norm, margin, w_norm
+    G[G_DEFINED], G[G_CASE] = 1.0 if case == DEFINED else 0.0, case
+    _put(G, G_ROW_E, a0, a1, a2)
+    _put(G, G_ROW_W, r0 - a0 * g, r1 - a1 * g, r2 - a2 * g)  # eq. 20's row for ẇ
+    return psi, case == DEFINED
+
+
+@inline
+def psi_jacobian(G, JS, JE, JW, out):  # type: ignore[no-untyped-def]
+    """J^ψ (eq. 20) into out (n,) from linear point Jacobians (3, n) of S, E, W; NaN where undefined.
+
+    Eqs. 17–18 take S fixed (S = O_1 is on joint 1's axis); for a general arm S may move, so
+    ė = (J_E − J_S) θ̇ and ẇ = (J_W − J_S) θ̇.
+    """
+    defined = G[G_DEFINED] != 0.0
+    for i in range(out.shape[0]):
+        if not defined:
+            out[i] = np.nan
+            continue
+        s = 0.0
+        for k in range(3):
+            s += G[G_ROW_E + k] * (JE[k, i] - JS[k, i]) + G[G_ROW_W + k] * (JW[k, i] - JS[k, i])
+        out[i] = s
+
+
+@jit_nogil
+def geometry_rows(P, prm, G):  # type: ignore[no-untyped-def]
+    """G[n] from the points P[n] = (S, E, W) (N, 3, 3)."""
+    for n in range(P.shape[0]):
+        geometry(
+            prm, P[n, 0, 0], P[n, 0, 1], P[n, 0, 2], P[n, 1, 0], P[n, 1, 1], P[n, 1, 2],
+            P[n, 2, 0], P[n, 2, 1], P[n, 2, 2], G[n],
+        )  # fmt: skip
+
+
+@jit_nogil
+def psi_jacobian_rows(G, J, out):  # type: ignore[no-untyped-def]
+    """out[n] = J^ψ from G[n] and the point Jacobians J[n] = (J_S, J_E, J_W) (N, 3, 3, n)."""
+    for n in range(G.shape[0]):
+        psi_jacobian(G[n], J[n, 0], J[n, 1], J[n, 2], out[n])
