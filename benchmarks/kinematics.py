@@ -324,7 +324,6 @@ def batches(arm: K1207, pw: PinocchioWork, n: int, repeat: int) -> str:
 
 def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int) -> str:
     prm = paper.pack(dh.dh_table(arm.zero_offset))
-    c = arm.compiled
     table_si = dh.dh_table(arm.zero_offset)
     generic = generic_iteration_kernel()
     q = np.random.default_rng(9).uniform(-np.pi, np.pi, 7)
@@ -352,9 +351,9 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
     what = kernels.JACOBIAN
     routes = {
         "chain iteration, eq. (1) + (7) (our generic kernel, signed-permutation placements)": (
-            lambda: _api.jacobian1(q, c.chain, c.sew, 11, -1, out1),
+            lambda: _api.jacobian1(q, arm.evaluator._prm, 11, -1, out1),
             lambda: _api.batch(
-                Q, c.chain, c.sew, 11, -1, what, np.empty((0, 8, 4, 4)), empty[0], outN, np.empty((0, 36)),
+                Q, arm.evaluator._prm, 11, -1, what, np.empty((0, 8, 4, 4)), empty[0], outN, np.empty((0, 36)),
                 np.empty((0, 7)),
             ),
         ),

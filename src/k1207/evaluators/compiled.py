@@ -41,6 +41,20 @@ class CompiledData:
     sew: Array
 
 
+def _entry(kernel: Any) -> Any:
+    """The compiled function of a kernel's one signature (k1207.kernels.load compiled it)."""
+    return kernel.overloads[kernel.signatures[0]].entry_point
+
+
+def _single(q: Any) -> bool:
+    """q can go straight to an entry point: a 1-D, contiguous float64 ndarray (its length and values
+    are the kernel's check). The entry points reinterpret any 8-byte dtype and ignore strides."""
+    return q.__class__ is np.ndarray and q.dtype is _F64 and q.strides == _STRIDE
+
+
+_STRIDE, _F64 = (8,), np.dtype(np.float64)
+
+
 class CompiledEvaluator:
     """Every quantity of the arm from the compiled kernels (raises ModelNotSupported for other models)."""
 
@@ -52,7 +66,14 @@ class CompiledEvaluator:
         )
         kernels.load()
         self.sew, self.tolerances = sew, tolerances
-        self._c, self._s = self.chain_model.packed, packed(sew, tolerances)  # never changed after this
+        chain = self.chain_model.packed
+        self._prm = np.concatenate((chain, packed(sew, tolerances)))  # the arm vector; never changed after this
+        self._c, self._s = self._prm[: len(chain)], self._prm[len(chain) :]
+        # numba's compiled entry points, past its dispatcher (which costs as much as the kernel):
+        # they unbox any float64 ndarray as C-contiguous 1-D, so _single() lets only such q through
+        self._fk1, self._links1, self._jacobian1 = (_entry(k) for k in (_api.fk1, _api.links1, _api.jacobian1))
+        self._psi1, self._elbow_jacobian1 = _entry(_api.psi1), _entry(_api.elbow_jacobian1)
+        self._augmented1 = _entry(_api.augmented1)
         self._ee = self.chain_model.end_effector
         self._n_links = self.chain_model.n_links
 
@@ -79,11 +100,10 @@ class CompiledEvaluator:
             "geom": out(kernels.ELBOW, G_SIZE),
             "jpsi": out(kernels.ELBOW_JACOBIAN, 7),
         }
-        row = self._row(a)
-        c, s = self._c, self._s
+        row, prm = self._row(a), self._prm
 
         def run(start: int, stop: int) -> None:
-            _api.batch(Q[start:stop], c, s, row, r, what, *(v[start:stop] for v in res.values()))
+            _api.batch(Q[start:stop], prm, row, r, what, *(v[start:stop] for v in res.values()))
 
         kernels.parallel_rows(run, n)
         return res
@@ -116,56 +136,62 @@ class CompiledEvaluator:
 
     def fk(self, q: ArrayLike) -> Array:
         out = _empty((4, 4))
-        try:
-            if _api.fk1(q, self._c, self._s, out) == 0:
-                return out
-        except TypeError:
-            pass
+        if _single(q):
+            try:
+                if self._fk1(q, self._prm, out) == 0:
+                    return out
+            except TypeError:  # not unboxable
+                pass
         return self._slow("fk", q)
 
     def link_transforms(self, q: ArrayLike) -> Array:
         out = _empty((self._n_links, 4, 4))
-        try:
-            if _api.links1(q, self._c, self._s, out) == 0:
-                return out
-        except TypeError:
-            pass
+        if _single(q):
+            try:
+                if self._links1(q, self._prm, out) == 0:
+                    return out
+            except TypeError:  # not unboxable
+                pass
         return self._slow("link_transforms", q)
 
     def jacobian(self, q: ArrayLike, point: int, frame: int) -> Array:
         out = _empty((6, 7))
-        try:
-            if _api.jacobian1(q, self._c, self._s, self._ee if point < 0 else point, frame, out) == 0:
-                return out
-        except TypeError:
-            pass
+        if _single(q):
+            try:
+                if self._jacobian1(q, self._prm, self._ee if point < 0 else point, frame, out) == 0:
+                    return out
+            except TypeError:  # not unboxable
+                pass
         return self._slow("jacobian", q, point, frame)
 
     def elbow_angle(self, q: ArrayLike) -> Any:
-        try:
-            psi = _api.psi1(q, self._c, self._s)
-            if psi == psi:  # not NaN
-                return psi
-        except TypeError:
-            pass
+        if _single(q):
+            try:
+                psi = self._psi1(q, self._prm)
+                if psi == psi:  # not NaN
+                    return psi
+            except TypeError:  # not unboxable
+                pass
         return self._slow("elbow_angle", q)
 
     def elbow_jacobian(self, q: ArrayLike) -> Array:
         out = _empty(7)
-        try:
-            if _api.elbow_jacobian1(q, self._c, self._s, out) == 0:
-                return out
-        except TypeError:
-            pass
+        if _single(q):
+            try:
+                if self._elbow_jacobian1(q, self._prm, out) == 0:
+                    return out
+            except TypeError:  # not unboxable
+                pass
         return self._slow("elbow_jacobian", q)
 
     def augmented_jacobian(self, q: ArrayLike, point: int, frame: int) -> Array:
         out = _empty((7, 7))
-        try:
-            if _api.augmented1(q, self._c, self._s, self._ee if point < 0 else point, frame, out) == 0:
-                return out
-        except TypeError:
-            pass
+        if _single(q):
+            try:
+                if self._augmented1(q, self._prm, self._ee if point < 0 else point, frame, out) == 0:
+                    return out
+            except TypeError:  # not unboxable
+                pass
         return self._slow("augmented_jacobian", q, point, frame)
 
     # -- everything at once --------------------------------------------------------------------------

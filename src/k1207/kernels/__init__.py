@@ -58,7 +58,7 @@ __all__ = [
 logger = logging.getLogger("k1207")
 
 _V1, _M2, _M3, _M4 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "float64[:, :, :, ::1]"
-_ARGS = f"{_V1}, {_V1}, {_V1}"  # q, chain, sew
+_ARGS = f"{_V1}, {_V1}"  # q, the arm vector (chain, then SEW parameters)
 
 
 def _signatures() -> dict[Any, list[str]]:
@@ -71,7 +71,7 @@ def _signatures() -> dict[Any, list[str]]:
         _api.psi1: [f"float64({_ARGS})"],
         _api.elbow_jacobian1: [f"int64({_ARGS}, {_V1})"],
         _api.augmented1: [f"int64({_ARGS}, int64, int64, {_M2})"],
-        _api.batch: [f"void({_M2}, {_V1}, {_V1}, int64, int64, int64, {_M4}, {_M3}, {_M3}, {_M2}, {_M2})"],
+        _api.batch: [f"void({_M2}, {_V1}, int64, int64, int64, {_M4}, {_M3}, {_M3}, {_M2}, {_M2})"],
         _formula.geometry_rows: [f"void({_M3}, {_V1}, {_M2})"],
         _formula.psi_jacobian_rows: [f"void({_M2}, {_M4}, {_M2})"],
     }

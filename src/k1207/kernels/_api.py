@@ -1,6 +1,7 @@
 """The compiled entry points: single configurations (status return) and batches (GIL released).
 
-Every kernel takes the chain and SEW parameter vectors (k1207.chain, k1207.sew) as data, so a new
+Every kernel takes the arm as data: one vector, the chain (k1207.chain) followed by the SEW
+parameters (k1207.sew), so a new
 arm compiles nothing. Single-call kernels return :data:`OK`, :data:`BAD_Q` (q not 7 finite
 numbers) or :data:`UNDEFINED` (ψ undefined) and let the Python caller raise; the batch kernel
 writes NaN into ψ and J^ψ rows where ψ is undefined. A single call and a batch row run the same
@@ -12,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._numba import inline, jit, jit_nogil
+from ..chain import FRAME_ROW, HEADER, JOINT_ROW
 from ..sew.base import G_DEFINED, G_PSI, G_SIZE
 from ._chain import cos_sin_q, elbow_jacobian, frame_pose, jacobian, joint_frames, sew_geometry
 from ._trig import cos_sin_block
@@ -48,6 +50,12 @@ def _scratch():  # type: ignore[no-untyped-def]
     W = np.empty(_F + _G + _P + 14)
     F = W[:_F].reshape((8, 4, 3))
     return F, W[_F : _F + _G], W[_F + _G : _F + _G + _P].reshape((3, 3, 7)), W[_F + _G + _P :]
+
+
+@inline
+def _sew_at(prm):  # type: ignore[no-untyped-def]
+    """Where the SEW parameters start in a packed arm vector (chain, then SEW angle)."""
+    return HEADER + 7 * JOINT_ROW + int(prm[0]) * FRAME_ROW
 
 
 @inline
@@ -89,12 +97,14 @@ def task_jacobian(chain, sew, q, T, JA):  # type: ignore[no-untyped-def]
 
 
 @jit
-def fk1(q, chain, sew, out):  # type: ignore[no-untyped-def]
+def fk1(q, prm, out):  # type: ignore[no-untyped-def]
+    chain, sew = prm, prm[_sew_at(prm) :]
     return pose(chain, q, out)
 
 
 @jit
-def links1(q, chain, sew, out):  # type: ignore[no-untyped-def]
+def links1(q, prm, out):  # type: ignore[no-untyped-def]
+    chain, sew = prm, prm[_sew_at(prm) :]
     F, _, _, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
@@ -104,7 +114,8 @@ def links1(q, chain, sew, out):  # type: ignore[no-untyped-def]
 
 
 @jit
-def jacobian1(q, chain, sew, a, r, out):  # type: ignore[no-untyped-def]
+def jacobian1(q, prm, a, r, out):  # type: ignore[no-untyped-def]
+    chain, sew = prm, prm[_sew_at(prm) :]
     F, _, _, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
@@ -113,8 +124,9 @@ def jacobian1(q, chain, sew, a, r, out):  # type: ignore[no-untyped-def]
 
 
 @jit
-def psi1(q, chain, sew):  # type: ignore[no-untyped-def]
+def psi1(q, prm):  # type: ignore[no-untyped-def]
     """ψ, or NaN for a bad q or an undefined ψ (the caller tells which)."""
+    chain, sew = prm, prm[_sew_at(prm) :]
     F, G, _, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return np.nan
@@ -123,7 +135,8 @@ def psi1(q, chain, sew):  # type: ignore[no-untyped-def]
 
 
 @jit
-def elbow_jacobian1(q, chain, sew, out):  # type: ignore[no-untyped-def]
+def elbow_jacobian1(q, prm, out):  # type: ignore[no-untyped-def]
+    chain, sew = prm, prm[_sew_at(prm) :]
     F, G, P, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
@@ -133,7 +146,8 @@ def elbow_jacobian1(q, chain, sew, out):  # type: ignore[no-untyped-def]
 
 
 @jit
-def augmented1(q, chain, sew, a, r, out):  # type: ignore[no-untyped-def]
+def augmented1(q, prm, a, r, out):  # type: ignore[no-untyped-def]
+    chain, sew = prm, prm[_sew_at(prm) :]
     F, G, P, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
@@ -144,12 +158,13 @@ def augmented1(q, chain, sew, a, r, out):  # type: ignore[no-untyped-def]
 
 
 @jit_nogil
-def batch(Q, chain, sew, a, r, what, frames, ee, jac, geom, jpsi):  # type: ignore[no-untyped-def]
+def batch(Q, prm, a, r, what, frames, ee, jac, geom, jpsi):  # type: ignore[no-untyped-def]
     """Row n of each output requested by the bits of ``what`` for validated Q (N, 7); others may be empty.
 
     frames (N, L, 4, 4) link frames; ee (N, 4, 4); jac (N, 6 or 7, 7) = ^rJ_a [ω; v], with J^ψ
     as row 6 if AUGMENTED; geom (N, G_SIZE) (k1207.sew.base; ψ NaN where undefined); jpsi (N, 7).
     """
+    chain, sew = prm, prm[_sew_at(prm) :]
     F, G, P, _ = _scratch()
     C, S = np.empty((_BLOCK, 7)), np.empty((_BLOCK, 7))
     n_ee = int(chain[0]) - 1
