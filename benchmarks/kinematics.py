@@ -353,7 +353,15 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
         "chain iteration, eq. (1) + (7) (our generic kernel, signed-permutation placements)": (
             lambda: _api.jacobian1(q, arm.evaluator._prm, 11, -1, out1),
             lambda: _api.batch(
-                Q, arm.evaluator._prm, 11, -1, what, np.empty((0, 8, 4, 4)), empty[0], outN, np.empty((0, 36)),
+                Q,
+                arm.evaluator._prm,
+                11,
+                -1,
+                what,
+                np.empty((0, 8, 4, 4)),
+                empty[0],
+                outN,
+                np.empty((0, 36)),
                 np.empty((0, 7)),
             ),
         ),

@@ -174,7 +174,7 @@ class SEWArm:
 
     @property
     def compiled(self) -> Any:
-        """The kernels' data (``.chain``, ``.sew`` for ``k1207.kernels.task_jacobian``), or None when Pinocchio evaluates."""
+        """The kernels' data (``.chain``, ``.sew``: k1207.kernels.task_jacobian); None when Pinocchio evaluates."""
         return self.evaluator.compiled  # type: ignore[attr-defined]
 
     @property

@@ -98,13 +98,13 @@ def task_jacobian(chain, sew, q, T, JA):  # type: ignore[no-untyped-def]
 
 @jit
 def fk1(q, prm, out):  # type: ignore[no-untyped-def]
-    chain, sew = prm, prm[_sew_at(prm) :]
+    chain = prm  # the SEW parameters after it are not needed
     return pose(chain, q, out)
 
 
 @jit
 def links1(q, prm, out):  # type: ignore[no-untyped-def]
-    chain, sew = prm, prm[_sew_at(prm) :]
+    chain = prm  # the SEW parameters after it are not needed
     F, _, _, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
@@ -115,7 +115,7 @@ def links1(q, prm, out):  # type: ignore[no-untyped-def]
 
 @jit
 def jacobian1(q, prm, a, r, out):  # type: ignore[no-untyped-def]
-    chain, sew = prm, prm[_sew_at(prm) :]
+    chain = prm  # the SEW parameters after it are not needed
     F, _, _, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
