@@ -33,6 +33,9 @@ class PinocchioEvaluator:
     name = "pinocchio"
 
     def __init__(self, model: pin.Model, frames: FrameSet, sew: SEWAngle, tolerances: ElbowTolerances) -> None:
+        from .. import kernels
+
+        kernels.load()  # ψ and J^ψ run k1207.sew's compiled formula
         self.model, self.frames, self.sew, self.tolerances = model, frames, sew, tolerances
         self._local = threading.local()
 

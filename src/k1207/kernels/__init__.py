@@ -90,18 +90,24 @@ def _cached(kernel: Any) -> bool:
 
 
 def _compile(kernel: Any, signature: str) -> None:
+    """Compile ``signature`` or load it from the disk cache; an unreadable cache entry is rewritten."""
     try:
         kernel.compile(signature)
-    except Exception as exc:  # a corrupt or incompatible cache file: compile afresh, in memory
-        from numba.core.caching import NullCache
-
+        return
+    except Exception as exc:  # a corrupt or incompatible cache file (UnpicklingError, EOFError, …)
         warnings.warn(
             f"k1207: numba's cached copy of {kernel.__name__} could not be loaded ({type(exc).__name__}: {exc}); "
-            "compiling it again without the cache",
+            "compiling it again and replacing the cache entry",
             RuntimeWarning,
             stacklevel=4,
         )
-        kernel._cache = NullCache()
+    try:
+        kernel._cache.flush()  # an empty index: the next compile writes a good entry
+        kernel.compile(signature)
+    except Exception:
+        from numba.core.caching import NullCache
+
+        kernel._cache = NullCache()  # the cache cannot be repaired: compile in memory
         kernel.compile(signature)
 
 

@@ -78,9 +78,11 @@ def packed(sew: SEWAngle, tolerances: ElbowTolerances) -> NDArray[np.float64]:
 
 def sew_geometry(sew: SEWAngle, S: ArrayLike, E: ArrayLike, W: ArrayLike, tolerances: ElbowTolerances) -> SEWGeometry:
     """The geometry of ψ from points S, E, W, each (3,) or (N, 3), in the frame of V̂ (compiled formula)."""
+    from ..kernels import load
     from ._formula import geometry_rows
     from .base import G_SIZE
 
+    load()  # compiled once per process (or read from numba's cache), with the cache's fallbacks
     P = np.ascontiguousarray(np.stack(np.broadcast_arrays(*(np.asarray(X, np.float64) for X in (S, E, W))), axis=-2))
     if P.shape[-1] != 3:
         raise ValueError(f"S, E, W must be 3-vectors (metres), got shape {P.shape[:-2] + P.shape[-1:]}")
@@ -92,9 +94,11 @@ def sew_geometry(sew: SEWAngle, S: ArrayLike, E: ArrayLike, W: ArrayLike, tolera
 
 def psi_jacobian(geometry: SEWGeometry, J_S: ArrayLike, J_E: ArrayLike, J_W: ArrayLike) -> NDArray[np.float64]:
     """J^ψ (eq. 20) from a geometry and the linear point Jacobians of S, E, W (…, 3, n); NaN where undefined."""
+    from ..kernels import load
     from ._formula import psi_jacobian_rows
     from .base import G_SIZE
 
+    load()
     J = np.stack(np.broadcast_arrays(*(np.asarray(X, np.float64) for X in (J_S, J_E, J_W))), axis=-3)
     lead, n = geometry.rows.shape[:-1], J.shape[-1]
     out = np.empty((*lead, n))

@@ -1,0 +1,118 @@
+"""The evaluators behind an arm: shared between threads, read-only inputs, the Pinocchio fallback."""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from k1207 import K1207, SEWArm
+
+from .conftest import REPO
+
+K1207_URDF = REPO / "urdf" / "k1207.urdf"
+FRAMES = {"shoulder": "link_1", "elbow": "link_4", "wrist": "link_7", "end_effector": "link_7"}
+
+
+def _arms() -> dict[str, SEWArm]:
+    arms = {
+        "compiled": K1207(),
+        "pinocchio": K1207(backend="pinocchio"),
+        "stereographic pinocchio": K1207(backend="pinocchio", sew="stereographic"),
+        "from_urdf pinocchio": SEWArm.from_urdf(K1207_URDF, evaluator="pinocchio", **FRAMES),
+        "from_urdf compiled": SEWArm.from_urdf(K1207_URDF, **FRAMES),
+    }
+    try:
+        from k1207.arms import panda
+
+        arms["panda"] = panda()
+    except ModuleNotFoundError:  # the extra is missing outside CI; CI installs it (tests/test_arms.py says so)
+        pass
+    return arms
+
+
+def _quantities(arm: SEWArm, q: np.ndarray) -> list[np.ndarray]:
+    return [arm.fk(q), arm.augmented_jacobian(q), np.atleast_1d(arm.elbow_angle(q)), arm.jacobian(q, 3, 2)]
+
+
+@pytest.mark.parametrize("name", list(_arms()))
+def test_one_arm_shared_by_threads_gives_the_single_threaded_results(name):
+    """Four threads hammer one arm with different q: every result equals the single-threaded one, bit for bit.
+
+    (Before per-thread Pinocchio data, fk was off by up to 1.3 and J^A by 22 under four threads.)
+    """
+    arm = _arms()[name]
+    rng = np.random.default_rng(11)
+    qs = rng.uniform(-np.pi, np.pi, (400, 7)) * 0.8  # inside the Panda's limits is not needed for evaluation
+    expected = [_quantities(arm, q) for q in qs]
+
+    def work(k: int) -> bool:
+        order = np.random.default_rng(k).permutation(len(qs))
+        for _ in range(3):
+            for i in order:
+                got = _quantities(arm, qs[i])
+                if not all(np.array_equal(a, b, equal_nan=True) for a, b in zip(got, expected[i], strict=True)):
+                    return False
+        return True
+
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads between almost every bytecode: races show up at once
+    try:
+        with ThreadPoolExecutor(4) as pool:
+            assert all(pool.map(work, range(4)))
+    finally:
+        sys.setswitchinterval(switch)
+
+
+def test_batch_rows_equal_single_calls_also_when_split_over_the_cores():
+    """A batch large enough to be split over threads (kernels.PARALLEL_MIN_ROWS) equals single calls bit for bit."""
+    from k1207.kernels import PARALLEL_MIN_ROWS
+
+    arm = K1207()
+    Q = np.random.default_rng(12).uniform(-np.pi, np.pi, (2 * PARALLEL_MIN_ROWS + 3, 7))
+    batch = arm.augmented_jacobian(Q)
+    for n in range(0, len(Q), 61):
+        single = (
+            arm.augmented_jacobian(Q[n]) if np.isfinite(batch[n]).all() else np.full((7, 7), np.nan)
+        )  # an undefined ψ raises for one q; the batch row is NaN there
+        assert np.array_equal(batch[n], single, equal_nan=True) or not np.isfinite(batch[n, 6]).all()
+
+
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+@pytest.mark.parametrize("batch", [False, True], ids=["single", "batch"])
+def test_read_only_inputs_are_accepted(backend, batch):
+    """q with writeable=False or from np.frombuffer (once a raw numba TypeError) gives the same results."""
+    arm = K1207(backend=backend)
+    q = np.random.default_rng(13).uniform(-2, 2, (5, 7) if batch else 7)
+    frozen = q.copy()
+    frozen.flags.writeable = False
+    buffered = np.frombuffer(q.tobytes()).reshape(q.shape)
+    for name in ("fk", "link_transforms", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian"):
+        f = getattr(arm, name)
+        want = f(q)
+        assert np.array_equal(f(frozen), want) and np.array_equal(f(buffered), want), name
+    assert np.array_equal(arm.margins(frozen)["p_norm"], arm.margins(q)["p_norm"])
+    assert np.array_equal(arm.state(buffered).jacobian0, arm.state(q).jacobian0)
+    if not batch:
+        T, psi = arm.fk(q), arm.elbow_angle(q)
+        rows = arm.self_motion(buffered, np.array([psi + 0.05]))
+        assert rows.shape == (1, 7)
+        assert np.abs(arm.fk(rows[0]) - T).max() <= 1e-12  # the self-motion promises its pose to 1e-12
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.int64, ">f8"])
+def test_other_dtypes_are_converted_not_reinterpreted(dtype):
+    """numba's entry points would reinterpret any 8-byte dtype; the evaluator lets only float64 through."""
+    arm = K1207()
+    q = np.arange(7) if dtype is np.int64 else np.linspace(-1, 1, 7)
+    assert np.array_equal(arm.fk(q.astype(dtype)), arm.fk(q.astype(dtype).astype(np.float64)))
+
+
+def test_strided_q_is_read_with_its_strides():
+    arm = K1207()
+    Q = np.random.default_rng(14).uniform(-2, 2, (7, 7))
+    column = Q[:, 2]  # a 1-D view with stride 56 bytes
+    assert np.array_equal(arm.fk(column), arm.fk(column.copy()))
+    assert np.array_equal(arm.augmented_jacobian(column), arm.augmented_jacobian(np.ascontiguousarray(column)))
