@@ -288,8 +288,12 @@ def test_cli_html_starts_no_server(tmp_path, capsys, monkeypatch):
     assert "ψ undefined" in text and str(out) in text and out.stat().st_size > 100_000
     assert main(["view", "--html", str(out), "--animate-joint", "2", "--frames", "4"]) == 0
     assert "animation of 4 frames" in out.read_text(encoding="utf-8")
-    assert main(["view", "--html", str(out), "--animate-joint", "9"]) == 2
-    assert "1 … 7" in capsys.readouterr().err
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:  # an argument error: the subcommand's usage, exit status 2
+        main(["view", "--html", str(out), "--animate-joint", "9"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "usage: k1207 view" in err and "--animate-joint" in err and "1 … 7" in err
 
 
 def _listeners(port: int) -> list[str]:
@@ -381,4 +385,6 @@ def test_view_self_motion_animates_the_elbow_at_a_fixed_pose(tmp_path):
     out = tmp_path / "swing.html"
     assert main(["view", "--html", str(out), "--self-motion", "--sweep", "1.0", "--frames", "16"]) == 0
     assert "animation of 16 frames" in out.read_text(encoding="utf-8")
-    assert main(["view", "--html", str(out), "--self-motion", "--animate-joint", "2"]) == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["view", "--html", str(out), "--self-motion", "--animate-joint", "2"])
+    assert exc.value.code == 2

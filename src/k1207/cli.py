@@ -3,46 +3,261 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib.util
+import json
+import logging
+import math
+import os
+import re
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+import xml.etree.ElementTree as ET
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .arm import SEWArm
 from .urdf import urdf_text
 
-__all__ = ["SAMPLE_Q", "add_arm_arguments", "arm_from_args", "build_parser", "main", "parse_numbers", "parse_q"]
+__all__ = [
+    "EXTRAS",
+    "PANDA_READY_Q",
+    "SAMPLE_Q",
+    "CLIError",
+    "add_arm_arguments",
+    "arm_from_args",
+    "build_parser",
+    "default_q",
+    "main",
+    "parse_numbers",
+    "parse_pose",
+    "parse_q",
+    "register_subcommand",
+]
 
-SAMPLE_Q = (0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2)  # rad: a generic configuration, ψ well defined
+SAMPLE_Q = (0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2)  # rad: a generic K-1207 configuration, ψ well defined
+# rad: the Panda's "ready" pose of Franka's examples (inside its joint limits, ψ defined)
+PANDA_READY_Q = (0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4)
+
+# optional dependencies: extra -> modules it provides (checked before a command does any work)
+EXTRAS = {
+    "viewer": ("meshcat", "PIL"),
+    "validate": ("yourdfpy", "mujoco", "roboticstoolbox"),
+    "plot": ("matplotlib",),
+    "panda": ("dist:example-robot-data",),  # a data package: no module, found by its distribution
+}
+ROTATION_PROJECT_TOL = 1e-5  # max|RᵀR − I| a --T rotation may have and still be projected onto SO(3)
+MAX_FRAMES = 10_000  # animation frames (each is a full scene update in the page)
+
+
+class CLIError(ValueError):
+    """A command-line argument is wrong: reported with the subcommand's usage, exit status 2."""
+
+
+def _warn(args: argparse.Namespace | None, kind: str, message: str) -> None:
+    """One line on stderr: ``k1207 <command>: <kind>: message``."""
+    prog = getattr(args, "_prog", "k1207")
+    print(f"{prog}: {kind}: {message}", file=sys.stderr)
 
 
 def parse_numbers(text: str, count: int, option: str) -> np.ndarray:
-    """Parse ``count`` comma-separated numbers for ``option``."""
-    try:
-        values = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"{option} expects {count} comma-separated numbers, got {text!r}") from exc
-    if len(values) != count:
-        raise argparse.ArgumentTypeError(f"{option} expects {count} comma-separated numbers, got {len(values)}")
+    """Parse ``count`` comma-separated finite numbers for ``option`` (CLIError naming it otherwise)."""
+    fields = text.replace(" ", "").split(",")
+    if text.strip() == "":
+        raise CLIError(f"{option} expects {count} comma-separated numbers, got nothing")
+    if len(fields) != count:
+        raise CLIError(f"{option} expects {count} comma-separated numbers, got {len(fields)} in {text!r}")
+    values = []
+    for k, field in enumerate(fields, 1):
+        if field == "":
+            raise CLIError(f"{option} expects {count} comma-separated numbers; field {k} of {text!r} is empty")
+        try:
+            value = float(field)
+        except ValueError:
+            raise CLIError(f"{option} expects {count} comma-separated numbers; field {k} is {field!r}") from None
+        if not math.isfinite(value):
+            raise CLIError(f"{option} expects finite numbers; field {k} is {field!r}")
+        values.append(value)
     return np.array(values)
 
 
-def parse_q(text: str, degrees: bool = False) -> np.ndarray:
-    """Parse ``q1,…,q7`` into radians, with a message naming the expected form on failure."""
-    q = parse_numbers(text, 7, "--q")
-    return np.deg2rad(q) if degrees else q
+def _angles(values: np.ndarray, degrees: bool, option: str, args: argparse.Namespace | None = None) -> np.ndarray:
+    """Radians from an angle option; warns when radians look like degrees (beyond 2π, no --deg)."""
+    if degrees:
+        return np.deg2rad(values)
+    big = float(np.max(np.abs(values))) if values.size else 0.0
+    if big > 2 * math.pi:
+        _warn(args, "warning", f"{option} has an angle of {big:g} rad (beyond 2π): if these are degrees, add --deg")
+    return values
+
+
+def parse_q(
+    text: str, degrees: bool = False, option: str = "--q", args: argparse.Namespace | None = None
+) -> np.ndarray:
+    """Parse ``q1,…,q7`` into radians, with a message naming ``option`` and the expected form on failure."""
+    return _angles(parse_numbers(text, 7, option), degrees, option, args)
+
+
+def default_q(arm: SEWArm) -> np.ndarray:
+    """The configuration used when --q is not given: inside the arm's joint limits.
+
+    The K-1207: :data:`SAMPLE_Q`; the Panda: :data:`PANDA_READY_Q`; any other arm: the middle of
+    its joint limits (0 for a joint without finite limits).
+    """
+    from .robot import K1207
+
+    if isinstance(arm, K1207):
+        return np.array(SAMPLE_Q)
+    if arm.model.name == "panda" or "panda" in str(getattr(arm, "shoulder", "")):
+        return np.array(PANDA_READY_Q)
+    lo = np.asarray(arm.model.lowerPositionLimit, dtype=np.float64)
+    hi = np.asarray(arm.model.upperPositionLimit, dtype=np.float64)
+    finite = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e10)
+    return np.where(finite, (lo + hi) / 2, 0.0)
+
+
+def _q_of(args: argparse.Namespace, arm: SEWArm) -> np.ndarray:
+    """--q in radians, or the arm's :func:`default_q`."""
+    return default_q(arm) if args.q is None else parse_q(args.q, args.deg, "--q", args)
+
+
+def _wrap_psi(psi: float, args: argparse.Namespace) -> float:
+    """ψ in radians wrapped to (−π, π], with a note when it was outside [−π, π]."""
+    if -math.pi <= psi <= math.pi:
+        return psi
+    wrapped = math.remainder(psi, 2 * math.pi)
+    wrapped = math.pi if wrapped <= -math.pi else wrapped
+    _warn(args, "note", f"ψ = {psi:g} rad is outside [−π, π]: wrapped to {wrapped:+.9f} rad")
+    return wrapped
+
+
+def _project_rotation(T: np.ndarray, args: argparse.Namespace) -> np.ndarray:
+    """T with its rotation projected onto SO(3) when within :data:`ROTATION_PROJECT_TOL` (note), else CLIError."""
+    R = T[:3, :3]
+    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if not np.allclose(T[3], (0, 0, 0, 1), rtol=0, atol=ROTATION_PROJECT_TOL):
+        raise ValueError(f"--T: the bottom row (0, 0, 0, 1) of a pose is {', '.join(f'{v:g}' for v in T[3])}")
+    if err > ROTATION_PROJECT_TOL or np.linalg.det(R) <= 0:
+        raise ValueError(
+            f"--T: the rotation part is not a rotation (max|RᵀR − I| = {err:.2e}, det R = {np.linalg.det(R):.6f}); "
+            f"expected a rotation to {ROTATION_PROJECT_TOL:g}"
+        )
+    out = T.copy()
+    out[3] = (0, 0, 0, 1)
+    if err > 1e-12:
+        U, _, Vt = np.linalg.svd(R)
+        out[:3, :3] = U @ Vt  # the nearest rotation in the Frobenius norm (det > 0 here)
+        _warn(args, "note", f"--T rotation is {err:.1e} from orthonormal (max|RᵀR − I|): projected onto SO(3)")
+    return out
+
+
+def parse_pose(args: argparse.Namespace) -> np.ndarray:
+    """The 4×4 pose of ``--T``, ``--xyz`` with ``--rpy``, or ``--xyz`` with ``--quat`` (exactly one form)."""
+    from .report import matrix_from_quaternion, matrix_from_rpy
+
+    given = [o for o, v in (("--T", args.T), ("--xyz", args.xyz), ("--rpy", args.rpy), ("--quat", args.quat)) if v]
+    if args.T is not None:
+        if len(given) > 1:
+            raise CLIError(f"give the pose either as --T or as --xyz with --rpy or --quat, not {' and '.join(given)}")
+        return _project_rotation(parse_numbers(args.T, 16, "--T").reshape(4, 4), args)
+    if args.xyz is None or (args.rpy is None) == (args.quat is None):
+        raise CLIError(
+            "the pose is needed: --T r11,…,1 (16 numbers), or --xyz X,Y,Z with one of --rpy R,P,Y or --quat W,X,Y,Z"
+            + (f" (got {' and '.join(given)})" if given else "")
+        )
+    T = np.eye(4)
+    T[:3, 3] = parse_numbers(args.xyz, 3, "--xyz")
+    if args.rpy is not None:
+        T[:3, :3] = matrix_from_rpy(_angles(parse_numbers(args.rpy, 3, "--rpy"), args.deg, "--rpy", args))
+    else:
+        quat = parse_numbers(args.quat, 4, "--quat")
+        norm = float(np.linalg.norm(quat))
+        if abs(norm - 1) > ROTATION_PROJECT_TOL:
+            raise CLIError(f"--quat expects a unit quaternion W,X,Y,Z; |q| = {norm:.6g}")
+        T[:3, :3] = matrix_from_quaternion(quat / norm)
+    return T
+
+
+# -- numeric option types: argparse names the option in their errors ------------------------------
+
+
+def _int_in(lo: int, hi: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer {lo} … {hi}, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"expected an integer {lo} … {hi}, got {value}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def _float_in(lo: float, hi: float, low_open: bool = False) -> Callable[[str], float]:
+    bracket = "(" if low_open else "["
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number in {bracket}{lo:g}, {hi:g}], got {text!r}") from None
+        if not (math.isfinite(value) and (lo < value if low_open else lo <= value) and value <= hi):
+            raise argparse.ArgumentTypeError(f"expected a number in {bracket}{lo:g}, {hi:g}], got {text!r}")
+        return value
+
+    parse.__name__ = "number"
+    return parse
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+# -- outputs: refuse a directory, a missing parent, an unwritable place, before the work ---------------
+
+
+def _output(path: str, option: str) -> Path:
+    """``path`` as a file the command may write (CLIError naming ``option`` otherwise).
+
+    Missing parent directories are refused, not created.
+    """
+    out = Path(path)
+    if out.is_dir():
+        raise CLIError(f"{option} {path}: is a directory; give a file name")
+    parent = out.parent
+    if not parent.is_dir():
+        raise CLIError(f"{option} {path}: directory {str(parent)!r} does not exist (create it first)")
+    if not os.access(out if out.exists() else parent, os.W_OK):
+        raise CLIError(f"{option} {path}: not writable (permission denied)")
+    return out
+
+
+def _write_error(exc: OSError, what: str) -> str:
+    return f"cannot write {what}: {exc.strerror or exc}"
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
     text = urdf_text(zero_offset=args.zero_offset)
     if args.output:
-        with open(args.output, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        out = _output(args.output, "-o/--output")
+        try:
+            out.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise OSError(exc.errno, _write_error(exc, str(out))) from None
     else:
         sys.stdout.write(text)
     return 0
@@ -61,6 +276,46 @@ def add_arm_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--lock", metavar="JOINT", action="append", default=[], help="joint to lock (repeatable, --urdf)")
     g.add_argument("--package-dir", metavar="DIR", action="append", default=[], help="package:// root (--urdf)")
     g.add_argument("--sew", choices=("conventional", "stereographic"), default="conventional", help="the SEW angle ψ")
+
+
+def _check_urdf_file(path: str) -> None:
+    """Refuse a --urdf FILE that is missing or not URDF XML, before Pinocchio's parser sees it."""
+    if not Path(path).is_file():
+        raise ValueError(f"--urdf {path}: no such file")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ValueError(f"--urdf {path}: not a URDF file (XML parse error: {exc})") from None
+    except OSError as exc:
+        raise ValueError(f"--urdf {path}: cannot read it ({exc.strerror})") from None
+    if root.tag != "robot":
+        raise ValueError(f"--urdf {path}: not a URDF file (root element <{root.tag}>, expected <robot>)")
+
+
+@contextlib.contextmanager
+def _c_stderr_held() -> Iterator[None]:
+    """Hold what C code writes to fd 2 (urdfdom's parser messages); replay it only if no exception."""
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), fd)
+        ok = False
+        try:
+            yield
+            ok = True
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+            if ok:
+                held.seek(0)
+                text = held.read().decode(errors="replace")
+                if text:
+                    sys.stderr.write(text)
 
 
 def arm_from_args(args: argparse.Namespace) -> SEWArm:
@@ -87,30 +342,65 @@ def arm_from_args(args: argparse.Namespace) -> SEWArm:
         missing = ["--" + k.replace("_", "-") for k, v in frames.items() if not v]
         if missing:
             raise ValueError(f"--urdf needs {', '.join(missing)} (names of links in the URDF)")
-        return SEWArm.from_urdf(
-            args.urdf, **frames, sew=args.sew, locked_joints=args.lock, package_dirs=args.package_dir
-        )
+        _check_urdf_file(args.urdf)
+        try:
+            with _c_stderr_held():
+                return SEWArm.from_urdf(
+                    args.urdf, **frames, sew=args.sew, locked_joints=args.lock, package_dirs=args.package_dir
+                )
+        except ValueError as exc:
+            message = str(exc)
+            if "locked_joints" in message:  # the Python spelling; on the command line it is --lock
+                message = re.sub(
+                    r"lock extra joints with .*", "lock extra joints with --lock JOINT (repeatable)", message
+                )
+            raise ValueError(message) from None
     return K1207(zero_offset=args.zero_offset, sew=args.sew)
+
+
+def _arm_flags(args: argparse.Namespace) -> str:
+    """The arm options to repeat in a suggested command (K-1207 variants and the Panda)."""
+    return " ".join(f for f, on in (("--panda", args.panda), ("--zero-offset", args.zero_offset)) if on)
+
+
+def _dumps(data: Any) -> str:
+    """Standard JSON (no NaN or Infinity: non-finite numbers become null)."""
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, float):
+            return v if math.isfinite(v) else None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if isinstance(v, np.ndarray):
+            return clean(v.tolist())
+        if isinstance(v, np.generic):
+            return clean(v.item())
+        return v
+
+    return json.dumps(clean(data), indent=2, allow_nan=False)
 
 
 def _cmd_fk(args: argparse.Namespace) -> int:
     from .report import fk_report
 
-    q = parse_q(args.q, args.deg)
-    print(fk_report(q, as_json=args.json, arm=arm_from_args(args)))
+    arm = arm_from_args(args)
+    q = _q_of(args, arm)
+    print(fk_report(q, as_json=args.json, arm=arm, arm_flags=_arm_flags(args)))
     return 0
 
 
 def _cmd_ik(args: argparse.Namespace) -> int:
-    import json
-
+    T = parse_pose(args)
+    if not args.deg and abs(args.psi) > 2 * math.pi:
+        _warn(args, "warning", f"--psi {args.psi:g} rad is beyond 2π: if it is in degrees, add --deg")
+    psi = _wrap_psi(float(np.deg2rad(args.psi)) if args.deg else args.psi, args)
+    q0 = None if args.q0 is None else parse_q(args.q0, args.deg, "--q0", args)
     arm = arm_from_args(args)
-    T = parse_numbers(args.T, 16, "--T").reshape(4, 4)
-    psi = float(np.deg2rad(args.psi) if args.deg else args.psi)
-    q0 = None if args.q0 is None else parse_q(args.q0, args.deg)
     r = arm.ik(T, psi, q0=q0, tol=args.tol)
     if args.json:
-        print(json.dumps({"arm": repr(arm), **r.as_dict()}, indent=2))
+        print(_dumps({"arm": repr(arm), **r.as_dict()}))
     else:
         print(f"{arm!r}: IK for psi = {r.psi:+.9f} rad ({np.rad2deg(r.psi):+.4f}°)")
         print(f"success: {r.success} ({r.reason})")
@@ -126,32 +416,51 @@ def _cmd_ik(args: argparse.Namespace) -> int:
 
 
 def _cmd_self_motion(args: argparse.Namespace) -> int:
-    import json
+    from .ik import singularities, sweep_self_motion
 
-    from .ik import sweep_self_motion
-
+    plot = _output(args.plot, "--plot") if args.plot else None
     arm = arm_from_args(args)
-    q = parse_q(args.q, args.deg)
+    q = _q_of(args, arm)
+    start = singularities(arm, q)
+    if start.kinematic:
+        raise ValueError(
+            "self-motion needs a regular start: --q is a kinematic singularity "
+            f"(σ_min(J^ee) = {start.sigma_min_ee:.2e}); move the joints a little"
+        )
     sweep = sweep_self_motion(arm, q, n=args.n)
-    if args.plot:
+    reasons = list(dict.fromkeys(sweep.stopped))  # each reason once
+    reached = np.flatnonzero(np.all(np.isfinite(sweep.q), axis=1))
+    if len(reached) < 2:
+        raise ValueError("self-motion cannot leave --q: " + ("; ".join(reasons) or "no other ψ reached"))
+    if plot is not None:
         from .plot import plot_self_motion
 
         title = f"{arm!r}\nself-motion of 0T7(q), q = ({', '.join(f'{v:.2f}' for v in q)}) rad"
-        plot_self_motion(sweep, args.plot, title=title)
+        try:
+            plot_self_motion(sweep, plot, title=title)
+        except OSError as exc:
+            raise OSError(exc.errno, _write_error(exc, str(plot))) from None
     if args.json:
-        print(json.dumps({"arm": repr(arm), **sweep.as_dict()}, indent=2))
-    else:
-        print(f"{arm!r}: self-motion from psi = {sweep.psi_start:+.6f} rad, {len(sweep.psis)} samples of psi")
-        print("psi [deg]   " + " ".join(f"{'q' + str(j + 1):>9}" for j in range(7)) + "  manipul.  smin(J^A)")
-        step = max(1, (len(sweep.psis) - 1) // 12)
-        for k in range(0, len(sweep.psis), step):
-            row = " ".join(f"{v:+9.4f}" for v in sweep.q[k])
-            measures = f"{sweep.manipulability[k]:8.5f}  {sweep.sigma_min_augmented[k]:9.5f}"
-            print(f"{np.rad2deg(sweep.psis[k]):+9.2f}  {row}  {measures}")
-        for message in sweep.stopped:
-            print(message)
-        if args.plot:
-            print(f"plot written to {args.plot}")
+        print(_dumps({"arm": repr(arm), **sweep.as_dict()}))
+        return 0
+    unit, scale = ("deg", np.rad2deg) if args.deg else ("rad", lambda v: v)
+    shown = reached[:: max(1, (len(reached) - 1) // 12)]
+    if shown[-1] != reached[-1]:
+        shown = np.append(shown, reached[-1])
+    print(f"{arm!r}: self-motion from psi = {scale(sweep.psi_start):+.6f} {unit}")
+    print(
+        f"showing {len(shown)} of {len(sweep.psis)} samples of psi on [-pi, pi] ({len(reached)} reached; "
+        f"all of them with --json); psi and q1 … q7 in {unit}"
+    )
+    print(f"{'psi':>9}  " + " ".join(f"{'q' + str(j + 1):>9}" for j in range(7)) + "  manipul.  smin(J^A)")
+    for k in shown:
+        row = " ".join(f"{v:+9.4f}" for v in scale(sweep.q[k]))
+        measures = f"{sweep.manipulability[k]:8.5f}  {sweep.sigma_min_augmented[k]:9.5f}"
+        print(f"{scale(sweep.psis[k]):+9.4f}  {row}  {measures}")
+    for message in reasons:
+        print(message)
+    if plot is not None:
+        print(f"plot written to {plot}")
     return 0
 
 
@@ -170,14 +479,15 @@ def _view_scene(args: argparse.Namespace, viewer: object, grid: bool = True) -> 
     """The scene of ``k1207 view``/``screenshot`` at --q (and its animation), camera fitted."""
     from .viewer import SEWScene
 
-    q = parse_q(args.q, args.deg)
-    scene = SEWScene(arm_from_args(args), viewer=viewer, grid=grid)
+    if getattr(args, "animate_joint", None) is not None and getattr(args, "self_motion", False):
+        raise CLIError("--animate-joint and --self-motion are two different animations: choose one")
+    arm = arm_from_args(args)
+    q = _q_of(args, arm)
+    scene = SEWScene(arm, viewer=viewer, grid=grid)
     pose = scene.show(q)
     scene.fit_camera()
     print(f"q = [{', '.join(f'{v:+.6f}' for v in q)}] rad")
     print(pose.caption)
-    if getattr(args, "animate_joint", None) is not None and getattr(args, "self_motion", False):
-        raise ValueError("--animate-joint and --self-motion are two different animations: choose one")
     if getattr(args, "animate_joint", None) is not None:
         qs = _joint_sweep(q, args.animate_joint, args.sweep, args.frames)
         scene.animate(qs, fps=args.fps, repetitions=args.repetitions)
@@ -216,11 +526,16 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from .viewer import RecordingWindow
 
     if args.html:
+        out = _output(args.html, "--html")
         scene = _view_scene(args, RecordingWindow())  # no server: the page is built here
-        print(f"wrote {scene.write_html(args.html)} (open it in a browser; no server needed)")
+        try:
+            scene.write_html(out)  # type: ignore[attr-defined]
+        except OSError as exc:
+            raise OSError(exc.errno, _write_error(exc, str(out))) from None
+        print(f"wrote {out} (open it in a browser; no server needed)")
         return 0
     scene = _view_scene(args, None)
-    print(f"meshcat viewer (127.0.0.1 only): {scene.url()}")
+    print(f"meshcat viewer (127.0.0.1 only): {scene.url()}")  # type: ignore[attr-defined]
 
     def interrupt(signum: int, frame: object) -> None:
         raise KeyboardInterrupt  # SIGTERM stops the server as Ctrl-C does
@@ -228,14 +543,14 @@ def _cmd_view(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, interrupt)
     try:
         if not args.no_wait:
-            print("serving until Ctrl-C")
+            print("serving until Ctrl-C", flush=True)
             while True:
                 time.sleep(3600)
     except KeyboardInterrupt:
         pass
     finally:
         signal.signal(signal.SIGTERM, previous)
-        scene.close()
+        scene.close()  # type: ignore[attr-defined]
     return 0
 
 
@@ -244,13 +559,18 @@ def _cmd_screenshot(args: argparse.Namespace) -> int:
     from .viewer import RecordingWindow
 
     width, height = _size(args.size)
+    out = _output(args.out, "--out")
+    keep = _output(args.html, "--html") if args.html else None
     with tempfile.TemporaryDirectory(prefix="k1207-page-") as tmp:
-        page = Path(args.html) if args.html else Path(tmp) / "scene.html"
-        _view_scene(args, RecordingWindow(), grid=args.grid).write_html(page)
+        page = keep if keep is not None else Path(tmp) / "scene.html"
         try:
-            print(f"wrote {screenshot(page, args.out, size=(width, height))}")
+            _view_scene(args, RecordingWindow(), grid=args.grid).write_html(page)  # type: ignore[attr-defined]
+        except OSError as exc:
+            raise OSError(exc.errno, _write_error(exc, str(page))) from None
+        try:
+            print(f"wrote {screenshot(page, out, size=(width, height))}")
         except (FileNotFoundError, RuntimeError, subprocess.TimeoutExpired) as exc:
-            print(f"k1207: error: {exc}", file=sys.stderr)
+            _warn(args, "error", str(exc))
             return 2
     return 0
 
@@ -259,19 +579,19 @@ def _size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"--size expects WIDTHxHEIGHT in pixels, e.g. 1200x900, got {text!r}") from exc
-    if width <= 0 or height <= 0:
-        raise argparse.ArgumentTypeError(f"--size expects positive pixel counts, got {text!r}")
+        raise CLIError(f"--size expects WIDTHxHEIGHT in pixels, e.g. 1200x900, got {text!r}") from exc
+    if not (0 < width <= 10_000 and 0 < height <= 10_000):
+        raise CLIError(f"--size expects pixel counts 1 … 10000, got {text!r}")
     return width, height
 
 
 def _q_arguments(p: argparse.ArgumentParser) -> None:
-    """--q (default: the sample configuration) and --deg."""
+    """--q (default: a configuration inside the arm's limits, see :func:`default_q`) and --deg."""
     p.add_argument(
         "--q",
         metavar="q1,…,q7",
-        default=",".join(map(str, SAMPLE_Q)),
-        help=f"joint angles, radians unless --deg (default {','.join(map(str, SAMPLE_Q))})",
+        help=f"joint angles, radians unless --deg (default: K-1207 {','.join(map(str, SAMPLE_Q))}; "
+        "Panda its ready pose 0,-π/4,0,-3π/4,0,π/2,π/4; --urdf the middle of the joint limits)",
     )
     p.add_argument("--deg", action="store_true", help="--q is in degrees")
 
@@ -289,8 +609,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     sew_points = any(getattr(args, k) for k in ("shoulder", "elbow", "wrist"))
     if args.urdf or args.panda:
         if args.zero_offset:
-            raise argparse.ArgumentTypeError("--zero-offset applies to the K-1207, not to --urdf FILE or --panda")
+            raise CLIError("--zero-offset applies to the K-1207, not to --urdf FILE or --panda")
         arm = None
+        if args.urdf:
+            _check_urdf_file(args.urdf)
         if args.panda or sew_points:  # ψ and J^ψ too, on the arm's S, E, W
             if args.urdf and not args.end_effector:
                 args.end_effector = UrdfChain.read(args.urdf, args.lock).deepest_leaf()
@@ -302,11 +624,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         )
     else:
         if args.frames or args.end_effector or sew_points or args.lock:
-            raise argparse.ArgumentTypeError(
+            raise CLIError(
                 "--frames, --end-effector, --shoulder, --elbow, --wrist and --lock need --urdf FILE (or --panda)"
             )
         if args.sew != "conventional":
-            raise argparse.ArgumentTypeError("--sew stereographic needs --urdf or --panda (the K-1207 report is eq. 6)")
+            raise CLIError("--sew stereographic needs --urdf or --panda (the K-1207 report is eq. 6)")
         report = validate_k1207(args.n, args.seed, args.zero_offset)
     print(report.to_json() if args.json else report.table())
     return 0 if report.passed and not (args.strict and report.skipped) else 1
@@ -316,13 +638,14 @@ DESCRIPTION = """\
 Kinematics of the Robotics Research K-1207 7R arm (Kreutz-Delgado, Long and Seraji) and of any
 7-DOF arm with shoulder, elbow and wrist points: forward kinematics, Jacobians in the paper's
 [omega; v] row order, the elbow angle psi, J^psi and the augmented Jacobian J^A, inverse
-kinematics, self-motion, a meshcat viewer and a cross-library validation. Metres and radians."""
+kinematics, self-motion, a meshcat viewer and a cross-library validation. Metres and radians.
+Negative values may follow an option after a space (--q -0.1,0.2,...)."""
 
 EPILOG = """\
 examples:
   k1207 fk --q 0.3,-0.6,0.4,1.2,-0.5,0.7,0.2     0T7, 0J7, psi, J^psi, J^A and the margins
   k1207 fk --panda --json                        the same for the Franka Panda, as JSON
-  k1207 ik --T=1,0,0,0.5,0,1,0,0,0,0,1,0.3,0,0,0,1 --psi 0.5
+  k1207 ik --xyz 0.5,0,0.3 --rpy 0,1.2,0 --psi 0.5
   k1207 view --html out/k1207.html               a standalone viewer page
   k1207 validate --n 100                         every implementation against Pinocchio
 
@@ -330,22 +653,43 @@ Run k1207 <command> --help for the options of one command."""
 
 
 def _subcommand(sub: argparse._SubParsersAction, name: str, summary: str, details: str = "") -> argparse.ArgumentParser:
-    """A subcommand whose --help starts with ``summary`` (and ``details``), as ``k1207 --help`` lists it."""
+    """A subcommand whose --help starts with ``summary`` (and ``details``), as ``k1207 --help`` lists it.
+
+    Its errors (argparse's and :class:`CLIError`) print its own usage; ``args._prog`` names it in
+    warnings and notes.
+    """
     description = f"{summary[0].upper()}{summary[1:]}." + (f" {details}" if details else "")
-    return sub.add_parser(name, help=summary, description=description)
+    p = sub.add_parser(name, help=summary, description=description)
+    p.set_defaults(_parser=p, _prog=p.prog, extras=())
+    return p
+
+
+# more subcommands: each function gets the subparsers action and adds its parser with _subcommand
+_REGISTERED: list[Callable[[argparse._SubParsersAction], None]] = []
+
+
+def register_subcommand(add: Callable[[argparse._SubParsersAction], None]) -> Callable[..., None]:
+    """Register ``add(subparsers)``, called by :func:`build_parser` after the built-in subcommands."""
+    _REGISTERED.append(add)
+    return add
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     parser = argparse.ArgumentParser(
         prog="k1207", description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    parser.add_argument("--version", action="version", version=f"k1207 {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="<command>")
 
     p = _subcommand(
         sub, "urdf", "print or write the URDF generated from Table 1", "Link frame link_i is D-H frame F_i."
     )
     p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm (a1 … a6 = 0)")
-    p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of standard output")
+    p.add_argument(
+        "-o", "--output", metavar="FILE", help="write to FILE instead of standard output (its directory must exist)"
+    )
     p.set_defaults(func=_cmd_urdf)
 
     p = _subcommand(
@@ -353,7 +697,8 @@ def build_parser() -> argparse.ArgumentParser:
         "fk",
         "print 0T7, ^0J7, ψ, J^ψ, J^A and the margins at a configuration",
         "Jacobian rows are [ω; v] (the paper's eq. 7). For another arm, 0T7 and 0J7 are those of its end effector. "
-        "When ψ is undefined the output says why and still gives the rest.",
+        "When ψ is undefined the output says why and still gives the rest. The table ends with the k1207 ik "
+        "command for the same pose (--xyz, --rpy); --json gives the pose as T, xyz, rpy and quat (w, x, y, z).",
     )
     _q_arguments(p)
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
@@ -364,19 +709,28 @@ def build_parser() -> argparse.ArgumentParser:
         sub,
         "ik",
         "joint angles for an end-effector pose 0T7 and an elbow angle psi",
-        "Exit status 1 when no solution is found (the reason is printed).",
+        "The pose is --T (16 numbers), or --xyz with --rpy or --quat. Exit status 1 when no solution is found "
+        "(the reason is printed).",
     )
-    p.add_argument(
+    pose = p.add_argument_group("pose (one form)")
+    pose.add_argument(
         "--T",
-        required=True,
         metavar="r11,…,1",
-        help="0T7 as 16 comma-separated numbers, row-major 4x4, metres (write --T=-0.1,… if the first is negative)",
+        help="0T7 as 16 comma-separated numbers, row-major 4x4, metres (fk's 6-decimal print is accepted: a "
+        f"rotation within {ROTATION_PROJECT_TOL:g} of orthonormal is projected onto SO(3), with a note)",
     )
-    p.add_argument("--psi", required=True, type=float, help="elbow angle (radians unless --deg)")
+    pose.add_argument("--xyz", metavar="X,Y,Z", help="position of the end effector in F_0 (m)")
+    pose.add_argument(
+        "--rpy", metavar="R,P,Y", help="orientation as URDF roll, pitch, yaw: Rz(Y)·Ry(P)·Rx(R) (rad unless --deg)"
+    )
+    pose.add_argument("--quat", metavar="W,X,Y,Z", help="orientation as a unit quaternion")
+    p.add_argument("--psi", required=True, type=_finite, help="elbow angle (radians unless --deg; wrapped to (−π, π])")
     p.add_argument("--q0", metavar="q1,…,q7", help="initial guess (default: deterministic seeds)")
-    p.add_argument("--tol", type=float, default=1e-12, help="success threshold per residual (m, rad)")
-    p.add_argument("--deg", action="store_true", help="--psi and --q0 in degrees (q also printed in degrees)")
-    p.add_argument("--json", action="store_true", help="JSON instead of text")
+    p.add_argument(
+        "--tol", type=_float_in(0.0, 1.0, low_open=True), default=1e-12, help="success threshold per residual (m, rad)"
+    )
+    p.add_argument("--deg", action="store_true", help="--psi, --rpy and --q0 in degrees (q also printed in degrees)")
+    p.add_argument("--json", action="store_true", help="JSON instead of text (non-finite numbers are written as null)")
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_ik)
 
@@ -384,42 +738,69 @@ def build_parser() -> argparse.ArgumentParser:
         sub,
         "self-motion",
         "sweep psi over the self-motion manifold of 0T7(q); optional plot",
-        "psi runs over linspace(-pi, pi, n), continued up and down from psi(q) on the branch of q.",
+        "psi runs over linspace(-pi, pi, n), continued up and down from psi(q) on the branch of q. "
+        "The table shows about 13 of the n samples, psi and q in radians (degrees with --deg); --json has all.",
     )
     _q_arguments(p)
-    p.add_argument("--n", type=int, default=181, help="number of psi samples on [-pi, pi] (default 181)")
-    p.add_argument("--plot", metavar="FILE.png", help="plot joint angles, manipulability, smin(J^A) vs psi")
-    p.add_argument("--json", action="store_true", help="JSON instead of a table")
+    p.add_argument(
+        "--n",
+        type=_int_in(2, 100_000),
+        default=181,
+        help="psi samples on [-pi, pi] (2 … 100000, default 181)",
+    )
+    p.add_argument(
+        "--plot", metavar="FILE.png", help="plot joint angles, manipulability, smin(J^A) vs psi (extra 'plot')"
+    )
+    p.add_argument("--json", action="store_true", help="JSON instead of a table (unreached samples are null)")
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_self_motion)
     p = _subcommand(
         sub,
         "view",
         "meshcat viewer: the arm, S, E, W, plane SEW, the vertical plane and ψ",
-        "Live on 127.0.0.1 until Ctrl-C, or a standalone page with --html.",
+        "Live on 127.0.0.1 until Ctrl-C, or a standalone page with --html (extra 'viewer').",
     )
     _scene_arguments(p)
     p.add_argument("--html", metavar="FILE", help="write a standalone page instead of starting a server")
     p.add_argument("--no-wait", action="store_true", help="return at once instead of serving until Ctrl-C")
-    p.add_argument("--animate-joint", type=int, metavar="J", help="animate a sweep of joint J (1 … 7) about --q")
+    p.add_argument(
+        "--animate-joint", type=_int_in(1, 7), metavar="J", help="animate a sweep of joint J (1 … 7) about --q"
+    )
     p.add_argument(
         "--self-motion", action="store_true", help="animate the elbow swinging at the fixed pose 0T_ee(q) (ψ ± --sweep)"
     )
-    p.add_argument("--sweep", type=float, default=0.6, help="amplitude of the joint or ψ swing in rad (default 0.6)")
-    p.add_argument("--frames", type=int, default=60, help="frames of the animation (default 60)")
-    p.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
-    p.add_argument("--repetitions", type=int, default=1, help="times the animation plays (default 1)")
-    p.set_defaults(func=_cmd_view)
+    p.add_argument(
+        "--sweep",
+        type=_float_in(0.0, math.pi, low_open=True),
+        default=0.6,
+        help="amplitude of the joint or ψ swing in rad, (0, π] (default 0.6)",
+    )
+    p.add_argument(
+        "--frames",
+        type=_int_in(2, MAX_FRAMES),
+        default=60,
+        help=f"frames of the animation, 2 … {MAX_FRAMES} (default 60)",
+    )
+    p.add_argument(
+        "--fps", type=_float_in(0.0, 240.0, low_open=True), default=20.0, help="frames per second (default 20)"
+    )
+    p.add_argument(
+        "--repetitions", type=_int_in(1, 1000), default=1, help="times the animation plays, 1 … 1000 (default 1)"
+    )
+    p.set_defaults(func=_cmd_view, extras=("viewer",))
 
     p = _subcommand(
-        sub, "screenshot", "render the viewer page to PNG with headless Chromium", "Takes the options of k1207 view."
+        sub,
+        "screenshot",
+        "render the viewer page to PNG with headless Chromium",
+        "Takes the options of k1207 view (extra 'viewer').",
     )
     _scene_arguments(p)
-    p.add_argument("--out", required=True, metavar="PNG", help="the PNG to write")
+    p.add_argument("--out", required=True, metavar="PNG", help="the PNG to write (its directory must exist)")
     p.add_argument("--html", metavar="FILE", help="also keep the rendered page here")
     p.add_argument("--size", default="1200x900", help="WIDTHxHEIGHT in pixels (default 1200x900)")
-    p.add_argument("--grid", action="store_true", help="show meshcat's ground grid")
-    p.set_defaults(func=_cmd_screenshot)
+    p.add_argument("--grid", action="store_true", help="show meshcat's ground grid (at the base plane z = 0)")
+    p.set_defaults(func=_cmd_screenshot, extras=("viewer",))
 
     p = _subcommand(
         sub,
@@ -428,28 +809,148 @@ def build_parser() -> argparse.ArgumentParser:
         "With --urdf FILE: the poses and Jacobians (at --end-effector, default the deepest leaf link) of any "
         "URDF across the consumer libraries; add --shoulder, --elbow, --wrist (a 7-DOF arm, --lock extra "
         "joints) to compare ψ and J^ψ too. --panda: the same for the Franka Panda. Exit status 1 when a "
-        "check fails (with --strict also when a backend is not installed).",
+        "check fails (with --strict also when a backend is not installed). Extra 'validate'.",
     )
-    p.add_argument("--n", type=int, default=1000, help="number of random configurations (default 1000)")
-    p.add_argument("--seed", type=int, default=1207, help="random seed (default 1207)")
+    p.add_argument("--n", type=int, default=1000, help="number of random configurations, at least 1 (default 1000)")
+    p.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=1207, help="random seed (default 1207)")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
     p.add_argument("--frames", help="with --urdf: comma-separated links whose poses are compared (default: all)")
     add_arm_arguments(p)
     p.add_argument("--strict", action="store_true", help="exit 1 also when a backend was skipped (CI)")
-    p.set_defaults(func=_cmd_validate)
+    p.set_defaults(func=_cmd_validate, extras=("validate",))
+    for add in _REGISTERED:
+        add(sub)
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+# -- main: argv, extras, errors ---------------------------------------------------------------------
+
+_NEGATIVE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def _value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """Option strings (of the parser and its subparsers) that take exactly one value."""
+    found: set[str] = set()
+    for action in parser._actions:
+        if action.option_strings and action.nargs is None:
+            found.update(action.option_strings)
+        if isinstance(action, argparse._SubParsersAction):
+            for subparser in set(action.choices.values()):
+                found |= _value_options(subparser)
+    return found
+
+
+def _join_negative_values(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
+    """``--q -0.1,0.2`` → ``--q=-0.1,0.2``: argparse would take a value starting with '-' for an option."""
+    options = _value_options(parser)
+    out: list[str] = []
+    k = 0
+    while k < len(argv):
+        if argv[k] in options and k + 1 < len(argv) and _NEGATIVE.match(argv[k + 1]):
+            out.append(f"{argv[k]}={argv[k + 1]}")
+            k += 2
+        else:
+            out.append(argv[k])
+            k += 1
+    return out
+
+
+def _missing_module(name: str) -> bool:
+    if name.startswith("dist:"):
+        from importlib import metadata
+
+        try:
+            metadata.distribution(name[5:])
+        except metadata.PackageNotFoundError:
+            return True
+        return False
+    if name in sys.modules:
+        return sys.modules[name] is None  # None: blocked (e.g. by a test)
     try:
-        return int(args.func(args))
-    except argparse.ArgumentTypeError as exc:
-        parser.error(str(exc))
-    except ValueError as exc:
-        print(f"k1207: error: {exc}", file=sys.stderr)
+        return importlib.util.find_spec(name) is None
+    except (ImportError, ValueError):
+        return True
+
+
+def _missing_extra(args: argparse.Namespace) -> str | None:
+    """The one-line message for the first extra this command needs and lacks, or None."""
+    needed = list(getattr(args, "extras", ()))
+    needed += [x for x, on in (("panda", getattr(args, "panda", False)), ("plot", getattr(args, "plot", None))) if on]
+    for extra in needed:
+        missing = [m for m in EXTRAS[extra] if _missing_module(m)]
+        if missing:
+            names = ", ".join("pillow" if m == "PIL" else m.removeprefix("dist:") for m in missing)
+            return f"this needs the '{extra}' extra ({names} not installed): pip install 'k1207[{extra}]'"
+    return None
+
+
+class _CompileNotice(logging.Handler):
+    """Shows the library's 'compiling kernels …' INFO line on the current sys.stderr."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        message = record.getMessage()
+        if message.startswith("compiling kernels"):
+            print(f"k1207: {message}", file=sys.stderr, flush=True)
+
+
+def _show_compile_notice() -> None:
+    logger = logging.getLogger("k1207")
+    if not any(isinstance(h, _CompileNotice) for h in logger.handlers):
+        logger.addHandler(_CompileNotice(logging.INFO))
+    if logger.getEffectiveLevel() > logging.INFO:
+        logger.setLevel(logging.INFO)
+
+
+def _silence_stdout() -> None:
+    """Point fd 1 at /dev/null so the interpreter's last flush of a dead stdout is quiet."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``k1207 …``; returns the exit status (0 ok, 1 no solution / check failed, 2 usage or input error).
+
+    A closed pipe on standard output (``k1207 fk | head -1``) ends quietly with status 1.
+    """
+    _show_compile_notice()
+    parser = build_parser()
+    argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv), parser)
+    args, unknown = parser.parse_known_args(argv)
+    sub: argparse.ArgumentParser = getattr(args, "_parser", parser)
+    prog = getattr(args, "_prog", "k1207")
+    if unknown:
+        sub.error(f"unrecognized arguments: {' '.join(unknown)}")
+    missing = _missing_extra(args)
+    if missing:
+        print(f"{prog}: error: {missing}", file=sys.stderr)
         return 2
+    try:
+        status = int(args.func(args))
+        sys.stdout.flush()
+        return status
+    except (CLIError, argparse.ArgumentTypeError) as exc:
+        sub.error(str(exc))
+    except BrokenPipeError:
+        _silence_stdout()
+        return 1
+    except OSError as exc:
+        if exc.filename is None and exc.strerror and exc.strerror.startswith("cannot write"):
+            print(f"{prog}: error: {exc.strerror}", file=sys.stderr)
+        else:
+            print(f"{prog}: error: {_write_error(exc, 'standard output')}", file=sys.stderr)
+            _silence_stdout()
+        return 2
+    except ImportError as exc:  # an optional dependency failed although it is installed
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"{prog}: error: out of memory (ask for fewer samples or frames)", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    return 2  # not reached: sub.error exits
 
 
 if __name__ == "__main__":
