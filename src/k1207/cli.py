@@ -241,8 +241,14 @@ def _output(path: str, option: str) -> Path:
     parent = out.parent
     if not parent.is_dir():
         raise CLIError(f"{option} {path}: directory {str(parent)!r} does not exist (create it first)")
-    if not os.access(out if out.exists() else parent, os.W_OK):
-        raise CLIError(f"{option} {path}: not writable (permission denied)")
+    existed = out.exists()
+    try:  # a real probe: permissions alone do not tell (root, read-only or special file systems)
+        with open(out, "a", encoding="utf-8"):
+            pass
+    except OSError as exc:
+        raise CLIError(f"{option} {path}: not writable ({exc.strerror or exc})") from None
+    if not existed:
+        out.unlink()
     return out
 
 
@@ -559,6 +565,8 @@ def _cmd_screenshot(args: argparse.Namespace) -> int:
     from .viewer import RecordingWindow
 
     width, height = _size(args.size)
+    if not args.out.lower().endswith(".png"):
+        raise CLIError(f"--out {args.out}: the screenshot is a PNG file, name it *.png")
     out = _output(args.out, "--out")
     keep = _output(args.html, "--html") if args.html else None
     with tempfile.TemporaryDirectory(prefix="k1207-page-") as tmp:

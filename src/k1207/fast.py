@@ -13,6 +13,9 @@ wrapper raise; batch kernels write NaN into ψ and J^ψ rows where ψ is undefin
 
 from __future__ import annotations
 
+import logging
+import os
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
@@ -502,6 +505,8 @@ def load() -> None:
     global _loaded
     if _loaded:
         return
+    if not all(os.path.exists(getattr(getattr(k._cache, "_cache_file", None), "_index_path", "")) for k in _SIGNATURES):
+        logging.getLogger(__name__).info("compiling kernels (first use on this machine, about 15 s)…")  # cold cache
     for kernel, signatures in _SIGNATURES.items():
         for signature in signatures:
             kernel.compile(signature)
