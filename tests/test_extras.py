@@ -11,6 +11,7 @@ import logging
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import tomllib
@@ -124,14 +125,15 @@ def test_the_cli_shows_the_compile_notice_and_nothing_else_at_info(capsys):
 
 
 def test_load_logs_when_the_kernel_cache_is_cold(monkeypatch, caplog, tmp_path):
-    """fast.load() says it compiles when a kernel has no cache index file (stand-in kernels, no numba)."""
+    """fast.load() says it compiles when a kernel's cache index is empty (stand-in kernels, no numba)."""
     from types import SimpleNamespace
 
     from k1207 import fast
 
     class Kernel:  # what load() touches of a numba dispatcher
         def __init__(self, index: object) -> None:
-            self._cache = SimpleNamespace(_cache_file=SimpleNamespace(_index_path=str(index)))
+            overloads = {"sig": "entry"} if Path(index).is_file() else {}  # numba: {} when missing or stale
+            self._cache = SimpleNamespace(_cache_file=SimpleNamespace(_load_index=lambda: overloads))
 
         def compile(self, signature: str) -> None:
             pass

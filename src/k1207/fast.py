@@ -14,7 +14,6 @@ wrapper raise; batch kernels write NaN into ψ and J^ψ rows where ψ is undefin
 from __future__ import annotations
 
 import logging
-import os
 
 import numpy as np
 from numba import njit
@@ -505,8 +504,9 @@ def load() -> None:
     global _loaded
     if _loaded:
         return
-    if not all(os.path.exists(getattr(getattr(k._cache, "_cache_file", None), "_index_path", "")) for k in _SIGNATURES):
-        logging.getLogger(__name__).info("compiling kernels (first use on this machine, about 15 s)…")  # cold cache
+    # numba's index of a kernel's cache file is empty when missing or stale (source changed): it will compile
+    if not all(getattr(k._cache, "_cache_file", None) and k._cache._cache_file._load_index() for k in _SIGNATURES):
+        logging.getLogger(__name__).info("compiling kernels (first use on this machine, about 15 s)…")
     for kernel, signatures in _SIGNATURES.items():
         for signature in signatures:
             kernel.compile(signature)
