@@ -1,4 +1,4 @@
-"""The README cannot rot: every ```python block runs, every ``k1207 <subcommand> --option`` it shows exists.
+"""The README and docs/ cannot rot: every ```python block runs, every ``k1207 <subcommand> --option`` shown exists.
 
 Each Python block runs in a fresh namespace (every example stands on its own). A block may opt out
 only with a line ``# not run by tests: <reason>`` (e.g. it starts a live server); it is still
@@ -23,14 +23,19 @@ from k1207.cli import build_parser, main
 from .conftest import REPO
 
 README = (REPO / "README.md").read_text(encoding="utf-8")
+# the README and every page of docs/, by their path in the repository
+PAGES = {"README.md": README} | {
+    f"docs/{p.name}": p.read_text(encoding="utf-8") for p in sorted((REPO / "docs").glob("*.md"))
+}
 SKIP_MARKER = "# not run by tests:"
 
 
-def _blocks(language: str) -> list[tuple[int, str]]:
-    """(first line number, text) of every fenced block of ``language``."""
+def _blocks(language: str) -> list[tuple[str, str]]:
+    """("page:first line", text) of every fenced block of ``language`` in the README and docs/."""
     found = []
-    for match in re.finditer(rf"^```{language}\n(.*?)^```", README, re.S | re.M):
-        found.append((README.count("\n", 0, match.start()) + 2, match.group(1)))
+    for page, text in PAGES.items():
+        for match in re.finditer(rf"^```{language}\n(.*?)^```", text, re.S | re.M):
+            found.append((f"{page}:{text.count(chr(10), 0, match.start()) + 2}", match.group(1)))
     return found
 
 
@@ -50,20 +55,20 @@ def test_the_readme_has_python_examples():
     assert len(PYTHON) >= 5
 
 
-@pytest.mark.parametrize(("line", "code"), PYTHON, ids=[f"line{line}" for line, _ in PYTHON])
+@pytest.mark.parametrize(("line", "code"), PYTHON, ids=[line for line, _ in PYTHON])
 def test_python_block_runs(line, code, monkeypatch, tmp_path):
-    compiled = compile(code, f"README.md:{line}", "exec")
+    compiled = compile(code, line, "exec")
     if SKIP_MARKER in code:
         checked = _check_call_signatures(code)
         reason = code.split(SKIP_MARKER, 1)[1].splitlines()[0].strip()
-        pytest.skip(f"README.md:{line} not run ({reason}); {checked} calls checked against their signatures")
+        pytest.skip(f"{line} not run ({reason}); {checked} calls checked against their signatures")
     if "k1207.arms" in code and not _has_panda():
         pytest.skip("example-robot-data not installed (extra 'panda')")
     monkeypatch.chdir(tmp_path)  # anything a block writes lands here
     namespace: dict = {"__name__": "__readme__"}
     exec(compiled, namespace)
     for name, shape in SHAPE_PROMISE.findall(code):
-        assert np.shape(namespace[name]) == eval(shape), f"README.md:{line}: {name} is not {shape}"
+        assert np.shape(namespace[name]) == eval(shape), f"{line}: {name} is not {shape}"
 
 
 def _callee(func: ast.expr, namespace: dict, made_by: dict) -> tuple[object, bool] | None:
@@ -113,7 +118,7 @@ def test_skipped_blocks_are_few():
 def _commands() -> list[str]:
     """Every ``k1207 …`` command line in ```bash blocks and in inline code spans."""
     lines = [ln.split("#", 1)[0] for _, block in _blocks("bash") for ln in block.splitlines()]
-    lines += re.findall(r"`(k1207 [^`]+)`", README)
+    lines += [c for text in PAGES.values() for c in re.findall(r"`(k1207 [^`]+)`", text)]
     return [ln.strip() for ln in lines if ln.strip().startswith("k1207 ")]
 
 
@@ -151,7 +156,10 @@ def test_help_of_every_subcommand_in_the_readme(sub, capsys):
 
 
 def test_scripts_the_readme_runs_exist_with_their_options():
-    for script, options in re.findall(r"python ((?:benchmarks|tests|viz)/\w+\.py)([^`\n]*)", README):
+    found = [
+        m for text in PAGES.values() for m in re.findall(r"python ((?:benchmarks|tests|viz)/\w+\.py)([^`\n]*)", text)
+    ]
+    for script, options in found:
         path = REPO / script
         assert path.is_file(), f"README runs {script}, which does not exist"
         text = path.read_text(encoding="utf-8")
@@ -164,3 +172,16 @@ def test_the_layout_table_lists_every_module_and_only_existing_ones():
     listed = set(re.findall(r"`(\w+\.py)`", layout.split("\n\n`tests/`", 1)[0]))
     modules = {p.name for p in (REPO / "src" / "k1207").glob("*.py")} - {"__init__.py"}
     assert listed == modules
+
+
+def test_the_readme_is_short_and_links_every_docs_page():
+    assert len(README.splitlines()) <= 250
+    for page in PAGES:
+        if page.startswith("docs/"):
+            assert f"]({page})" in README, f"the README does not link {page}"
+
+
+def test_no_page_tells_the_package_s_history():
+    history = re.compile(r"\b(before/now|previously|the issue|this branch|final code|used to be)\b", re.I)
+    for page, text in PAGES.items():
+        assert not history.search(text), f"{page}: {history.search(text).group(0)!r}"
