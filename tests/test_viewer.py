@@ -20,6 +20,8 @@ from k1207 import K1207, ElbowAngleUndefined, SEWArm
 from k1207.cli import SAMPLE_Q, main
 from k1207.dh import link_transforms
 from k1207.viewer import (
+    _HEAD_LENGTH,
+    ARC_HEAD_PATH,
     ARC_PATHS,
     LABEL_PATH,
     PLANE_OPACITY,
@@ -150,8 +152,14 @@ def test_arc_spans_psi_from_ell_to_p(recorded):
         V = np.array([0.0, 0, 1])
         psi = np.arctan2(w_hat @ np.cross(V, p), V @ p)  # eq. 6, independently
         assert pose.psi == pytest.approx(psi, abs=1e-12)
-        first, final = transform(window, ARC_PATHS[0]), transform(window, ARC_PATHS[-1])
-        a, b = (first @ [0, -0.5, 0, 1])[:3] - D, (final @ [0, 0.5, 0, 1])[:3] - D
+        first, head = transform(window, ARC_PATHS[0]), transform(window, ARC_HEAD_PATH)
+        # the arc starts on ℓ̂; the tip of its arrowhead (the cone's +y end) is its end, on p̂
+        a, b = (first @ [0, -0.5, 0, 1])[:3] - D, (head @ [0, _HEAD_LENGTH / 2, 0, 1])[:3] - D
+        assert visible(window, ARC_HEAD_PATH)
+        # the head points the way ψ turns: right-handed about ŵ for ψ > 0
+        assert np.sign(head[:3, 1] @ np.cross(w_hat, b)) == np.sign(psi)
+        final = transform(window, ARC_PATHS[-1])  # the body of the arc ends at the head's base
+        np.testing.assert_allclose((final @ [0, 0.5, 0, 1])[:3], (head @ [0, -_HEAD_LENGTH / 2, 0, 1])[:3], atol=TOL)
         ell = np.cross(np.cross(w, V), w)
         np.testing.assert_allclose(np.cross(a, ell), 0, atol=TOL)
         assert a @ ell > 0  # starts on ℓ̂
@@ -388,3 +396,35 @@ def test_view_self_motion_animates_the_elbow_at_a_fixed_pose(tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["view", "--html", str(out), "--self-motion", "--animate-joint", "2"])
     assert exc.value.code == 2
+
+
+def test_the_grid_is_the_base_plane_after_the_camera_moves():
+    """meshcat's grid stays at the page origin, which fit_camera moves into the arm: ours is at z = 0 of F_0."""
+    from k1207.viewer import GRID_PATH
+
+    for grid in (True, False):
+        window = RecordingWindow()
+        scene = SEWScene(K1207(), viewer=window, grid=grid)
+        scene.show(np.array(SAMPLE_Q))
+        scene.fit_camera()
+        hidden = [c for c in window.commands if c["type"] == "set_property" and c["path"] == "/Grid"]
+        assert hidden and hidden[-1]["value"] is False  # meshcat's own grid: off
+        assert not [c for c in window.commands if c["type"] == "set_transform" and c["path"] == f"/meshcat/{GRID_PATH}"]
+        assert visible(window, GRID_PATH) is grid
+        (geometry,) = last(window, "set_object", GRID_PATH)["object"]["geometries"]
+        xyz = np.frombuffer(geometry["data"]["attributes"]["position"]["array"].data, np.float32).reshape(-1, 3)
+        assert np.all(xyz[:, 2] == 0.0)  # in the x-y plane of F_0 (the node is under the shifted scene)
+        assert np.abs(xyz[:, :2]).max() == pytest.approx(1.0)
+
+
+def test_s_e_w_are_labelled_with_letters_next_to_their_points(recorded):
+    from k1207.viewer import LETTER_PATHS
+
+    scene, window = recorded
+    pose = scene.show(np.array(SAMPLE_Q))
+    for name, path in LETTER_PATHS.items():
+        assert visible(window, path)
+        offset = transform(window, path)[:3, 3] - pose.points[name]
+        assert 0.02 < np.linalg.norm(offset) < 0.1  # beside its sphere, not on another point
+        texture = last(window, "set_object", path)["object"]["textures"][0]
+        assert texture["image"]  # the letter is drawn into the texture

@@ -24,8 +24,11 @@ from .sew import check_defined
 
 __all__ = [
     "ARC_COLOUR",
+    "ARC_HEAD_PATH",
     "BACKGROUND_COLOUR",
+    "GRID_PATH",
     "LABEL_PATH",
+    "LETTER_PATHS",
     "PLANE_OPACITY",
     "POINT_COLOUR",
     "SEW_PLANE_COLOUR",
@@ -79,6 +82,12 @@ VECTOR_PATHS = {n: tuple(_path(OVERLAY_ROOT, "vectors", n, part) for part in ("s
 ARC_PATHS = tuple(_path(OVERLAY_ROOT, "arc", f"{k:02d}") for k in range(ARC_SEGMENTS))
 LABEL_PATH = _path(OVERLAY_ROOT, "label")  # "ψ = …°" next to the arc, facing the camera
 _LABEL_HEIGHT = 0.04  # m: height of the label's text box
+LETTER_PATHS = {n: _path(OVERLAY_ROOT, "letters", n) for n in POINTS}  # "S", "E", "W" beside the points
+_LETTER_HEIGHT = 0.05  # m
+ARC_HEAD_PATH = _path(OVERLAY_ROOT, "arc", "head")  # arrowhead at the p̂ end of the arc: the sign of ψ
+GRID_PATH = _path(ROOT, "grid")  # the floor grid at z = 0 of F_0 (moves with the scene, not the camera)
+GRID_COLOUR = 0xB0B0B0
+GRID_SIZE, GRID_STEP = 2.0, 0.1  # m: a 2 m × 2 m square about the origin of F_0, lines every 10 cm
 
 
 def _frame_label_path(i: int) -> str:
@@ -144,8 +153,8 @@ def _billboard(at: Array, facing: ArrayLike, up: Array) -> Array:
     return T
 
 
-def _label_object(text: str) -> Any:
-    """A thin box showing ``text`` (black on translucent white) on its +z face, _LABEL_HEIGHT high."""
+def _label_object(text: str, height: float = _LABEL_HEIGHT, backing: tuple[int, ...] = (255, 255, 255, 170)) -> Any:
+    """A thin box showing ``text`` (black on ``backing``, translucent white) on its +z face, ``height`` high."""
     import io
 
     import meshcat.geometry as mg
@@ -157,8 +166,7 @@ def _label_object(text: str) -> Any:
         font = ImageFont.load_default(size=64)
         text = text.replace("ψ", "psi").replace("°", " deg")
     left, top, right, bottom = font.getbbox(text)
-    pad = 8
-    backing = (255, 255, 255, 170)  # translucent white keeps the text readable over the planes
+    pad = 8  # a translucent white backing keeps the text readable over the planes
     image = Image.new("RGBA", (right - left + 2 * pad, bottom - top + 2 * pad), backing)
     ImageDraw.Draw(image).text((pad - left, pad - top), text, font=font, fill=(0, 0, 0, 255))
     png = io.BytesIO()
@@ -166,8 +174,21 @@ def _label_object(text: str) -> Any:
     texture = mg.ImageTexture(image=mg.PngImage(png.getvalue()))
     # front side only (no mirrored text from behind), over everything else
     material = mg.MeshBasicMaterial(color=0xFFFFFF, map=texture, transparent=True, depthTest=False, side=0)
-    width = _LABEL_HEIGHT * image.width / image.height
-    return mg.Mesh(mg.Box([width, _LABEL_HEIGHT, 1e-5]), material)
+    width = height * image.width / image.height
+    return mg.Mesh(mg.Box([width, height, 1e-5]), material)
+
+
+def _grid_object() -> Any:
+    """Grey lines every :data:`GRID_STEP` over a :data:`GRID_SIZE` square in the x-y plane (z = 0)."""
+    import meshcat.geometry as mg
+
+    ticks = np.arange(-GRID_SIZE / 2, GRID_SIZE / 2 + 1e-9, GRID_STEP)
+    half = GRID_SIZE / 2
+    ends = []
+    for t in ticks:
+        ends += [[t, -half, 0.0], [t, half, 0.0], [-half, t, 0.0], [half, t, 0.0]]
+    points = mg.PointsGeometry(np.array(ends).T)
+    return mg.LineSegments(points, mg.LineBasicMaterial(color=GRID_COLOUR))
 
 
 def _decompose(T: Array) -> tuple[Array, Array, Array]:
@@ -251,8 +272,14 @@ def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: Ar
     W, E, D = S + g.w, S + g.e, S + g.d
     w_norm = float(np.linalg.norm(g.w))
     points = {"S": S, "E": E, "W": W}
+    facing_u = np.asarray(facing, dtype=np.float64) / np.linalg.norm(facing)
+    up = g.vertical - (g.vertical @ facing_u) * facing_u
+    up = up / np.linalg.norm(up) if np.linalg.norm(up) > 1e-6 else _complete_basis(facing_u)[0]
+    side = np.cross(up, facing_u)  # to the right on the screen
     for name, X in points.items():
         put(POINT_PATHS[name], _at(X))
+        # the letter up and to the left of its sphere, turned to the camera like the ψ label
+        put(LETTER_PATHS[name], _billboard(X + 0.045 * up - 0.045 * side, facing_u, g.vertical))
     # both patches span the same stretch of line SW (S to W, widened to reach the foot S + d of E)
     # and are hinged on it: SEW towards p̂ (so E is on its far edge), the vertical one towards ℓ̂
     with np.errstate(invalid="ignore"):
@@ -279,6 +306,20 @@ def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: Ar
     m = np.cross(g.w_hat, g.ell_hat)
     ts = np.linspace(0.0, float(g.psi) if psi_ok else 0.0, ARC_SEGMENTS + 1)
     arc = D + ARC_FRACTION * height * (np.cos(ts)[:, None] * g.ell_hat + np.sin(ts)[:, None] * m)
+    # an arrowhead at the p̂ end: a cone on the chord from the body's end to the arc's end (shrunk
+    # on a short arc), pointing the way ψ turns; the body of the arc stops at the cone's base
+    radius = ARC_FRACTION * height
+    turn = float(ts[-1])
+    if psi_ok and abs(turn) * radius > _TINY:
+        cut = np.sign(turn) * min(_HEAD_LENGTH / radius, abs(turn) / 2)
+        ts = np.linspace(0.0, turn - cut, ARC_SEGMENTS + 1)
+        tip = arc[-1]
+        arc = D + radius * (np.cos(ts)[:, None] * g.ell_hat + np.sin(ts)[:, None] * m)
+        chord = tip - arc[-1]
+        size = float(np.linalg.norm(chord))
+        put(ARC_HEAD_PATH, _at((tip + arc[-1]) / 2, chord / size, size / _HEAD_LENGTH))
+    else:
+        put(ARC_HEAD_PATH, None)
     for k, path in enumerate(ARC_PATHS):
         a, b = arc[k], arc[k + 1]
         put(path, _along(a, b) if psi_ok and np.linalg.norm(b - a) > _TINY else None)
@@ -465,7 +506,7 @@ class SEWScene:
         visual_model: Pinocchio visual ``GeometryModel`` of the arm; by default built from
             ``arm.urdf`` (URDF text) when the arm has one.
         title: heading of the caption in :meth:`static_html`.
-        grid: show meshcat's ground grid.
+        grid: show the floor grid at z = 0 of F_0 (the base plane; meshcat's own grid is hidden).
     """
 
     def __init__(
@@ -529,8 +570,11 @@ class SEWScene:
         self.pose: ScenePose | None = None
         self.note = ""  # shown under ψ in the caption (set by animate)
         self._load_overlays()
-        if not grid:
-            viewer["/Grid"].set_property("visible", False)
+        # meshcat's own grid stays at the page origin, which look_at moves to the middle of the arm:
+        # it is replaced by one at z = 0 of F_0, inside the scene
+        viewer["/Grid"].set_property("visible", False)
+        viewer[GRID_PATH].set_object(_grid_object())
+        viewer[GRID_PATH].set_property("visible", bool(grid))
 
     @property
     def window(self) -> Any:
@@ -572,6 +616,9 @@ class SEWScene:
         arc = mg.MeshPhongMaterial(color=ARC_COLOUR)
         for path in ARC_PATHS:
             vis[path].set_object(mg.Cylinder(1.0, _ARC_RADIUS), arc)
+        vis[ARC_HEAD_PATH].set_object(mg.Cylinder(_HEAD_LENGTH, radiusTop=0.0, radiusBottom=_HEAD_RADIUS), arc)
+        for name, path in LETTER_PATHS.items():
+            vis[path].set_object(_label_object(name, _LETTER_HEIGHT, backing=(255, 255, 255, 0)))
 
     # -- placements at q ---------------------------------------------------------------------
 
@@ -672,7 +719,6 @@ class SEWScene:
         shift = np.eye(4)
         shift[:3, 3] = -target
         self.viewer.set_transform(shift)
-        self.viewer["/Grid"].set_transform(shift)
         self.viewer["/Axes"].set_transform(shift)
         # the camera sits in /Cameras/default/rotated, which meshcat turns by +90° about x (y up)
         local = [float(offset[0]), float(offset[2]), float(-offset[1])]
