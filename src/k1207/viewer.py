@@ -728,26 +728,34 @@ class SEWScene:
             if self._q is not None:
                 self.show(self._q)  # turn the label to the new camera
 
-    def fit_camera(self, direction: ArrayLike | None = None, margin: float = 0.95) -> None:
-        """Aim the camera at the arm, S, E, W and the label as shown by :meth:`show`.
+    def fit_camera(self, direction: ArrayLike | None = None, margin: float = 1.15) -> None:
+        """Aim the camera at the arm, S, E, W and the labels as shown by :meth:`show`.
 
         ``direction`` (F_0) points from the scene to the camera; by default it is normal to the
-        plane halfway between the two patches (both seen obliquely), tilted up by 25°.
+        plane halfway between the two patches (both seen obliquely), tilted up by 30°. The whole
+        bounding sphere (× ``margin``) fits the 75° view, and the arm sits right of the middle,
+        clear of the caption box of :meth:`static_html` at the bottom left.
         """
         if self.pose is None:
             raise ValueError("fit_camera needs a configuration: call show(q) first")
-        arm_points = [T[:3, 3] for T in self._arm_nodes(self._q).values()]
-        label_T, label_visible = self.pose.nodes[LABEL_PATH]
-        label = [label_T[:3, 3]] if label_visible else []
-        pts = np.array([*self.pose.points.values(), *arm_points, *label])
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        centre, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
         if direction is None:
             direction = self._default_direction()
         u = np.asarray(direction, dtype=np.float64)
         u /= np.linalg.norm(u)
+        V = self.arm.vertical
+        right = np.cross(-u, V)
+        right = right / np.linalg.norm(right) if np.linalg.norm(right) > 1e-6 else _complete_basis(u)[0]
+        arm_points = [T[:3, 3] for T in self._arm_nodes(self._q).values()]
+        label_T, label_visible = self.pose.nodes[LABEL_PATH]
+        # the ψ label is about 0.3 m wide (0.45 m when it says why ψ is undefined): its two ends count
+        half = 0.25 if self.pose.case else 0.15
+        label = [label_T[:3, 3] + k * half * right for k in (-1, 1)] if label_visible else []
+        pts = np.array([*self.pose.points.values(), *arm_points, *label])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
+        target = centre - 0.3 * radius * right  # the arm appears right of the page's middle
         fov = np.radians(75.0)  # meshcat's default camera: 75° vertical field of view
-        self.look_at(centre, centre + u * margin * radius / np.sin(fov / 2))
+        self.look_at(target, target + u * margin * radius / np.sin(fov / 2))
 
     def _default_direction(self) -> Array:
         g = self.arm.state(self._q).elbow
