@@ -389,11 +389,14 @@ def _dumps(data: Any) -> str:
 
 
 def _cmd_fk(args: argparse.Namespace) -> int:
-    from .report import fk_report
+    from .report import fk_report, fk_summary
 
     arm = arm_from_args(args)
     q = _q_of(args, arm)
-    print(fk_report(q, as_json=args.json, arm=arm, arm_flags=_arm_flags(args)))
+    if args.json:
+        print(_dumps(fk_summary(arm, q)))
+    else:
+        print(fk_report(q, arm=arm, arm_flags=_arm_flags(args)))
     return 0
 
 
@@ -804,7 +807,7 @@ def build_parser() -> argparse.ArgumentParser:
         "Takes the options of k1207 view (extra 'viewer').",
     )
     _scene_arguments(p)
-    p.add_argument("--out", required=True, metavar="PNG", help="the PNG to write (its directory must exist)")
+    p.add_argument("--out", required=True, metavar="PNG", help="the PNG to write, *.png (its directory must exist)")
     p.add_argument("--html", metavar="FILE", help="also keep the rendered page here")
     p.add_argument("--size", default="1200x900", help="WIDTHxHEIGHT in pixels (default 1200x900)")
     p.add_argument("--grid", action="store_true", help="show meshcat's ground grid (at the base plane z = 0)")
