@@ -41,7 +41,7 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-# -- the fixed colours (README "Viewer" explains them) ----------------------------------------------
+# -- the fixed colours (docs/viewer.md explains them) -----------------------------------------------
 SEW_PLANE_COLOUR = 0x1F77B4  # blue: plane SEW, the patch through S, E, W
 VERTICAL_PLANE_COLOUR = 0x2CA02C  # green: the vertical plane through SW containing V̂
 PLANE_OPACITY = 0.45  # both planes; flat (unlit) so their pixels are exactly colour over background
