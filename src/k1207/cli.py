@@ -629,6 +629,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
                 args.end_effector = UrdfChain.read(args.urdf, args.lock).deepest_leaf()
             arm = arm_from_args(args)
         path = arm.urdf_path if arm is not None else args.urdf
+        assert path is not None  # --urdf or --panda
         subject = "k1207 validate --panda" if args.panda else None
         report = validate_urdf(
             path, args.n, args.seed, frames, args.end_effector, arm=arm, locked_joints=args.lock, subject=subject

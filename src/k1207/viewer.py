@@ -18,7 +18,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .arm import SEWArm
-from .elbow import ElbowGeometry
 from .exceptions import ElbowAngleUndefined
 from .sew import check_defined
 
@@ -160,6 +159,7 @@ def _label_object(text: str, height: float = _LABEL_HEIGHT, backing: tuple[int, 
     import meshcat.geometry as mg
     from PIL import Image, ImageDraw, ImageFont
 
+    font: Any
     try:
         font = ImageFont.truetype("DejaVuSans.ttf", 64)
     except OSError:  # no DejaVu: Pillow's own font, which may lack ψ and °
@@ -167,7 +167,7 @@ def _label_object(text: str, height: float = _LABEL_HEIGHT, backing: tuple[int, 
         text = text.replace("ψ", "psi").replace("°", " deg")
     left, top, right, bottom = font.getbbox(text)
     pad = 8  # a translucent white backing keeps the text readable over the planes
-    image = Image.new("RGBA", (right - left + 2 * pad, bottom - top + 2 * pad), backing)
+    image = Image.new("RGBA", (int(right - left) + 2 * pad, int(bottom - top) + 2 * pad), backing)
     ImageDraw.Draw(image).text((pad - left, pad - top), text, font=font, fill=(0, 0, 0, 255))
     png = io.BytesIO()
     image.save(png, format="PNG")
@@ -252,8 +252,8 @@ _SHORT_REASONS = {
 }
 
 
-def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: ArrayLike = (1.0, 0.0, 0.0)) -> ScenePose:
-    """Transforms of every overlay for S (F_0, m) and one unbatched elbow geometry.
+def overlay_pose(S: ArrayLike, geometry: Any, scale: float, facing: ArrayLike = (1.0, 0.0, 0.0)) -> ScenePose:
+    """Transforms of every overlay for S (F_0, m) and one unbatched elbow geometry (conventional or stereographic).
 
     ``scale`` (m) sizes what has no length of its own: V̂ is drawn 0.25·scale long. Parts that
     need p̂ (SEW patch, p, arc) or ℓ̂ (vertical patch, ℓ̂, arc) are hidden where those are
@@ -736,7 +736,7 @@ class SEWScene:
         bounding sphere (× ``margin``) fits the 75° view, and the arm sits right of the middle,
         clear of the caption box of :meth:`static_html` at the bottom left.
         """
-        if self.pose is None:
+        if self.pose is None or self._q is None:
             raise ValueError("fit_camera needs a configuration: call show(q) first")
         if direction is None:
             direction = self._default_direction()
@@ -758,6 +758,7 @@ class SEWScene:
         self.look_at(target, target + u * margin * radius / np.sin(fov / 2))
 
     def _default_direction(self) -> Array:
+        assert self._q is not None  # fit_camera checked
         g = self.arm.state(self._q).elbow
         V = self.arm.vertical
         if not bool(g.defined):
