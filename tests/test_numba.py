@@ -16,7 +16,8 @@ _ENV = {**os.environ, "PYTHONPATH": str(Path(k1207.__file__).parents[1])}
 
 
 def _run(code: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True, text=True, env=_ENV, timeout=600)
+    command = [sys.executable, "-W", "always", "-c", code]
+    return subprocess.run(command, capture_output=True, text=True, env=_ENV, timeout=600)
 
 
 def test_no_cache_locator_compiles_in_memory_with_one_warning():
@@ -51,7 +52,10 @@ def test_a_corrupt_cache_entry_is_rewritten_with_one_warning():
         return
     for entry in entries:
         entry.write_bytes(b"\x00garbage" * 10)
-    code = "from k1207 import K1207; import numpy as np; print(repr(K1207(backend='pinocchio').elbow_jacobian(np.full(7, 0.3))[1]))"
+    code = (
+        "from k1207 import K1207; import numpy as np; "
+        "print(repr(K1207(backend='pinocchio').elbow_jacobian(np.full(7, 0.3))[1]))"
+    )
     first, second = _run(code), _run(code)
     assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
     expected = repr(K1207(backend="pinocchio").elbow_jacobian(np.full(7, 0.3))[1])

@@ -21,7 +21,6 @@ import time
 import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 from typing import Any
 
 from . import _api
@@ -83,10 +82,15 @@ FIRST_COMPILE_SECONDS = 20  # measured cold compile of every kernel on a 2-core 
 
 
 def _cached(kernel: Any) -> bool:
-    """Whether numba's disk cache holds an index for this kernel (a warm start)."""
-    cache = getattr(kernel, "_cache", None)
-    path = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-    return bool(path) and Path(path).is_file()
+    """Whether numba's disk cache holds entries for this kernel's source as it is now (a warm start).
+
+    numba's index reader gives {} for a missing index and for one stamped with an older source.
+    """
+    cache_file = getattr(getattr(kernel, "_cache", None), "_cache_file", None)
+    try:
+        return bool(cache_file._load_index())  # type: ignore[union-attr]
+    except Exception:  # no cache (NullCache) or an unreadable index: the compile is cold
+        return False
 
 
 def _compile(kernel: Any, signature: str) -> None:
