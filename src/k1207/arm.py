@@ -108,7 +108,7 @@ class SEWArm:
         roles = ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))
         self._sew_ids = [self._frame_id(n, role) for n, role in roles]
         self._ee_id = self._frame_id(end_effector, "end_effector")
-        frames = FrameSet(self._link_ids, *self._sew_ids, self._ee_id)
+        frames = FrameSet(self._link_ids, self._sew_ids[0], self._sew_ids[1], self._sew_ids[2], self._ee_id)
         self.evaluator = make_evaluator(model, frames, self.sew, tolerances, evaluator)
         self._ee_is_link = [i == self._ee_id for i in self._link_ids]
         self._local = threading.local()

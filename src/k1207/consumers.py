@@ -120,7 +120,7 @@ class UrdfChain:
             lim = joint.find("limit")
             lo, hi = (-np.pi, np.pi) if kind != "prismatic" else (-1.0, 1.0)
             if kind != "continuous" and lim is not None and "lower" in lim.attrib and "upper" in lim.attrib:
-                lo, hi = float(lim.get("lower")), float(lim.get("upper"))
+                lo, hi = float(lim.attrib["lower"]), float(lim.attrib["upper"])
             lower.append(lo)
             upper.append(hi)
         unknown = sorted(set(locked) - {j.get("name", "") for j in robot.findall("joint")})

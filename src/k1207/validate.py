@@ -71,6 +71,7 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+Rows = NDArray[Any]  # row indices or masks into the configurations
 
 TOL_EXACT = 1e-12  # double-precision routes: ~1e-15 observed, see module docstring
 PSI_MARGIN = 0.05  # m: ψ, J^ψ compared where ‖p‖ and the distance of W from the vertical through S exceed it
@@ -219,15 +220,15 @@ class _Run:
     against: str
     checks: list[Check] = field(default_factory=list)
 
-    def _keep(self, quantity: str, rows: Array) -> Array:
+    def _keep(self, quantity: str, rows: Rows) -> Array:
         return self.masks.get(quantity, np.ones(len(self.reference[quantity]), dtype=bool))[rows]
 
-    def scale(self, quantity: str, rows: Array) -> float:
+    def scale(self, quantity: str, rows: Rows) -> float:
         """max(1, largest |entry|) of the reference at the compared configurations."""
         ref = self.reference[quantity][rows][self._keep(quantity, rows)]
         return max(1.0, float(np.max(np.abs(ref)))) if ref.size else 1.0
 
-    def add(self, quantity: str, value: Array, rows: Array, tolerance: float | None = None, note: str = "") -> None:
+    def add(self, quantity: str, value: Array, rows: Rows, tolerance: float | None = None, note: str = "") -> None:
         """Compare ``value`` (computed at configurations ``rows``) with the reference there.
 
         The default tolerance is TOL_EXACT, times :meth:`scale` for J^ψ (its rounding is relative).
@@ -308,14 +309,14 @@ class _K1207Context:
     def run(self, against: str) -> _Run:
         return _Run(self.reference, self.masks, against)
 
-    def elbow_checks(self, run: _Run, rows: Array, frames: Array, J_points: Array | None = None, how: str = "") -> None:
+    def elbow_checks(self, run: _Run, rows: Rows, frames: Array, J_points: Array | None = None, how: str = "") -> None:
         """ψ from the backend's S, E, W (eq. 6) and, given their point Jacobians (…, 3, 6, 7), J^ψ (eq. 20)."""
         _elbow_checks(run, rows, self.arm, frames[..., :3, 3][..., list(SEW), :], J_points, how)
 
 
 def _elbow_checks(
     run: _Run,
-    rows: Array,
+    rows: Rows,
     arm: Any,
     points: Array,
     J_points: Array | None = None,

@@ -94,7 +94,7 @@ def start_local_server(timeout: float = 30.0) -> LocalServer:
         start_new_session=True,  # Ctrl-C in a notebook or terminal reaches us, not the server
         text=True,
     )
-    lines = []
+    lines: list[str] = []
     while len(lines) < 2:
         line = proc.stdout.readline() if proc.stdout else ""
         if not line:

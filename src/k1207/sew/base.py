@@ -184,7 +184,11 @@ class SEWAngle(Protocol):
     name: str  # "conventional", "stereographic": the CLI's --sew choice
     code: int  # the kernels' switch (k1207.sew._formula.reference)
     margin_name: str  # key of its margin in margins(): "vertical_margin", "singular_margin"
-    up: Array  # what the viewer draws as "up" of the reference plane
+
+    @property
+    def up(self) -> Array:
+        """What the viewer draws as "up" of the reference plane."""
+        ...
 
     @property
     def packed(self) -> Array:
@@ -200,6 +204,9 @@ class SEWAngle(Protocol):
     def legend(self) -> dict[str, str]:
         """Viewer legend text for the reference plane, the reference vector, "up" and the arc."""
         ...
+
+    def margins(self, geometry: SEWGeometry) -> dict[str, Any]: ...
+    def raise_if_undefined(self, geometry: SEWGeometry) -> None: ...
 
 
 class SEWConvention:
