@@ -374,6 +374,7 @@ def test_panda_self_motion_with_the_wrist_above_the_shoulder():
     psis = stereo.elbow_angle(q) + np.linspace(-0.5, 0.5, 5)
     Q = stereo.self_motion(q, psis)
     states = stereo.state(Q)
-    assert np.abs(states.end_effector - st_.end_effector).max() <= 1e-10
-    assert np.abs(_wrap(states.elbow.psi - psis)).max() <= 1e-10
+    # self_motion's promised tol, 1e-12 (measured ≤ 4.5e-16 here)
+    assert np.abs(states.end_effector - st_.end_effector).max() <= 1e-12
+    assert np.abs(_wrap(states.elbow.psi - psis)).max() <= 1e-12
     assert np.abs(states.elbow.w - st_.elbow.w).max() <= 1e-12  # W is fixed by the hand pose

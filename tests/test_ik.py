@@ -2,8 +2,8 @@
 
 Independent checks: poses and ψ are recomputed from the reference D-H iteration (k1207.dh, not
 Pinocchio) with ψ from eq. 6 written out here; ranks from the reference Jacobian (eq. 7).
-Tolerances: IK/self-motion results must match to 1e-12 / 1e-10 (the issue's targets) plus the
-~1e-15 rounding difference between the two FK implementations.
+Tolerances: IK and self-motion results must match to their tol, 1e-12 (measured ≤ 9e-13), plus the
+~1e-14 rounding difference between the two FK implementations (ROUNDING).
 """
 
 from __future__ import annotations
@@ -312,7 +312,7 @@ def test_self_motion_keeps_the_pose_and_hits_every_psi(arm):
     T0 = link_transforms(SAMPLE_Q, arm.zero_offset)[7]
     for row, psi in zip(rows, psis, strict=True):
         T, psi_ref = _reference(row, arm.zero_offset)
-        assert np.max(np.abs(T - T0)) <= 1e-10 and _wrapped(psi_ref - psi) <= 1e-10
+        assert np.max(np.abs(T - T0)) <= 1e-12 + ROUNDING and _wrapped(psi_ref - psi) <= 1e-12 + 2 * ROUNDING
     # one branch: consecutive rows 10° of ψ apart are close in joint space (no jump)
     assert np.max(np.abs(np.diff(rows, axis=0))) < 0.6
 
@@ -487,7 +487,7 @@ def test_cli_self_motion_json_and_plot(capsys, tmp_path):
     T0 = link_transforms(np.array(SAMPLE_CLI_Q), False)[7]
     for row, psi in zip(rows, data["psis"], strict=True):
         T, psi_ref = _reference(row, False)
-        assert np.max(np.abs(T - T0)) <= 1e-10 and _wrapped(psi_ref - psi) <= 1e-10
+        assert np.max(np.abs(T - T0)) <= 1e-12 + ROUNDING and _wrapped(psi_ref - psi) <= 1e-12 + 2 * ROUNDING
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert main(["self-motion", "--n", "13", "--zero-offset"]) == 0
     assert "manipul." in capsys.readouterr().out

@@ -367,17 +367,20 @@ def test_cli_screenshot_errors(tmp_path, capsys, monkeypatch):
 
 
 def test_view_self_motion_animates_the_elbow_at_a_fixed_pose(tmp_path):
-    """`k1207 view --self-motion`: every frame has the pose of --q (≤ 1e-10, the continuation's bound) and ψ swings."""
+    """`k1207 view --self-motion`: every frame has the pose of --q and ψ swings.
+
+    Both within 1e-12, self_motion's tol (measured ≤ 2.3e-14).
+    """
     from k1207.cli import _elbow_swing
 
     arm = K1207()
     q = np.array(SAMPLE_Q)
     qs, stopped = _elbow_swing(arm, q, 1.0, 16)
     assert stopped == "" and qs.shape == (16, 7)
-    assert np.abs(arm.fk(qs) - arm.fk(q)).max() <= 1e-10
+    assert np.abs(arm.fk(qs) - arm.fk(q)).max() <= 1e-12
     psi0 = arm.elbow_angle(q)
     expected = np.angle(np.exp(1j * (psi0 + np.sin(np.linspace(0, 2 * np.pi, 16)))))
-    np.testing.assert_allclose(np.angle(np.exp(1j * (arm.elbow_angle(qs) - expected))), 0.0, atol=1e-10)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (arm.elbow_angle(qs) - expected))), 0.0, atol=1e-12)
     out = tmp_path / "swing.html"
     assert main(["view", "--html", str(out), "--self-motion", "--sweep", "1.0", "--frames", "16"]) == 0
     assert "animation of 16 frames" in out.read_text(encoding="utf-8")
