@@ -59,3 +59,43 @@ def fd_twist(fk, q: np.ndarray, step: float, offset: np.ndarray | None = None) -
     omega = np.stack((W[2, 1], W[0, 2], W[1, 0]))
     v = dT[:3, 3] if offset is None else np.einsum("ijk,j->ik", dT[:3, :3], offset) + dT[:3, 3]
     return np.concatenate((omega, v))
+
+
+# -- optional extras: skip loudly locally, fail in CI ---------------------------------------------
+
+PANDA_MISSING = "example-robot-data is not installed, so the Franka Panda tests cannot run: pip install 'k1207[panda]'"
+
+
+def panda_available() -> bool:
+    """True when example-robot-data (the ``panda`` extra) provides panda.urdf."""
+    from k1207 import arms
+
+    try:
+        arms.panda_urdf_path()
+    except (ModuleNotFoundError, FileNotFoundError):
+        return False
+    return True
+
+
+def missing_extra(message: str) -> None:
+    """Skip with ``message``; under CI (env CI set, where every extra is installed) fail instead."""
+    import os
+
+    import pytest
+
+    if os.environ.get("CI"):
+        pytest.fail(f"CI is set but {message}")
+    pytest.skip(message)
+
+
+def panda_marker():
+    """skipif for the Panda tests: skip (reason :data:`PANDA_MISSING`) when the extra is missing, except in CI.
+
+    Under CI the tests run regardless, so a missing extra fails them (with arms' install hint);
+    ``test_panda_extra_is_installed`` says why in one line.
+    """
+    import os
+
+    import pytest
+
+    return pytest.mark.skipif(not panda_available() and not os.environ.get("CI"), reason=PANDA_MISSING)

@@ -8,24 +8,28 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from k1207 import K1207, ElbowAngleUndefined, SEWArm, UnknownFrame, dh
+from k1207 import K1207, ElbowAngleUndefined, SEWArm, UnknownFrame, arms, dh
 from k1207.cli import main
 from k1207.sew import StereographicSEW
 
 from .conftest import REPO
-from .helpers import fd_twist
+from .helpers import PANDA_MISSING, fd_twist, missing_extra, panda_available, panda_marker
+from .independent import psi_eq6
 from .test_sew import FD_REL_TOL, FD_STEP, _arm_fd, _wrap
 
 EXACT = 1e-12
 K1207_URDF = REPO / "urdf" / "k1207.urdf"
 K1207_FRAMES = {"shoulder": "link_1", "elbow": "link_4", "wrist": "link_7", "end_effector": "link_7"}
 
-arms = pytest.importorskip("k1207.arms")
-try:
-    PANDA_URDF = arms.panda_urdf_path()
-except ModuleNotFoundError:  # the optional extra is missing: pip install 'k1207[panda]'
-    PANDA_URDF = None
-needs_panda = pytest.mark.skipif(PANDA_URDF is None, reason="example-robot-data not installed (extra 'panda')")
+PANDA_URDF = arms.panda_urdf_path() if panda_available() else None
+needs_panda = panda_marker()  # skips with a reason locally, never under CI
+
+
+def test_panda_extra_is_installed():
+    """Loud about the extra: skipped with the reason locally when missing, a failure under CI."""
+    if not panda_available():
+        missing_extra(PANDA_MISSING)
+    assert PANDA_URDF is not None and PANDA_URDF.is_file()
 
 
 # -- from_urdf ------------------------------------------------------------------------------------
@@ -36,7 +40,12 @@ def test_from_urdf_reproduces_the_dh_iteration(random_q):
     assert arm.link_frame_names == tuple(f"link_{i}" for i in range(8))  # base link, then each joint's child
     ref = dh.link_transforms(random_q, False)
     assert np.abs(arm.link_transforms(random_q) - ref).max() <= EXACT
-    assert np.abs(arm.elbow_angle(random_q) - K1207().elbow_angle(random_q))[~np.isnan(ref[:, 0, 0, 0])].max() <= EXACT
+    psi, psi_k1207 = arm.elbow_angle(random_q), K1207().elbow_angle(random_q)
+    defined = K1207().margins(random_q)["defined"]
+    assert np.array_equal(np.isnan(psi), ~defined) and defined.sum() >= 990  # NaN exactly where undefined
+    assert np.abs(_wrap(psi - psi_k1207))[defined].max() <= EXACT
+    clear = defined & (K1207().margins(random_q)["p_norm"] > 1e-3)  # ψ rounding ≈ 1e-16 m / ‖p‖
+    assert np.abs(_wrap(psi - psi_eq6(ref)))[clear].max() <= EXACT  # eq. 6 on the reference iteration
     assert arm.urdf == K1207_URDF.read_text() and arm.urdf_path == K1207_URDF
     J = arm.jacobian(random_q[:50], point="link_3", frame="link_3")
     assert np.abs(J - dh.reference_jacobian(random_q[:50], 3, 3, False)).max() <= EXACT
@@ -101,8 +110,9 @@ def panda_q() -> np.ndarray:
 @needs_panda
 def test_panda_needs_its_fingers_locked():
     with pytest.raises(ValueError, match=r"nq = 9.*panda_finger_joint1.*locked_joints"):
-        SEWArm.from_urdf(PANDA_URDF, shoulder="panda_link1", elbow="panda_link4", wrist="panda_link7",
-                         end_effector="panda_hand_tcp")
+        SEWArm.from_urdf(
+            PANDA_URDF, shoulder="panda_link1", elbow="panda_link4", wrist="panda_link7", end_effector="panda_hand_tcp"
+        )
     with pytest.raises(ValueError, match="'panda_link1' and 'panda_link2' coincide"):
         arms.panda(elbow="panda_link2")
 
@@ -285,7 +295,13 @@ def test_panda_singularity_report_uses_the_arms_margins(panda_q):
     rep = stereo.singularities(panda_q[0])
     assert set(rep.margins) == {"p_norm", "singular_margin", "w_norm"}
     assert rep.margins["singular_margin"] == pytest.approx(float(stereo.state(panda_q[0]).elbow.singular_margin))
-    assert rep.classification in {"regular", "algorithmic", "kinematic", "psi_undefined"}
+    # the label from measures computed here: J^ee of full rank, ψ defined, |J^ψ n| clear of gain_tol
+    s = np.linalg.svd(stereo.jacobian(panda_q[0]), compute_uv=False)
+    n = np.linalg.svd(stereo.jacobian(panda_q[0]))[2][-1]
+    gain = abs(float(stereo.elbow_jacobian(panda_q[0]) @ n))
+    assert s[-1] > 1e3 * rep.rank_tol * s[0] and gain > 1e3 * rep.gain_tol  # far from both thresholds
+    assert rep.classification == "regular" and rep.psi_defined and not rep.kinematic and not rep.algorithmic
+    assert rep.psi_gain == pytest.approx(gain, rel=1e-9)  # measured rel. 1e-15; the null vector is recomputed
 
 
 # -- the viewer on the Panda (k1207.viewer) -------------------------------------------------------

@@ -10,6 +10,8 @@ import pytest
 from k1207 import K1207, urdf_text
 from k1207.cli import main
 
+from .helpers import PANDA_MISSING, missing_extra, panda_available
+
 
 def test_urdf_to_stdout_and_file(capsys, tmp_path):
     assert main(["urdf"]) == 0
@@ -103,10 +105,8 @@ def test_the_examples_of_the_top_level_help_parse():
 def test_panda_frame_options_override_the_defaults():
     from k1207.cli import arm_from_args, build_parser
 
-    try:
-        pytest.importorskip("k1207.arms").panda_urdf_path()
-    except ModuleNotFoundError:
-        pytest.skip("example-robot-data not installed (extra 'panda')")
+    if not panda_available():
+        missing_extra(PANDA_MISSING)
     arm = arm_from_args(build_parser().parse_args(["fk", "--panda", "--wrist", "panda_link6"]))
     assert (arm.shoulder, arm.elbow, arm.wrist) == ("panda_link1", "panda_link4", "panda_link6")
 

@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from k1207 import K1207, ElbowAngleUndefined, SelfMotionDiscontinuity, SEWArm
@@ -65,7 +65,8 @@ def _check_solution(arm: K1207, r: IKResult, T: np.ndarray, psi: float, tol: flo
     assert pos <= tol + ROUNDING and ori <= tol + ROUNDING and _wrapped(psi_ref - psi) <= tol + ROUNDING
     assert max(r.position_residual, r.orientation_residual, r.psi_residual) <= tol
     # the reported residuals are the true ones (within FK rounding)
-    assert abs(r.position_residual - pos) <= ROUNDING and abs(r.orientation_residual - ori) <= 1e-8
+    assert abs(r.position_residual - pos) <= ROUNDING and abs(r.orientation_residual - ori) <= ROUNDING
+    assert abs(r.psi_residual - _wrapped(psi_ref - psi)) <= 2 * ROUNDING  # ψ rounding ≈ 1e-16 m / ‖p‖
     assert np.all(r.q >= -np.pi) and np.all(r.q <= np.pi)  # ±π limits: angles wrapped into range
 
 
@@ -96,8 +97,8 @@ def test_round_trip_from_perturbed_seed(arm):
 def test_round_trip_property(q):
     arm = K1207()
     q = np.array(q)
-    if not arm.margins(q)["defined"] or arm.margins(q)["p_norm"] < 1e-3:
-        return  # ψ (nearly) undefined: not a valid (0T7, ψ) target
+    margins = arm.margins(q)
+    assume(bool(margins["defined"]) and margins["p_norm"] >= 1e-3)  # ψ (nearly) undefined: not a valid target
     T, psi = arm.fk(q), arm.elbow_angle(q)
     _check_solution(arm, arm.ik(T, psi, q0=q + 0.1), T, psi)
 

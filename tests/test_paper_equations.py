@@ -73,8 +73,9 @@ def test_eq2_eq3_eq5_eq6_four_routes_to_psi_agree(arm, clear_q, vertical):
     psi3 = np.arctan2(_dot(w_hat, np.cross(v["ell"], v["p"])), _dot(v["ell"], v["p"]))  # eq. 3
     alpha = 1.0 / _dot(ell_hat, V)
     c5, s5 = alpha * _dot(V, p_hat), alpha * _dot(w_hat, np.cross(V, p_hat))  # eq. 5 (unnumbered step)
-    np.testing.assert_allclose(c5, c2, atol=1e-9)  # α ≤ 1/MARGIN amplifies rounding
-    np.testing.assert_allclose(s5, s2, atol=1e-9)
+    # α ≤ 1/MARGIN amplifies rounding: measured ≤ 8.8e-13, asserted at 5e-12
+    np.testing.assert_allclose(c5, c2, atol=5e-12)
+    np.testing.assert_allclose(s5, s2, atol=5e-12)
     psi6 = K1207(arm.zero_offset, vertical=vertical).elbow_angle(clear_q)  # eq. 6, Pinocchio points
     assert np.abs(wrap(psi3 - psi2)).max() <= ANGLE
     assert np.abs(wrap(psi6 - psi2)).max() <= ANGLE
@@ -89,7 +90,7 @@ def test_eq4_ell_hat_decomposition(arm, clear_q, vertical):
     alpha = 1.0 / _dot(ell_hat, V)
     beta = -alpha * _dot(w_hat, V)
     assert np.all(alpha > 0)  # so the atan2 of eq. 6 has the quadrant of eq. 2
-    np.testing.assert_allclose(alpha[:, None] * V + beta[:, None] * w_hat, ell_hat, atol=1e-9)
+    np.testing.assert_allclose(alpha[:, None] * V + beta[:, None] * w_hat, ell_hat, atol=1e-13)  # measured 1.4e-14
     g = np.cross(w, V)  # corrected: the text prints g = w × ŵ, which is identically 0
     np.testing.assert_allclose(np.cross(g, w), v["ell"], atol=EXACT)
     np.testing.assert_allclose(_dot(v["ell"], g), 0.0, atol=EXACT)

@@ -21,6 +21,7 @@ import pytest
 from k1207.cli import build_parser, main
 
 from .conftest import REPO
+from .helpers import PANDA_MISSING, missing_extra
 
 README = (REPO / "README.md").read_text(encoding="utf-8")
 SKIP_MARKER = "# not run by tests:"
@@ -58,7 +59,7 @@ def test_python_block_runs(line, code, monkeypatch, tmp_path):
         reason = code.split(SKIP_MARKER, 1)[1].splitlines()[0].strip()
         pytest.skip(f"README.md:{line} not run ({reason}); {checked} calls checked against their signatures")
     if "k1207.arms" in code and not _has_panda():
-        pytest.skip("example-robot-data not installed (extra 'panda')")
+        missing_extra(PANDA_MISSING)
     monkeypatch.chdir(tmp_path)  # anything a block writes lands here
     namespace: dict = {"__name__": "__readme__"}
     exec(compiled, namespace)

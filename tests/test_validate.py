@@ -156,7 +156,9 @@ def test_urdf_toy_chain_all_consumers_agree(tmp_path, capsys):
     data = json.loads(capsys.readouterr().out)
     _assert_complete(data)
     against = {c["against"] for c in data["checks"]}
-    assert {"yourdfpy", "mujoco", "roboticstoolbox (URDF)"} <= against or data["skipped"]
+    skipped = {s["against"] for s in data["skipped"]}  # (in CI none may be: _assert_complete)
+    for name in ("yourdfpy", "mujoco", "roboticstoolbox (URDF)"):
+        assert name in against or name in skipped, f"{name} neither ran nor was reported skipped"
     assert "ee = 'tool'" in data["notes"]["frames"]  # the deepest leaf, behind a fixed joint
     assert {c["quantity"] for c in data["checks"]} >= {"0T_f", "0J_ee", "eeJ_ee"}
 
