@@ -96,3 +96,21 @@ def test_arm_and_arc_are_drawn(renders):
     print(f"orange {orange} px, magenta {magenta} px, white {background} px of {px.shape[0] * px.shape[1]}")
     assert orange > 1000 and magenta > 100
     assert 0.2 < background / (SIZE[0] * SIZE[1]) < 0.95  # not blank, not a blank page either
+
+
+def test_cli_screenshot_writes_the_scene(chromium, tmp_path, capsys, monkeypatch):
+    """`k1207 screenshot` end to end: exit 0, says where it wrote, a PNG of --size showing the arm."""
+    from k1207.cli import main
+
+    monkeypatch.setenv("K1207_CHROMIUM", chromium)
+    out = tmp_path / "shot.png"
+    assert main(["screenshot", "--out", str(out), "--size", "640x480"]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with Image.open(out) as image:
+        assert image.size == (640, 480)
+        px = np.asarray(image.convert("RGB"), dtype=float)
+    r, g, b = px[..., 0], px[..., 1], px[..., 2]
+    orange = np.sum((r > 180) & (g > 80) & (g < 180) & (b < 90))  # the arm's housings, as above
+    background = np.sum(np.all(px == 255, axis=-1)) / (640 * 480)
+    assert orange > 300 and 0.2 < background < 0.95, (orange, background)
