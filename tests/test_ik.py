@@ -66,7 +66,11 @@ def _check_solution(arm: K1207, r: IKResult, T: np.ndarray, psi: float, tol: flo
     assert max(r.position_residual, r.orientation_residual, r.psi_residual) <= tol
     # the reported residuals are the true ones (within FK rounding)
     assert abs(r.position_residual - pos) <= ROUNDING and abs(r.orientation_residual - ori) <= ROUNDING
-    assert abs(r.psi_residual - _wrapped(psi_ref - psi)) <= 2 * ROUNDING  # ψ rounding ≈ 1e-16 m / ‖p‖
+    # ψ of two FK routes differs by their point difference (≤ ROUNDING) over the distance to where ψ is
+    # undefined: ‖p‖, or ‖w‖·‖ŵ × V̂‖ (measured 9.3e-14 rad at 0.015 m, where this allows 6.7e-13)
+    m = arm.margins(r.q)
+    scale = min(float(m["p_norm"]), float(m["w_norm"] * m["vertical_margin"]))
+    assert abs(r.psi_residual - _wrapped(psi_ref - psi)) <= max(2 * ROUNDING, ROUNDING / scale)
     assert np.all(r.q >= -np.pi) and np.all(r.q <= np.pi)  # ±π limits: angles wrapped into range
 
 
