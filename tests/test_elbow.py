@@ -23,7 +23,8 @@ EXACT = 1e-12
 
 @pytest.mark.parametrize("vertical", VERTICALS.values(), ids=VERTICALS.keys())
 def test_eq20_elbow_jacobian_matches_central_differences(arm, vertical):
-    """J^ψ (eq. 20, from Pinocchio's point Jacobians) vs central differences of ψ (see tests/helpers.py)."""
+    """J^ψ (eq. 20) of the compiled kernels (the default backend) vs central differences of ψ (see
+    tests/helpers.py); the Pinocchio path's J^ψ: tests/test_pinocchio_paths.py."""
     k = K1207(arm.zero_offset, vertical=vertical)
     q = np.random.default_rng(20).uniform(-np.pi, np.pi, size=(1500, 7))
     q = q[clear_for_fd(k, q)]
