@@ -2,8 +2,8 @@
 
 Independent checks: poses and ψ are recomputed from the reference D-H iteration (k1207.dh, not
 Pinocchio) with ψ from eq. 6 written out here; ranks from the reference Jacobian (eq. 7).
-Tolerances: IK/self-motion results must match to 1e-12 / 1e-10 (the issue's targets) plus the
-~1e-15 rounding difference between the two FK implementations.
+Tolerances: IK and self-motion results must match to their tol, 1e-12 (measured ≤ 9e-13), plus the
+~1e-14 rounding difference between the two FK implementations (ROUNDING).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from k1207 import K1207, ElbowAngleUndefined, SelfMotionDiscontinuity, SEWArm
@@ -65,7 +65,12 @@ def _check_solution(arm: K1207, r: IKResult, T: np.ndarray, psi: float, tol: flo
     assert pos <= tol + ROUNDING and ori <= tol + ROUNDING and _wrapped(psi_ref - psi) <= tol + ROUNDING
     assert max(r.position_residual, r.orientation_residual, r.psi_residual) <= tol
     # the reported residuals are the true ones (within FK rounding)
-    assert abs(r.position_residual - pos) <= ROUNDING and abs(r.orientation_residual - ori) <= 1e-8
+    assert abs(r.position_residual - pos) <= ROUNDING and abs(r.orientation_residual - ori) <= ROUNDING
+    # ψ of two FK routes differs by their point difference (≤ ROUNDING) over the distance to where ψ is
+    # undefined: ‖p‖, or ‖w‖·‖ŵ × V̂‖ (measured 9.3e-14 rad at 0.015 m, where this allows 6.7e-13)
+    m = arm.margins(r.q)
+    scale = min(float(m["p_norm"]), float(m["w_norm"] * m["vertical_margin"]))
+    assert abs(r.psi_residual - _wrapped(psi_ref - psi)) <= max(2 * ROUNDING, ROUNDING / scale)
     assert np.all(r.q >= -np.pi) and np.all(r.q <= np.pi)  # ±π limits: angles wrapped into range
 
 
@@ -96,8 +101,8 @@ def test_round_trip_from_perturbed_seed(arm):
 def test_round_trip_property(q):
     arm = K1207()
     q = np.array(q)
-    if not arm.margins(q)["defined"] or arm.margins(q)["p_norm"] < 1e-3:
-        return  # ψ (nearly) undefined: not a valid (0T7, ψ) target
+    margins = arm.margins(q)
+    assume(bool(margins["defined"]) and margins["p_norm"] >= 1e-3)  # ψ (nearly) undefined: not a valid target
     T, psi = arm.fk(q), arm.elbow_angle(q)
     _check_solution(arm, arm.ik(T, psi, q0=q + 0.1), T, psi)
 
@@ -312,7 +317,7 @@ def test_self_motion_keeps_the_pose_and_hits_every_psi(arm):
     T0 = link_transforms(SAMPLE_Q, arm.zero_offset)[7]
     for row, psi in zip(rows, psis, strict=True):
         T, psi_ref = _reference(row, arm.zero_offset)
-        assert np.max(np.abs(T - T0)) <= 1e-10 and _wrapped(psi_ref - psi) <= 1e-10
+        assert np.max(np.abs(T - T0)) <= 1e-12 + ROUNDING and _wrapped(psi_ref - psi) <= 1e-12 + 2 * ROUNDING
     # one branch: consecutive rows 10° of ψ apart are close in joint space (no jump)
     assert np.max(np.abs(np.diff(rows, axis=0))) < 0.6
 
@@ -487,7 +492,7 @@ def test_cli_self_motion_json_and_plot(capsys, tmp_path):
     T0 = link_transforms(np.array(SAMPLE_CLI_Q), False)[7]
     for row, psi in zip(rows, data["psis"], strict=True):
         T, psi_ref = _reference(row, False)
-        assert np.max(np.abs(T - T0)) <= 1e-10 and _wrapped(psi_ref - psi) <= 1e-10
+        assert np.max(np.abs(T - T0)) <= 1e-12 + ROUNDING and _wrapped(psi_ref - psi) <= 1e-12 + 2 * ROUNDING
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert main(["self-motion", "--n", "13", "--zero-offset"]) == 0
     assert "manipul." in capsys.readouterr().out
