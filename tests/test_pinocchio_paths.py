@@ -35,7 +35,7 @@ FD_PSI_REL = 2e-9
 def _pinocchio_arms(vertical=Z, zero_offset=False) -> dict[str, object]:
     arms = {"K1207(backend='pinocchio')": K1207(zero_offset=zero_offset, vertical=vertical, backend="pinocchio")}
     if not zero_offset:
-        arms["from_urdf"] = SEWArm.from_urdf(URDF, vertical=vertical, **FRAMES)
+        arms["from_urdf"] = SEWArm.from_urdf(URDF, vertical=vertical, evaluator="pinocchio", **FRAMES)
     return arms
 
 
