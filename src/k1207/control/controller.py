@@ -1,0 +1,219 @@
+"""ConfigurationController: one resolved-rate step of configuration control on J^A, for a live loop.
+
+The law (weighted damped least squares, limits) is :mod:`k1207.control.law`; this module feeds it
+the arm's kinematics at q — 0T_ee, ψ and J^A = [^0J_ee; J^ψ] (rows [ω; v; ψ̇], ω and v of O_ee in
+F_0) — through the public :class:`~k1207.arm.SEWArm` API, so any arm works.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._checks import joint_vector
+from ..exceptions import ElbowAngleUndefined
+from ..ik import rigid_transform
+from . import law as _law
+
+if TYPE_CHECKING:
+    from ..arm import SEWArm
+
+__all__ = ["ConfigurationController", "Step"]
+
+Array = NDArray[np.float64]
+
+DEFAULT_GAIN = 500.0  # 1/s: with dt = 1 ms, K dt = 0.5 halves the error every step
+DEFAULT_EPSILON = 0.02  # σ_min(J^A) below which damping and ψ weighting start (mixed units, see docs)
+DEFAULT_LAMBDA_MAX = 0.05  # λ at σ_min(J^A) = 0
+
+
+@dataclass(frozen=True)
+class Step:
+    """What one :meth:`ConfigurationController.step` did at q.
+
+    ``qdot`` [rad/s] (7,); ``flags`` the bits of :mod:`k1207.control.law` (DAMPED, VELOCITY_LIMIT,
+    POSITION_LIMIT, EE_SCALED, PSI_SCALED, PSI_UNDEFINED); ``sigma_min`` = σ_min(J^A(q));
+    ``damping`` = λ²; ``psi_weight`` = w_ψ; ``scale_ee``, ``scale_psi`` the task scalings ∈ [0, 1];
+    errors at q before the step: ``position_error`` [m], ``orientation_error`` [rad], ``psi_error`` [rad].
+    """
+
+    qdot: Array
+    flags: int
+    sigma_min: float
+    damping: float
+    psi_weight: float
+    scale_ee: float
+    scale_psi: float
+    position_error: float
+    orientation_error: float
+    psi_error: float
+
+    @property
+    def damped(self) -> bool:
+        """The damping (and ψ weighting) was active: σ_min(J^A) < ε or ψ undefined."""
+        return bool(self.flags & (_law.DAMPED | _law.PSI_UNDEFINED))
+
+    @property
+    def limited(self) -> bool:
+        """A joint position or velocity limit bounded q̇."""
+        return bool(self.flags & (_law.VELOCITY_LIMIT | _law.POSITION_LIMIT))
+
+
+def _positive(value: Any, name: str, unit: str) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be a positive number ({unit}), got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a positive number ({unit}), got {value!r}") from exc
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a positive finite number ({unit}), got {value!r}")
+    return v
+
+
+def _gain_vector(gain: Any) -> Array:
+    g = np.asarray(gain, dtype=np.float64) if not isinstance(gain, (bool, np.bool_)) else np.array(np.nan)
+    if g.ndim == 0:
+        g = np.full(7, float(g))
+    if g.shape != (7,) or not np.all(np.isfinite(g)) or np.any(g < 0):
+        raise ValueError(f"gain must be a non-negative number or 7 of them (1/s, rows [ω; v; ψ̇]), got {gain!r}")
+    return np.ascontiguousarray(g)
+
+
+def _limits(arm: SEWArm) -> tuple[Array, Array, Array]:
+    """(q_min, q_max, v_max) of the model; a missing (≤ 0 or NaN) velocity limit becomes +inf."""
+    model = arm.model
+    lo = np.array(model.lowerPositionLimit, dtype=np.float64)
+    hi = np.array(model.upperPositionLimit, dtype=np.float64)
+    v = np.array(model.velocityLimit, dtype=np.float64)
+    v = np.where(np.isfinite(v) & (v > 0), v, np.inf)
+    lo = np.where(np.isnan(lo), -np.inf, lo)
+    hi = np.where(np.isnan(hi), np.inf, hi)
+    return lo, hi, v
+
+
+class ConfigurationController:
+    """Seraji's configuration control of an SEW arm: end-effector pose and elbow angle ψ as one 7-task.
+
+    ``q̇ = (J^Aᵀ W_e J^A + W_v)⁻¹ J^Aᵀ W_e (ẋ_d + K e)`` (Seraji and Colbaugh 1990), exactly
+    ``J^A⁻¹ (ẋ_d + K e)`` while σ_min(J^A) ≥ ``epsilon``; below it λ² = λ_max²(1 − ρ²) and
+    w_ψ = ρ² with ρ = σ_min/ε. Joint rates respect the model's velocity limits and its position
+    limits (as rate bounds over ``dt``): the end-effector part is scaled uniformly, the ψ part
+    first. See :mod:`k1207.control.law`.
+
+    Args:
+        arm: any :class:`~k1207.arm.SEWArm`; its ``model`` gives the limits.
+        gain: K [1/s], a number or 7 values in the rows [ω; v; ψ̇]; K dt ≤ 1 for a 1-step deadbeat bound.
+        epsilon: σ_min(J^A) threshold of the schedule (J^A mixes rad/rad and m/rad).
+        lambda_max: damping λ at σ_min(J^A) = 0.
+        limits: False ignores the joint limits (for comparisons).
+    """
+
+    def __init__(
+        self,
+        arm: SEWArm,
+        gain: Any = DEFAULT_GAIN,
+        epsilon: float = DEFAULT_EPSILON,
+        lambda_max: float = DEFAULT_LAMBDA_MAX,
+        limits: bool = True,
+    ) -> None:
+        self.arm = arm
+        self.gain = _gain_vector(gain)
+        self.epsilon = _positive(epsilon, "epsilon", "σ_min(J^A) threshold")
+        self.lambda_max = _positive(lambda_max, "lambda_max", "damping at σ_min = 0")
+        lo, hi, v = _limits(arm)
+        if not limits:
+            lo, hi, v = np.full(7, -np.inf), np.full(7, np.inf), np.full(7, np.inf)
+        self.q_min, self.q_max, self.v_max = lo, hi, v
+        self.parameters = _law.pack(self.gain, lo, hi, v, self.epsilon, self.lambda_max)
+        self._V = np.eye(7)  # warm start of the Jacobi SVD: the right singular vectors of the last step
+
+    def __repr__(self) -> str:
+        return (
+            f"ConfigurationController({self.arm!r}, gain={self.gain.tolist()}, epsilon={self.epsilon}, "
+            f"lambda_max={self.lambda_max})"
+        )
+
+    def reset(self) -> None:
+        """Forget the warm start (call between unrelated trajectories; results do not depend on it)."""
+        self._V = np.eye(7)
+
+    def kinematics(self, q: Array) -> tuple[Array, float, Array]:
+        """(0T_ee, ψ, J^A) at q; ψ NaN and J^A's last row NaN where ψ is undefined."""
+        arm = self.arm
+        T = arm.fk(q)
+        try:
+            JA = arm.augmented_jacobian(q)
+            psi = float(arm.elbow_angle(q))
+        except ElbowAngleUndefined:
+            JA = np.vstack((arm.jacobian(q), np.full(7, np.nan)))
+            psi = math.nan
+        return np.ascontiguousarray(T), psi, np.ascontiguousarray(JA)
+
+    def step(
+        self,
+        q: ArrayLike,
+        T_d: ArrayLike,
+        psi_d: float,
+        twist_d: ArrayLike | None = None,
+        psidot_d: float = 0.0,
+        dt: float = 1e-3,
+    ) -> Step:
+        """Joint rates at q towards (T_d, ψ_d) with feedforward twist_d = [ω_d; v_d] (F_0, at O_ee) and ψ̇_d.
+
+        ``dt`` [s] is the period of the loop: the position limits bound q̇ by (q_max − q)/dt and
+        (q_min − q)/dt. Integrate with q ← q + dt q̇ (or send q̇ to a velocity interface).
+        """
+        q = np.ascontiguousarray(joint_vector(q, 7))
+        Td = np.ascontiguousarray(T_d, dtype=np.float64) if isinstance(T_d, np.ndarray) else _target(T_d)
+        if Td.shape != (4, 4):
+            Td = _target(T_d)
+        tw = np.zeros(6) if twist_d is None else np.ascontiguousarray(twist_d, dtype=np.float64)
+        if tw.shape != (6,) or not np.all(np.isfinite(tw)):
+            raise ValueError(f"twist_d must be 6 finite numbers [ω_d (rad/s); v_d (m/s)], got {twist_d!r}")
+        psi_d = _finite(psi_d, "psi_d", "rad")
+        psidot_d = _finite(psidot_d, "psidot_d", "rad/s")
+        dt = _positive(dt, "dt", "seconds")
+        T, psi, JA = self.kinematics(q)
+        out = np.empty(_law.OUT_SIZE)
+        flags = _law.law1(q, T, psi, JA, Td, psi_d, tw, psidot_d, dt, self.parameters, self._V, out)
+        if flags == _law.BAD_TARGET:
+            _target(T_d)  # raises with the reason
+        return _step_from(out, int(flags))
+
+
+def _target(T_d: Any) -> Array:
+    """T_d checked by :func:`k1207.ik.rigid_transform` (raises ValueError naming what is wrong)."""
+    return rigid_transform(T_d, "T_d")
+
+
+def _step_from(out: Array, flags: int) -> Step:
+    info = out[7:]
+    return Step(
+        qdot=out[:7].copy(),
+        flags=flags,
+        sigma_min=float(info[_law.I_SIGMA]),
+        damping=float(info[_law.I_LAMBDA2]),
+        psi_weight=float(info[_law.I_WPSI]),
+        scale_ee=float(info[_law.I_SEE]),
+        scale_psi=float(info[_law.I_SPSI]),
+        position_error=float(info[_law.I_POS]),
+        orientation_error=float(info[_law.I_ROT]),
+        psi_error=float(info[_law.I_PSI]),
+    )
+
+
+def _finite(value: Any, name: str, unit: str) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be a real number ({unit}), got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a real number ({unit}), got {value!r}") from exc
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite ({unit}), got {value!r}")
+    return v

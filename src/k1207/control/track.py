@@ -1,0 +1,192 @@
+"""track: run configuration control over a whole sampled trajectory (Euler integration q ← q + dt q̇)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._checks import joint_vector
+from ..ik import RIGID_TOL, rigid_transform
+from . import law as _law
+from .controller import ConfigurationController
+from .trajectories import so3_log
+
+if TYPE_CHECKING:
+    from ..arm import SEWArm
+
+__all__ = ["TrackResult", "feedforward", "track"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TrackResult:
+    """A tracked trajectory, one row per sample k (errors at q[k] against the sample k, before its step).
+
+    ``q`` (N, 7) [rad]; ``qdot`` (N, 7) [rad/s] commanded at sample k (q[k+1] = q[k] + dt_k qdot[k]);
+    ``pose_error`` (N,) = max(position [m], orientation [rad]); ``position_error``,
+    ``orientation_error``, ``psi_error`` (N,) [m, rad, rad]; ``sigma_min`` (N,) = σ_min(J^A(q[k]));
+    ``flags`` (N,) the step bits of :mod:`k1207.control.law`; ``damping`` (N,) = λ²;
+    ``psi_weight`` (N,) = w_ψ; ``scale_ee``, ``scale_psi`` (N,) the limit scalings.
+    """
+
+    t: Array
+    q: Array
+    qdot: Array
+    pose_error: Array
+    position_error: Array
+    orientation_error: Array
+    psi_error: Array
+    sigma_min: Array
+    flags: NDArray[np.int64]
+    damping: Array
+    psi_weight: Array
+    scale_ee: Array
+    scale_psi: Array
+
+    @property
+    def damping_active(self) -> NDArray[np.bool_]:
+        """Per sample: σ_min(J^A) < ε (damping and ψ weighting on) or ψ undefined."""
+        return (self.flags & (_law.DAMPED | _law.PSI_UNDEFINED)) != 0
+
+    @property
+    def limit_active(self) -> NDArray[np.bool_]:
+        """Per sample: a joint position or velocity limit bounded q̇."""
+        return (self.flags & (_law.VELOCITY_LIMIT | _law.POSITION_LIMIT)) != 0
+
+    def summary(self) -> dict[str, Any]:
+        """Maxima of the errors, minimum σ_min and how many samples had damping / limits active."""
+        return {
+            "samples": len(self.t),
+            "max_pose_error": float(np.nanmax(self.pose_error)),
+            "max_position_error_m": float(np.nanmax(self.position_error)),
+            "max_orientation_error_rad": float(np.nanmax(self.orientation_error)),
+            "max_psi_error_rad": float(np.nanmax(self.psi_error)),
+            "min_sigma_min": float(np.nanmin(self.sigma_min)),
+            "damped_samples": int(self.damping_active.sum()),
+            "limited_samples": int(self.limit_active.sum()),
+        }
+
+
+def _samples(t: ArrayLike, T_d: ArrayLike, psi_d: ArrayLike) -> tuple[Array, Array, Array]:
+    t = np.asarray(t, dtype=np.float64)
+    if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)):
+        raise ValueError(f"t must be a finite 1-D array of at least 2 times in seconds, got shape {t.shape}")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("t must be strictly increasing")
+    T = np.asarray(T_d, dtype=np.float64)
+    if T.shape != (len(t), 4, 4):
+        raise ValueError(f"T_d must have shape (N, 4, 4) = ({len(t)}, 4, 4) for N = len(t), got {T.shape}")
+    T = _rigid_batch(T)
+    psi = np.asarray(psi_d, dtype=np.float64)
+    if psi.shape != t.shape or not np.all(np.isfinite(psi)):
+        raise ValueError(f"psi_d must be {len(t)} finite elbow angles in radians (one per time), got {psi.shape}")
+    return t, T, psi
+
+
+def _rigid_batch(T: Array) -> Array:
+    """Every T[k] checked as :func:`k1207.ik.rigid_transform` does, its rotation projected onto SO(3)."""
+    R = T[:, :3, :3]
+    finite = np.all(np.isfinite(T), axis=(1, 2))
+    bottom = np.max(np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1) <= RIGID_TOL
+    ortho = np.max(np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)), axis=(1, 2)) <= RIGID_TOL
+    good = finite & bottom & ortho & (np.abs(np.linalg.det(np.where(finite[:, None, None], R, 0.0)) - 1.0) <= RIGID_TOL)
+    if not np.all(good):
+        k = int(np.flatnonzero(~good)[0])
+        rigid_transform(T[k], f"T_d[{k}]")  # raises with the reason
+    U, _, Vt = np.linalg.svd(R)
+    out = np.zeros_like(T)
+    out[:, :3, :3], out[:, :3, 3], out[:, 3, 3] = U @ Vt, T[:, :3, 3], 1.0
+    return out
+
+
+def feedforward(t: ArrayLike, T_d: ArrayLike, psi_d: ArrayLike) -> tuple[Array, Array]:
+    """Feedforward from samples: twist_k = [log(R_{k+1} R_kᵀ); p_{k+1} − p_k] / (t_{k+1} − t_k) and
+    ψ̇_k = wrap(ψ_{k+1} − ψ_k) / (t_{k+1} − t_k); the last sample repeats the one before.
+
+    This is the constant twist that carries sample k to sample k+1 in one period (rows [ω; v], F_0),
+    the rate an Euler step needs; (N, 6) and (N,).
+    """
+    t, T, psi = _samples(t, T_d, psi_d)
+    dt = np.diff(t)
+    omega = so3_log(T[1:, :3, :3] @ np.swapaxes(T[:-1, :3, :3], 1, 2)) / dt[:, None]
+    v = np.diff(T[:, :3, 3], axis=0) / dt[:, None]
+    dpsi = np.remainder(np.diff(psi) + np.pi, 2 * np.pi) - np.pi
+    twist = np.vstack((np.hstack((omega, v)), np.zeros((1, 6))))
+    twist[-1] = twist[-2]
+    psidot = np.append(dpsi / dt, dpsi[-1] / dt[-1])
+    return twist, psidot
+
+
+def track(
+    arm: SEWArm,
+    q0: ArrayLike,
+    t: ArrayLike,
+    T_d: ArrayLike,
+    psi_d: ArrayLike,
+    twist_d: ArrayLike | None = None,
+    psidot_d: ArrayLike | None = None,
+    controller: ConfigurationController | None = None,
+    **options: Any,
+) -> TrackResult:
+    """Configuration control from q0 along the samples (t (N,), T_d (N, 4, 4), ψ_d (N,)).
+
+    The feedforward is :func:`feedforward` of the samples unless ``twist_d`` (N, 6) = [ω; v] and
+    ``psidot_d`` (N,) are given. ``controller`` (or ``options`` for a new
+    :class:`ConfigurationController`: gain, epsilon, lambda_max, limits) sets the law. Each period
+    q[k+1] = q[k] + (t[k+1] − t[k]) · q̇[k]; the last row's q̇ is computed with the last period.
+    """
+    q = np.array(joint_vector(q0, 7, name="q0"))
+    t, T, psi = _samples(t, T_d, psi_d)
+    if twist_d is None or psidot_d is None:
+        if twist_d is not None or psidot_d is not None:
+            raise ValueError("give both twist_d and psidot_d, or neither (then both come from the samples)")
+        tw, pd = feedforward(t, T, psi)
+    else:
+        tw = np.asarray(twist_d, dtype=np.float64)
+        pd = np.asarray(psidot_d, dtype=np.float64)
+        if tw.shape != (len(t), 6) or pd.shape != t.shape or not (np.all(np.isfinite(tw)) and np.all(np.isfinite(pd))):
+            raise ValueError(f"twist_d must be finite ({len(t)}, 6) [ω; v] and psidot_d finite ({len(t)},)")
+    if controller is None:
+        controller = ConfigurationController(arm, **options)
+    elif options:
+        raise ValueError(f"options {sorted(options)} go to a new controller; do not combine them with controller=")
+    if controller.arm is not arm:
+        raise ValueError("controller was built for another arm")
+    controller.reset()
+    n = len(t)
+    dts = np.append(np.diff(t), t[-1] - t[-2])
+    Q = np.empty((n, 7))
+    out = np.empty((n, _law.OUT_SIZE))
+    flags = np.empty(n, dtype=np.int64)
+    tw, pd = np.ascontiguousarray(tw), np.ascontiguousarray(pd)
+    prm, V, law1, kinematics = controller.parameters, controller._V, _law.law1, controller.kinematics
+    for k in range(n):
+        Q[k] = q
+        Tq, psi_q, JA = kinematics(q)
+        flags[k] = law1(q, Tq, psi_q, JA, T[k], psi[k], tw[k], pd[k], dts[k], prm, V, out[k])
+        q = q + dts[k] * out[k, :7]
+    return _result(t, Q, out, flags)
+
+
+def _result(t: Array, Q: Array, out: Array, flags: Array) -> TrackResult:
+    info = out[:, 7:]
+    pos, rot = info[:, _law.I_POS], info[:, _law.I_ROT]
+    return TrackResult(
+        t=t,
+        q=Q,
+        qdot=out[:, :7].copy(),
+        pose_error=np.maximum(pos, rot),
+        position_error=pos,
+        orientation_error=rot,
+        psi_error=info[:, _law.I_PSI],
+        sigma_min=info[:, _law.I_SIGMA],
+        flags=flags,
+        damping=info[:, _law.I_LAMBDA2],
+        psi_weight=info[:, _law.I_WPSI],
+        scale_ee=info[:, _law.I_SEE],
+        scale_psi=info[:, _law.I_SPSI],
+    )
