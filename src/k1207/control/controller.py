@@ -22,13 +22,13 @@ from . import law as _law
 if TYPE_CHECKING:
     from ..arm import SEWArm
 
-__all__ = ["ConfigurationController", "Step"]
+__all__ = ["ConfigurationController", "Step", "check_gain_period"]
 
 Array = NDArray[np.float64]
 
-DEFAULT_GAIN = 500.0  # 1/s: with dt = 1 ms, K dt = 0.5 halves the error every step
-DEFAULT_EPSILON = 0.02  # σ_min(J^A) below which damping and ψ weighting start (mixed units, see docs)
-DEFAULT_LAMBDA_MAX = 0.05  # λ at σ_min(J^A) = 0
+DEFAULT_GAIN = 800.0  # 1/s: K dt = 0.8 at 1 kHz (stable for K dt < 2)
+DEFAULT_EPSILON = 0.01  # σ_min below which damping starts (J^A mixes rad/rad and m/rad; docs/control.md)
+DEFAULT_LAMBDA_MAX = 0.01  # λ at σ_min = 0
 
 
 @dataclass(frozen=True)
@@ -36,16 +36,20 @@ class Step:
     """What one :meth:`ConfigurationController.step` did at q.
 
     ``qdot`` [rad/s] (7,); ``flags`` the bits of :mod:`k1207.control.law` (DAMPED, VELOCITY_LIMIT,
-    POSITION_LIMIT, EE_SCALED, PSI_SCALED, PSI_UNDEFINED); ``sigma_min`` = σ_min(J^A(q));
-    ``damping`` = λ²; ``psi_weight`` = w_ψ; ``scale_ee``, ``scale_psi`` the task scalings ∈ [0, 1];
-    errors at q before the step: ``position_error`` [m], ``orientation_error`` [rad], ``psi_error`` [rad].
+    POSITION_LIMIT, EE_SCALED, PSI_SCALED, PSI_UNDEFINED); ``sigma_min`` = σ_min(J^A(q)) (NaN if ψ
+    is undefined), ``sigma_min_ee`` = σ_min(^0J_ee(q)); ``damping_psi``, ``damping_ee`` = λ_ψ², λ_ee²;
+    ``psi_gain`` = ‖J^ψ(I − J_ee^# J_ee)‖ (→ 0 at a fold of ψ); ``scale_ee``, ``scale_psi`` the task
+    scalings ∈ [0, 1]; errors at q before the step: ``position_error`` [m], ``orientation_error``
+    [rad], ``psi_error`` [rad].
     """
 
     qdot: Array
     flags: int
     sigma_min: float
-    damping: float
-    psi_weight: float
+    sigma_min_ee: float
+    damping_psi: float
+    damping_ee: float
+    psi_gain: float
     scale_ee: float
     scale_psi: float
     position_error: float
@@ -54,8 +58,8 @@ class Step:
 
     @property
     def damped(self) -> bool:
-        """The damping (and ψ weighting) was active: σ_min(J^A) < ε or ψ undefined."""
-        return bool(self.flags & (_law.DAMPED | _law.PSI_UNDEFINED))
+        """The damping was active: σ_min(J^A) or σ_min(J^ee) below ε."""
+        return bool(self.flags & _law.DAMPED)
 
     @property
     def limited(self) -> bool:
@@ -99,16 +103,18 @@ def _limits(arm: SEWArm) -> tuple[Array, Array, Array]:
 class ConfigurationController:
     """Seraji's configuration control of an SEW arm: end-effector pose and elbow angle ψ as one 7-task.
 
-    ``q̇ = (J^Aᵀ W_e J^A + W_v)⁻¹ J^Aᵀ W_e (ẋ_d + K e)`` (Seraji and Colbaugh 1990), exactly
-    ``J^A⁻¹ (ẋ_d + K e)`` while σ_min(J^A) ≥ ``epsilon``; below it λ² = λ_max²(1 − ρ²) and
-    w_ψ = ρ² with ρ = σ_min/ε. Joint rates respect the model's velocity limits and its position
-    limits (as rate bounds over ``dt``): the end-effector part is scaled uniformly, the ψ part
-    first. See :mod:`k1207.control.law`.
+    ``q̇ = J^A⁻¹ (ẋ_d + K e)`` while σ_min(J^A) and σ_min(J^ee) are ≥ ``epsilon``, computed in the
+    task-priority form (end effector first, ψ in its null space) with damped least squares at both
+    levels, λ² = λ_max²(1 − (σ/ε)²) below ε: near a fold of ψ the end-effector task is kept and ψ
+    gives way (the limit of Seraji and Colbaugh's weighted damped least squares). Joint rates
+    respect the model's velocity limits and its position limits (as rate bounds over ``dt``): the
+    end-effector part is scaled uniformly, the ψ part first. See :mod:`k1207.control.law`.
 
     Args:
         arm: any :class:`~k1207.arm.SEWArm`; its ``model`` gives the limits.
-        gain: K [1/s], a number or 7 values in the rows [ω; v; ψ̇]; K dt ≤ 1 for a 1-step deadbeat bound.
-        epsilon: σ_min(J^A) threshold of the schedule (J^A mixes rad/rad and m/rad).
+        gain: K [1/s], a number or 7 values in the rows [ω; v; ψ̇]; the loop needs K dt < 2
+            (K dt = 1: the error of one step is removed in the next).
+        epsilon: σ_min threshold of the damping schedule (J^A mixes rad/rad and m/rad).
         lambda_max: damping λ at σ_min(J^A) = 0.
         limits: False ignores the joint limits (for comparisons).
     """
@@ -130,7 +136,7 @@ class ConfigurationController:
             lo, hi, v = np.full(7, -np.inf), np.full(7, np.inf), np.full(7, np.inf)
         self.q_min, self.q_max, self.v_max = lo, hi, v
         self.parameters = _law.pack(self.gain, lo, hi, v, self.epsilon, self.lambda_max)
-        self._V = np.eye(7)  # warm start of the Jacobi SVD: the right singular vectors of the last step
+        self._state = _law.initial_state()  # Jacobi warm starts: right singular vectors of the last step
 
     def __repr__(self) -> str:
         return (
@@ -140,7 +146,7 @@ class ConfigurationController:
 
     def reset(self) -> None:
         """Forget the warm start (call between unrelated trajectories; results do not depend on it)."""
-        self._V = np.eye(7)
+        self._state = _law.initial_state()
 
     def kinematics(self, q: Array) -> tuple[Array, float, Array]:
         """(0T_ee, ψ, J^A) at q; ψ NaN and J^A's last row NaN where ψ is undefined."""
@@ -178,12 +184,22 @@ class ConfigurationController:
         psi_d = _finite(psi_d, "psi_d", "rad")
         psidot_d = _finite(psidot_d, "psidot_d", "rad/s")
         dt = _positive(dt, "dt", "seconds")
+        check_gain_period(self.gain, dt)
         T, psi, JA = self.kinematics(q)
         out = np.empty(_law.OUT_SIZE)
-        flags = _law.law1(q, T, psi, JA, Td, psi_d, tw, psidot_d, dt, self.parameters, self._V, out)
+        flags = _law.law1(q, T, psi, JA, Td, psi_d, tw, psidot_d, dt, self.parameters, self._state, out)
         if flags == _law.BAD_TARGET:
             _target(T_d)  # raises with the reason
         return _step_from(out, int(flags))
+
+
+def check_gain_period(gain: Array, dt: float) -> None:
+    """Raise unless K dt < 2 for every row (the discrete loop e ← (1 − K dt) e is stable only then)."""
+    worst = float(np.max(gain)) * dt
+    if not worst < 2.0:
+        raise ValueError(
+            f"gain × dt = {worst:g} >= 2 makes the loop unstable: lower the gain (1/s) or the period dt (s)"
+        )
 
 
 def _target(T_d: Any) -> Array:
@@ -196,15 +212,22 @@ def _step_from(out: Array, flags: int) -> Step:
     return Step(
         qdot=out[:7].copy(),
         flags=flags,
-        sigma_min=float(info[_law.I_SIGMA]),
-        damping=float(info[_law.I_LAMBDA2]),
-        psi_weight=float(info[_law.I_WPSI]),
-        scale_ee=float(info[_law.I_SEE]),
-        scale_psi=float(info[_law.I_SPSI]),
-        position_error=float(info[_law.I_POS]),
-        orientation_error=float(info[_law.I_ROT]),
-        psi_error=float(info[_law.I_PSI]),
+        **{name: float(info[index]) for name, index in INFO_FIELDS.items()},
     )
+
+
+INFO_FIELDS = {
+    "sigma_min": _law.I_SIGMA,
+    "sigma_min_ee": _law.I_SIGMA_EE,
+    "damping_psi": _law.I_LAMBDA_PSI,
+    "damping_ee": _law.I_LAMBDA_EE,
+    "psi_gain": _law.I_GAIN,
+    "scale_ee": _law.I_SEE,
+    "scale_psi": _law.I_SPSI,
+    "position_error": _law.I_POS,
+    "orientation_error": _law.I_ROT,
+    "psi_error": _law.I_PSI,
+}
 
 
 def _finite(value: Any, name: str, unit: str) -> float:

@@ -1,31 +1,37 @@
-"""The control law of configuration control, compiled: task error, σ_min(J^A), weighted damped least squares, limits.
+"""The control law of configuration control, compiled: task error, σ_min, prioritised damped least squares, limits.
 
 One call maps (q, 0T_ee(q), ψ(q), J^A(q)) and the desired (T_d, ψ_d, twist_d, ψ̇_d) to joint rates q̇.
 Every array is in the rows of J^A = [^0J_ee; J^ψ]: [ω; v; ψ̇] (ω, v of O_ee in F_0; Pinocchio's
 order is [v; ω]).
 
-Scheme (H. Seraji and R. Colbaugh, "Improved configuration control for redundant robots",
-J. Robotic Systems 7(6):897–928, 1990, eq. of the weighted damped least-squares solution)::
+Configuration control (Seraji 1989) with feedback: ẋ_r = ẋ_d + K e, e = [log(R_d Rᵀ); p_d − p;
+wrap(ψ_d − ψ)] (the task error of :func:`k1207.ik.task_error`), and q̇ = J^A⁻¹ ẋ_r away from
+singularities. The solution is computed in the task-priority form (Nakamura, Hanafusa and
+Yoshikawa, "Task-priority based redundancy control of robot manipulators", IJRR 6(2), 1987,
+eq. 19) with damped least squares at both levels (Nakamura and Hanafusa 1986)::
 
-    ẋ_r = ẋ_d + K e                                  (resolved rate with feedback)
-    q̇   = (J^Aᵀ W_e J^A + W_v)⁻¹ J^Aᵀ W_e ẋ_r         (weighted damped least squares)
+    q̇_ee = J_ee^# ẋ_r,ee,            J_ee^# = J_eeᵀ (J_ee J_eeᵀ + λ_ee² I)⁻¹
+    r    = J^ψ (I − J_ee^# J_ee)       (the ψ row in the null space of J^ee; ‖r‖ = |J^ψ n| at full rank)
+    q̇_ψ  = rᵀ (ẋ_r,ψ − J^ψ q̇_ee) / (r rᵀ + λ_ψ²)
+    q̇    = q̇_ee + q̇_ψ
 
-with e = [log(R_d Rᵀ); p_d − p; wrap(ψ_d − ψ)], W_e = diag(1, 1, 1, 1, 1, 1, w_ψ) and W_v = λ² I.
-Away from singularities (σ_min(J^A) ≥ ε) w_ψ = 1 and λ = 0, so q̇ = J^A⁻¹ ẋ_r exactly. Below ε,
-with ρ = σ_min(J^A)/ε, the damping follows the schedule of Nakamura and Hanafusa (1986) /
-Maciejewski and Klein (1988), λ² = λ_max² (1 − ρ²), and the ψ row's weight falls as w_ψ = ρ²,
-so near an algorithmic singularity (a fold of ψ, J^ee of full rank) the end-effector rows keep
-their weight and the ψ task gives way. Both schedules are continuous at σ_min = ε.
+With λ_ee = λ_ψ = 0 and J^A regular this is exactly J^A⁻¹ ẋ_r (the unique q̇ meeting both rows).
+It is the limit of Seraji and Colbaugh's weighted damped least squares, q̇ = (J^Aᵀ W_e J^A +
+W_v)⁻¹ J^Aᵀ W_e ẋ_r ("Improved configuration control for redundant robots", J. Robotic Systems
+7(6), 1990), when the end-effector weights in W_e dominate the ψ weight: the end-effector task is
+kept and, near an algorithmic singularity (a fold of ψ: r → 0 with J^ee of full rank), only the
+ψ task gives way. The damping follows the schedule of Nakamura and Hanafusa / Maciejewski and
+Klein, λ² = λ_max² (1 − (σ/ε)²) for σ < ε, else 0: λ_ψ on σ = σ_min(J^A), λ_ee on σ_min(J^ee).
+Both are continuous at σ = ε, where the law is the exact inverse.
 
 Limits: the bounds lo ≤ q̇ ≤ hi combine the velocity limits and the position limits seen as rate
-bounds (q_min − q)/dt, (q_max − q)/dt. q̇ = q̇_ee + q̇_ψ (the solution's part from the end-effector
-rows of ẋ_r and from the ψ row); q̇_ee is scaled by the largest s_ee ∈ [0, 1] that fits the bounds
-(uniform task scaling: the end effector keeps its direction and falls behind), then q̇_ψ by the
-largest s_ψ ∈ [0, 1] that still fits, so the ψ task gives way first. A final clamp only acts when
-q is already outside its position limits.
+bounds (q_min − q)/dt, (q_max − q)/dt. q̇_ee is scaled by the largest s_ee ∈ [0, 1] that fits
+(uniform scaling of the end-effector task: it keeps its direction and falls behind), then q̇_ψ
+(computed from the scaled q̇_ee) by the largest s_ψ ∈ [0, 1] that still fits, so the ψ task
+gives way first. A final clamp only acts when q is already outside its position limits.
 
-σ_min(J^A) comes from a one-sided Jacobi SVD (Hestenes) warm-started with the right singular
-vectors of the previous call, which converges in one or two sweeps along a trajectory.
+σ_min(J^A) and the SVD of J^eeᵀ come from one-sided Jacobi SVDs (Hestenes) warm-started with the
+right singular vectors of the previous call: one or two sweeps along a trajectory.
 """
 
 from __future__ import annotations
@@ -40,11 +46,13 @@ __all__ = [
     "INFO_SIZE",
     "OUT_SIZE",
     "PRM_SIZE",
+    "STATE_SIZE",
     "POSITION_LIMIT",
     "PSI_SCALED",
     "PSI_UNDEFINED",
     "VELOCITY_LIMIT",
     "control_law",
+    "initial_state",
     "law1",
     "log3",
     "pack",
@@ -56,18 +64,19 @@ _jit = njit(cache=True, nogil=True, error_model="numpy")
 _inline = njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 # step flags (bits)
-DAMPED = 1  # σ_min(J^A) < ε: λ > 0 and w_ψ < 1
+DAMPED = 1  # σ_min(J^A) or σ_min(J^ee) < ε: λ_ψ or λ_ee > 0
 VELOCITY_LIMIT = 2  # a velocity limit bounded q̇
 POSITION_LIMIT = 4  # a position limit (as a rate bound) bounded q̇
 EE_SCALED = 8  # the end-effector part of q̇ was scaled down (s_ee < 1)
 PSI_SCALED = 16  # the ψ part of q̇ was scaled down (s_ψ < 1)
-PSI_UNDEFINED = 32  # ψ undefined at q: the ψ row is dropped (w_ψ = 0, λ = λ_max)
+PSI_UNDEFINED = 32  # ψ undefined at q: the ψ row is dropped, only the end-effector task runs
 
 BAD_TARGET = -1  # returned instead of flags: T_d is not a rigid transform
 RIGID_TOL = 1e-9  # as k1207.ik.RIGID_TOL: max |R_dᵀR_d − I| and |bottom row − (0, 0, 0, 1)|
 
 # layout of the output vector one call fills: q̇ (7), then the info entries
-I_SIGMA, I_LAMBDA2, I_WPSI, I_SEE, I_SPSI, I_POS, I_ROT, I_PSI, INFO_SIZE = 0, 1, 2, 3, 4, 5, 6, 7, 8
+I_SIGMA, I_SIGMA_EE, I_LAMBDA_PSI, I_LAMBDA_EE, I_GAIN, I_SEE, I_SPSI, I_POS, I_ROT, I_PSI = range(10)
+INFO_SIZE = 10
 OUT_SIZE = 7 + INFO_SIZE
 # layout of the parameter vector (pack)
 P_GAIN, P_QMIN, P_QMAX, P_VMAX, P_EPS, P_LAMBDA, PRM_SIZE = 0, 7, 14, 21, 28, 29, 30
@@ -163,25 +172,26 @@ def task_error(T, psi, Td, psi_d, M, e):
 
 @_inline
 def jacobi_svd(A, V, B, sigma):
-    """One-sided Jacobi SVD of A (7, 7): A V = B with orthogonal columns, σ_k = ‖B[:, k]‖ into sigma.
+    """One-sided Jacobi SVD of A (m, n): A V = B with orthogonal columns, σ_k = ‖B[:, k]‖ into sigma (n,).
 
-    V holds the starting guess (the previous call's V, or I) and is updated in place. Returns the
-    number of sweeps.
+    V (n, n) holds the starting guess (the previous call's V, or I) and is updated in place.
+    Returns the number of sweeps.
     """
-    n = A.shape[0]
-    for i in range(n):
+    m, n = A.shape
+    for i in range(m):
         for j in range(n):
             acc = 0.0
             for k in range(n):
                 acc += A[i, k] * V[k, j]
             B[i, j] = acc
     sweeps = 0
-    for sweeps in range(1, _JACOBI_SWEEPS + 1):
+    while sweeps < _JACOBI_SWEEPS:
+        sweeps += 1
         rotated = False
         for p in range(n - 1):
             for r in range(p + 1, n):
                 alpha, beta, gamma = 0.0, 0.0, 0.0
-                for k in range(n):
+                for k in range(m):
                     bp, br = B[k, p], B[k, r]
                     alpha += bp * bp
                     beta += br * br
@@ -193,47 +203,29 @@ def jacobi_svd(A, V, B, sigma):
                 t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
                 c = 1.0 / np.sqrt(1.0 + t * t)
                 s = c * t
-                for k in range(n):
+                for k in range(m):
                     bp, br = B[k, p], B[k, r]
                     B[k, p], B[k, r] = c * bp - s * br, s * bp + c * br
+                for k in range(n):
                     vp, vr = V[k, p], V[k, r]
                     V[k, p], V[k, r] = c * vp - s * vr, s * vp + c * vr
         if not rotated:
             break
     for k in range(n):
         acc = 0.0
-        for i in range(n):
+        for i in range(m):
             acc += B[i, k] * B[i, k]
         sigma[k] = np.sqrt(acc)
     return sweeps
 
 
 @_inline
-def _cholesky_solve2(M, b1, b2):
-    """Solve M x = b for the two right-hand sides b1, b2 (7,) in place; M (7, 7) SPD is overwritten by L."""
-    n = M.shape[0]
-    for j in range(n):
-        d = M[j, j]
-        for k in range(j):
-            d -= M[j, k] * M[j, k]
-        d = np.sqrt(d)
-        M[j, j] = d
-        for i in range(j + 1, n):
-            acc = M[i, j]
-            for k in range(j):
-                acc -= M[i, k] * M[j, k]
-            M[i, j] = acc / d
-    for b in (b1, b2):
-        for i in range(n):  # L y = b
-            acc = b[i]
-            for k in range(i):
-                acc -= M[i, k] * b[k]
-            b[i] = acc / M[i, i]
-        for i in range(n - 1, -1, -1):  # Lᵀ x = y
-            acc = b[i]
-            for k in range(i + 1, n):
-                acc -= M[k, i] * b[k]
-            b[i] = acc / M[i, i]
+def _schedule(sigma, epsilon, lambda_max):
+    """λ² = λ_max² (1 − (σ/ε)²) for σ < ε, else 0 (Nakamura–Hanafusa / Maciejewski–Klein)."""
+    if sigma >= epsilon:
+        return 0.0
+    rho = sigma / epsilon
+    return lambda_max * lambda_max * (1.0 - rho * rho)
 
 
 @_inline
@@ -256,15 +248,15 @@ def _fit(base, u, lo, hi):
 
 
 @_inline
-def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, V, W, out):
-    """Joint rates q̇ into qdot (7,) for one step; returns the step flags (bits DAMPED … PSI_UNDEFINED).
+def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, out):
+    """Joint rates q̇ for one step into out[:7]; returns the step flags (bits DAMPED … PSI_UNDEFINED).
 
     q, T = 0T_ee(q), psi = ψ(q) (NaN if undefined), JA = J^A(q) rows [ω; v; ψ̇] (7, 7; NaN last row
     if ψ is undefined); Td (4, 4), psi_d, twist_d (6,) = [ω_d; v_d], psidot_d: the desired task and
     its feedforward; prm (PRM_SIZE,) from :func:`pack`: gain K [1/s], q_min, q_max, v_max, ε, λ_max;
-    V (7, 7): the Jacobi warm start (updated); W (SCRATCH_SIZE,): scratch. out (OUT_SIZE,) gets
-    q̇ (7) then σ_min(J^A), λ², w_ψ, s_ee, s_ψ and the errors ‖p_d − p‖ [m], ‖log(R_d Rᵀ)‖ [rad],
-    |wrap(ψ_d − ψ)| [rad] at q.
+    state (STATE_SIZE,): the Jacobi warm starts (updated); W (SCRATCH_SIZE,): scratch. out[7:] gets
+    the info entries I_SIGMA … I_PSI: σ_min(J^A), σ_min(J^ee), λ_ψ², λ_ee², ‖r‖, s_ee, s_ψ and the
+    errors ‖p_d − p‖ [m], ‖log(R_d Rᵀ)‖ [rad], |wrap(ψ_d − ψ)| [rad] at q.
     """
     gain = prm[P_GAIN : P_GAIN + 7]
     q_lo = prm[P_QMIN : P_QMIN + 7]
@@ -273,82 +265,87 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, V, W, out)
     epsilon, lambda_max = prm[P_EPS], prm[P_LAMBDA]
     qdot = out[0:7]
     info = out[7:OUT_SIZE]
+    VA = state[0:49].reshape((7, 7))
+    VE = state[49:85].reshape((6, 6))
     e = W[0:7]
-    A = W[7:56].reshape((7, 7))
-    B = W[56:105].reshape((7, 7))
-    sig = W[105:112]
-    u_ee = W[112:119]
-    u_psi = W[119:126]
-    lo = W[126:133]
-    hi = W[133:140]
-    M3 = W[140:149].reshape((3, 3))
+    B = W[7:56].reshape((7, 7))
+    sig = W[56:63]
+    C = W[63:105].reshape((7, 6))  # J^eeᵀ
+    BE = W[105:147].reshape((7, 6))
+    r = W[147:154]
+    u_ee = W[154:161]
+    lo = W[161:168]
+    hi = W[168:175]
+    M3 = W[175:184].reshape((3, 3))
+    zero = W[184:191]
+    x_ee = W[191:197]
     task_error(T, psi, Td, psi_d, M3, e)
     flags = 0
     defined = psi == psi
-    for i in range(7):
-        for j in range(7):
-            A[i, j] = JA[i, j]
-    if not defined:
-        flags |= PSI_UNDEFINED
-        for j in range(7):
-            A[6, j] = 0.0
-        e[6] = 0.0
-    jacobi_svd(A, V, B, sig)
-    smin = sig[0]
-    for k in range(1, 7):
-        if sig[k] < smin:
-            smin = sig[k]
-    # ẋ_r = ẋ_d + K e, split into the end-effector rows and the ψ row
-    x_psi = psidot_d + gain[6] * e[6] if defined else 0.0
-    if defined and smin >= epsilon:
-        lam2, w_psi = 0.0, 1.0
-        # q̇ = J^A⁻¹ ẋ_r = V Σ⁻² Bᵀ ẋ_r (B = J^A V = U Σ)
-        for i in range(7):
-            u_ee[i] = 0.0
-            u_psi[i] = 0.0
-        for k in range(7):
-            c_ee = 0.0
-            for i in range(6):
-                c_ee += B[i, k] * (twist_d[i] + gain[i] * e[i])
-            c_ee /= sig[k] * sig[k]
-            c_psi = B[6, k] * x_psi / (sig[k] * sig[k])
-            for i in range(7):
-                u_ee[i] += V[i, k] * c_ee
-                u_psi[i] += V[i, k] * c_psi
+    smin = np.nan
+    if defined:
+        jacobi_svd(JA, VA, B, sig)
+        smin = sig[0]
+        for k in range(1, 7):
+            smin = min(smin, sig[k])
     else:
+        flags |= PSI_UNDEFINED
+    for i in range(7):
+        for j in range(6):
+            C[i, j] = JA[j, i]
+    jacobi_svd(C, VE, BE, sig)  # J^eeᵀ VE = BE, so J^ee = VE BEᵀ and J^ee J^eeᵀ = VE Σ² VEᵀ
+    smin_ee = sig[0]
+    for k in range(1, 6):
+        smin_ee = min(smin_ee, sig[k])
+    lam_ee = _schedule(smin_ee, epsilon, lambda_max)
+    lam_psi = _schedule(smin, epsilon, lambda_max) if defined else 0.0
+    if lam_ee > 0.0 or lam_psi > 0.0:
         flags |= DAMPED
-        rho = smin / epsilon if defined else 0.0
-        w_psi = rho * rho  # Seraji–Colbaugh task weight of the ψ row
-        lam2 = lambda_max * lambda_max * (1.0 - rho * rho)  # Nakamura–Maciejewski schedule
-        M = B  # reuse: M = J^Aᵀ W_e J^A + λ² I
+    for i in range(6):
+        x_ee[i] = twist_d[i] + gain[i] * e[i]  # ẋ_r, end-effector rows
+    x_psi = psidot_d + gain[6] * e[6] if defined else 0.0
+    # q̇_ee = J_ee^# ẋ_r,ee = Σ_k BE_k (VE_kᵀ ẋ) / (σ_k² + λ_ee²); r = J^ψ − Σ_k (J^ψ·BE_k) BE_k / (σ_k² + λ_ee²)
+    for i in range(7):
+        u_ee[i] = 0.0
+        r[i] = JA[6, i] if defined else 0.0
+    for k in range(6):
+        d = sig[k] * sig[k] + lam_ee
+        if d == 0.0:
+            continue
+        c_ee = 0.0
+        for i in range(6):
+            c_ee += VE[i, k] * x_ee[i]
+        c_r = 0.0
+        if defined:
+            for i in range(7):
+                c_r += JA[6, i] * BE[i, k]
+        c_ee /= d
+        c_r /= d
         for i in range(7):
-            for j in range(i, 7):
-                acc = 0.0
-                for k in range(6):
-                    acc += A[k, i] * A[k, j]
-                acc += w_psi * A[6, i] * A[6, j]
-                M[i, j] = acc
-                M[j, i] = acc
-            M[i, i] += lam2
-        for i in range(7):  # right-hand sides J^Aᵀ W_e ẋ_r, end-effector rows and ψ row
-            acc = 0.0
-            for k in range(6):
-                acc += A[k, i] * (twist_d[k] + gain[k] * e[k])
-            u_ee[i] = acc
-            u_psi[i] = w_psi * A[6, i] * x_psi
-        _cholesky_solve2(M, u_ee, u_psi)
-    # limits as rate bounds; remember which kind binds
+            u_ee[i] += BE[i, k] * c_ee
+            if defined:
+                r[i] -= BE[i, k] * c_r
+    r2 = 0.0
     for i in range(7):
-        vp = (q_hi[i] - q[i]) / dt
-        vm = (q_lo[i] - q[i]) / dt
-        hi[i] = min(v_max[i], vp)
-        lo[i] = max(-v_max[i], vm)
-    zero = W[149:156]
+        r2 += r[i] * r[i]
+    # limits as rate bounds
     for i in range(7):
+        hi[i] = min(v_max[i], (q_hi[i] - q[i]) / dt)
+        lo[i] = max(-v_max[i], (q_lo[i] - q[i]) / dt)
         zero[i] = 0.0
     s_ee, j_ee = _fit(zero, u_ee, lo, hi)
     for i in range(7):
         u_ee[i] *= s_ee
+    # q̇_ψ = rᵀ (ẋ_r,ψ − J^ψ q̇_ee) / (r rᵀ + λ_ψ²), from the scaled q̇_ee
+    u_psi = W[197:204]
+    f = 0.0
+    if defined and r2 + lam_psi > 0.0:
+        acc = x_psi
+        for i in range(7):
+            acc -= JA[6, i] * u_ee[i]
+        f = acc / (r2 + lam_psi)
+    for i in range(7):
+        u_psi[i] = r[i] * f
     s_psi, j_psi = _fit(u_ee, u_psi, lo, hi)
     for i in range(7):
         qdot[i] = u_ee[i] + s_psi * u_psi[i]
@@ -366,9 +363,11 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, V, W, out)
                 flags |= VELOCITY_LIMIT
             else:
                 flags |= POSITION_LIMIT
-    info[I_SIGMA] = smin if defined else np.nan
-    info[I_LAMBDA2] = lam2
-    info[I_WPSI] = w_psi
+    info[I_SIGMA] = smin
+    info[I_SIGMA_EE] = smin_ee
+    info[I_LAMBDA_PSI] = lam_psi
+    info[I_LAMBDA_EE] = lam_ee
+    info[I_GAIN] = np.sqrt(r2) if defined else np.nan
     info[I_SEE] = s_ee
     info[I_SPSI] = s_psi
     info[I_POS] = np.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
@@ -377,11 +376,12 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, V, W, out)
     return flags
 
 
-SCRATCH_SIZE = 160
+SCRATCH_SIZE = 204
+STATE_SIZE = 85  # Jacobi warm starts: V of J^A (7, 7), V of J^eeᵀ (6, 6)
 
 
 @_jit
-def law1(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, V, out):
+def law1(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, out):
     """:func:`control_law` as one compiled call (its own scratch), for arms evaluated outside numba.
 
     Returns the flags, or BAD_TARGET (−1) if Td is not a rigid transform within RIGID_TOL.
@@ -389,7 +389,15 @@ def law1(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, V, out):
     if not rigid_ok(Td):
         return BAD_TARGET
     W = np.empty(SCRATCH_SIZE)
-    return control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, V, W, out)
+    return control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, out)
+
+
+def initial_state():
+    """The warm start of a fresh controller: both V = I."""
+    state = np.empty(STATE_SIZE)
+    state[0:49] = np.eye(7).reshape(-1)
+    state[49:85] = np.eye(6).reshape(-1)
+    return state
 
 
 def pack(gain, q_min, q_max, v_max, epsilon, lambda_max):
@@ -412,10 +420,11 @@ def _log3_array(R, out):
 
 @_jit
 def _svd_array(A, sigma):
-    """σ of every A (N, 7, 7) by the Jacobi SVD from V = I into sigma (N, 7); for the tests."""
-    V, B = np.empty((7, 7)), np.empty((7, 7))
+    """σ of every A (N, m, k) by the Jacobi SVD from V = I into sigma (N, k); for the tests."""
+    k = A.shape[2]
+    V, B = np.empty((k, k)), np.empty((A.shape[1], k))
     for n in range(A.shape[0]):
         V[:] = 0.0
-        for i in range(7):
+        for i in range(k):
             V[i, i] = 1.0
         jacobi_svd(A[n], V, B, sigma[n])

@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._checks import joint_vector
 from ..ik import RIGID_TOL, rigid_transform
 from . import law as _law
-from .controller import ConfigurationController
+from .controller import INFO_FIELDS, ConfigurationController, check_gain_period
 from .trajectories import so3_log
 
 if TYPE_CHECKING:
@@ -29,8 +29,9 @@ class TrackResult:
     ``q`` (N, 7) [rad]; ``qdot`` (N, 7) [rad/s] commanded at sample k (q[k+1] = q[k] + dt_k qdot[k]);
     ``pose_error`` (N,) = max(position [m], orientation [rad]); ``position_error``,
     ``orientation_error``, ``psi_error`` (N,) [m, rad, rad]; ``sigma_min`` (N,) = σ_min(J^A(q[k]));
-    ``flags`` (N,) the step bits of :mod:`k1207.control.law`; ``damping`` (N,) = λ²;
-    ``psi_weight`` (N,) = w_ψ; ``scale_ee``, ``scale_psi`` (N,) the limit scalings.
+    ``flags`` (N,) the step bits of :mod:`k1207.control.law`; the other per-step quantities of
+    :class:`~k1207.control.Step` (``sigma_min_ee``, ``damping_psi``, ``damping_ee``, ``psi_gain``,
+    ``scale_ee``, ``scale_psi``) as (N,) arrays.
     """
 
     t: Array
@@ -42,15 +43,17 @@ class TrackResult:
     psi_error: Array
     sigma_min: Array
     flags: NDArray[np.int64]
-    damping: Array
-    psi_weight: Array
+    sigma_min_ee: Array
+    damping_psi: Array
+    damping_ee: Array
+    psi_gain: Array
     scale_ee: Array
     scale_psi: Array
 
     @property
     def damping_active(self) -> NDArray[np.bool_]:
-        """Per sample: σ_min(J^A) < ε (damping and ψ weighting on) or ψ undefined."""
-        return (self.flags & (_law.DAMPED | _law.PSI_UNDEFINED)) != 0
+        """Per sample: the damping was on (σ_min(J^A) or σ_min(J^ee) below ε)."""
+        return (self.flags & _law.DAMPED) != 0
 
     @property
     def limit_active(self) -> NDArray[np.bool_]:
@@ -159,34 +162,28 @@ def track(
     controller.reset()
     n = len(t)
     dts = np.append(np.diff(t), t[-1] - t[-2])
+    check_gain_period(controller.gain, float(np.max(dts)))
     Q = np.empty((n, 7))
     out = np.empty((n, _law.OUT_SIZE))
     flags = np.empty(n, dtype=np.int64)
     tw, pd = np.ascontiguousarray(tw), np.ascontiguousarray(pd)
-    prm, V, law1, kinematics = controller.parameters, controller._V, _law.law1, controller.kinematics
+    prm, state, law1, kinematics = controller.parameters, controller._state, _law.law1, controller.kinematics
     for k in range(n):
         Q[k] = q
         Tq, psi_q, JA = kinematics(q)
-        flags[k] = law1(q, Tq, psi_q, JA, T[k], psi[k], tw[k], pd[k], dts[k], prm, V, out[k])
+        flags[k] = law1(q, Tq, psi_q, JA, T[k], psi[k], tw[k], pd[k], dts[k], prm, state, out[k])
         q = q + dts[k] * out[k, :7]
     return _result(t, Q, out, flags)
 
 
 def _result(t: Array, Q: Array, out: Array, flags: Array) -> TrackResult:
     info = out[:, 7:]
-    pos, rot = info[:, _law.I_POS], info[:, _law.I_ROT]
+    fields = {name: info[:, index].copy() for name, index in INFO_FIELDS.items()}
     return TrackResult(
         t=t,
         q=Q,
         qdot=out[:, :7].copy(),
-        pose_error=np.maximum(pos, rot),
-        position_error=pos,
-        orientation_error=rot,
-        psi_error=info[:, _law.I_PSI],
-        sigma_min=info[:, _law.I_SIGMA],
+        pose_error=np.maximum(fields["position_error"], fields["orientation_error"]),
         flags=flags,
-        damping=info[:, _law.I_LAMBDA2],
-        psi_weight=info[:, _law.I_WPSI],
-        scale_ee=info[:, _law.I_SEE],
-        scale_psi=info[:, _law.I_SPSI],
+        **fields,
     )
