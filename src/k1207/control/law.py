@@ -22,7 +22,11 @@ W_v)⁻¹ J^Aᵀ W_e ẋ_r ("Improved configuration control for redundant robots
 kept and, near an algorithmic singularity (a fold of ψ: r → 0 with J^ee of full rank), only the
 ψ task gives way. The damping follows the schedule of Nakamura and Hanafusa / Maciejewski and
 Klein, λ² = λ_max² (1 − (σ/ε)²) for σ < ε, else 0: λ_ψ on σ = σ_min(J^A), λ_ee on σ_min(J^ee).
-Both are continuous at σ = ε, where the law is the exact inverse.
+Both are continuous at σ = ε, where the law is the exact inverse. λ_ψ² also carries μ, adapted
+by the trust-region rule of Levenberg–Marquardt (Moré 1978): ×4 when the ψ change predicted by
+the last step, dt J^ψ q̇, failed (actual/predicted < 1/4), ×½ when it held (> 3/4), ×0.998 when
+the step was too small to judge. Without it a step can jump across a fold every period (ψ is
+not linear over one step there) and the rates chatter at their limits.
 
 Limits: the bounds lo ≤ q̇ ≤ hi combine the velocity limits and the position limits seen as rate
 bounds (q_min − q)/dt, (q_max − q)/dt. q̇_ee is scaled by the largest s_ee ∈ [0, 1] that fits
@@ -81,6 +85,9 @@ OUT_SIZE = 7 + INFO_SIZE
 # layout of the parameter vector (pack)
 P_GAIN, P_QMIN, P_QMAX, P_VMAX, P_EPS, P_LAMBDA, PRM_SIZE = 0, 7, 14, 21, 28, 29, 30
 
+_PRED_MIN = 1e-9  # rad: predicted ψ changes below this say nothing about the linear model
+_MU_MIN = 1e-8  # first value of μ, and below which it drops to 0
+_MU_RELAX = 0.998  # factor on μ per step whose predicted ψ change is below _PRED_MIN
 _JACOBI_TOL = 1e-15  # relative off-orthogonality at which a column pair counts as converged
 _JACOBI_SWEEPS = 30
 
@@ -298,7 +305,21 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, 
     for k in range(1, 6):
         smin_ee = min(smin_ee, sig[k])
     lam_ee = _schedule(smin_ee, epsilon, lambda_max)
-    lam_psi = _schedule(smin, epsilon, lambda_max) if defined else 0.0
+    # trust-region adaptation of the ψ damping (Levenberg–Marquardt, the rule of Moré 1978): compare
+    # the ψ change the last step predicted, dt J^ψ q̇, with the change that happened. Near a fold ψ
+    # is not linear over one step and a step can jump across it (chattering): μ grows by 4 while
+    # the prediction fails (ratio < 1/4) and halves while it holds (ratio > 3/4).
+    mu = state[S_MU]
+    if defined and state[S_PSI] == state[S_PSI] and abs(state[S_PRED]) > _PRED_MIN:
+        ratio = _wrap(psi - state[S_PSI]) / state[S_PRED]
+        if ratio < 0.25:
+            mu = max(4.0 * mu, _MU_MIN)
+        elif ratio > 0.75:
+            mu = 0.5 * mu if mu > _MU_MIN else 0.0
+    elif mu > 0.0:  # a step too small to judge: relax slowly, so that μ cannot freeze ψ at a fold
+        mu = _MU_RELAX * mu if mu > _MU_MIN else 0.0
+    state[S_MU] = mu
+    lam_psi = _schedule(smin, epsilon, lambda_max) + mu if defined else 0.0
     if lam_ee > 0.0 or lam_psi > 0.0:
         flags |= DAMPED
     for i in range(6):
@@ -357,6 +378,11 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, 
         flags |= EE_SCALED
     if s_psi < 1.0:
         flags |= PSI_SCALED
+    pred = 0.0
+    for i in range(7):
+        pred += JA[6, i] * qdot[i] if defined else 0.0
+    state[S_PSI] = psi
+    state[S_PRED] = pred * dt
     for j in (j_ee, j_psi):
         if j >= 0:
             if abs(qdot[j]) >= v_max[j] * (1.0 - 1e-12):
@@ -377,7 +403,9 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, 
 
 
 SCRATCH_SIZE = 204
-STATE_SIZE = 85  # Jacobi warm starts: V of J^A (7, 7), V of J^eeᵀ (6, 6)
+# state: Jacobi warm starts V of J^A (7, 7) and of J^eeᵀ (6, 6), then ψ and the ψ change predicted
+# at the last step, and μ, the adaptive part of λ_ψ²
+S_PSI, S_PRED, S_MU, STATE_SIZE = 85, 86, 87, 88
 
 
 @_jit
@@ -397,6 +425,7 @@ def initial_state():
     state = np.empty(STATE_SIZE)
     state[0:49] = np.eye(7).reshape(-1)
     state[49:85] = np.eye(6).reshape(-1)
+    state[S_PSI], state[S_PRED], state[S_MU] = np.nan, 0.0, 0.0
     return state
 
 
