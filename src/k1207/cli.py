@@ -437,6 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_arm_arguments(p)
     p.add_argument("--strict", action="store_true", help="exit 1 also when a backend was skipped (CI)")
     p.set_defaults(func=_cmd_validate)
+    __import__(f"{__package__}.cli_track", fromlist=["add_track_command"]).add_track_command(sub)
     return parser
 
 

@@ -27,6 +27,7 @@ class TrackResult:
     """A tracked trajectory, one row per sample k (errors at q[k] against the sample k, before its step).
 
     ``q`` (N, 7) [rad]; ``qdot`` (N, 7) [rad/s] commanded at sample k (q[k+1] = q[k] + dt_k qdot[k]);
+    ``psi`` (N,) = ψ(q[k]) and ``psi_d`` (N,) the samples [rad];
     ``pose_error`` (N,) = max(position [m], orientation [rad]); ``position_error``,
     ``orientation_error``, ``psi_error`` (N,) [m, rad, rad]; ``sigma_min`` (N,) = σ_min(J^A(q[k]));
     ``flags`` (N,) the step bits of :mod:`k1207.control.law`; the other per-step quantities of
@@ -37,6 +38,8 @@ class TrackResult:
     t: Array
     q: Array
     qdot: Array
+    psi: Array
+    psi_d: Array
     pose_error: Array
     position_error: Array
     orientation_error: Array
@@ -166,23 +169,27 @@ def track(
     Q = np.empty((n, 7))
     out = np.empty((n, _law.OUT_SIZE))
     flags = np.empty(n, dtype=np.int64)
+    psi_q_all = np.empty(n)
     tw, pd = np.ascontiguousarray(tw), np.ascontiguousarray(pd)
     prm, state, law1, kinematics = controller.parameters, controller._state, _law.law1, controller.kinematics
     for k in range(n):
         Q[k] = q
         Tq, psi_q, JA = kinematics(q)
+        psi_q_all[k] = psi_q
         flags[k] = law1(q, Tq, psi_q, JA, T[k], psi[k], tw[k], pd[k], dts[k], prm, state, out[k])
         q = q + dts[k] * out[k, :7]
-    return _result(t, Q, out, flags)
+    return _result(t, Q, out, flags, psi_q_all, psi)
 
 
-def _result(t: Array, Q: Array, out: Array, flags: Array) -> TrackResult:
+def _result(t: Array, Q: Array, out: Array, flags: Array, psi: Array, psi_d: Array) -> TrackResult:
     info = out[:, 7:]
     fields = {name: info[:, index].copy() for name, index in INFO_FIELDS.items()}
     return TrackResult(
         t=t,
         q=Q,
         qdot=out[:, :7].copy(),
+        psi=psi,
+        psi_d=psi_d,
         pose_error=np.maximum(fields["position_error"], fields["orientation_error"]),
         flags=flags,
         **fields,
