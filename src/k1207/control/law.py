@@ -23,9 +23,11 @@ kept and, near an algorithmic singularity (a fold of ψ: r → 0 with J^ee of fu
 ψ task gives way. The damping follows the schedule of Nakamura and Hanafusa / Maciejewski and
 Klein, λ² = λ_max² (1 − (σ/ε)²) for σ < ε, else 0: λ_ψ on σ = σ_min(J^A), λ_ee on σ_min(J^ee).
 Both are continuous at σ = ε, where the law is the exact inverse. λ_ψ² also carries μ, adapted
-by the trust-region rule of Levenberg–Marquardt (Moré 1978): ×4 when the ψ change predicted by
-the last step, dt J^ψ q̇, failed (actual/predicted < 1/4), ×½ when it held (> 3/4), ×0.998 when
-the step was too small to judge. Without it a step can jump across a fold every period (ψ is
+by the trust-region rule of Levenberg–Marquardt (Moré 1978) applied to the motion that happened
+since the last call: ×4 when J^ψ(q_prev)(q − q_prev) failed to predict the change of ψ
+(actual/predicted < 1/4), ×½ when it held (> 3/4), ×0.998 when the motion was too small to
+judge. (Judging the measured motion, not the commanded one, keeps a lagging plant from
+triggering it.) Without it a step can jump across a fold every period (ψ is
 not linear over one step there) and the rates chatter at their limits.
 
 Limits: the bounds lo ≤ q̇ ≤ hi combine the velocity limits and the position limits seen as rate
@@ -306,12 +308,15 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, 
         smin_ee = min(smin_ee, sig[k])
     lam_ee = _schedule(smin_ee, epsilon, lambda_max)
     # trust-region adaptation of the ψ damping (Levenberg–Marquardt, the rule of Moré 1978): compare
-    # the ψ change the last step predicted, dt J^ψ q̇, with the change that happened. Near a fold ψ
-    # is not linear over one step and a step can jump across it (chattering): μ grows by 4 while
-    # the prediction fails (ratio < 1/4) and halves while it holds (ratio > 3/4).
+    # the ψ change that J^ψ(q_prev) predicts for the motion since the last call with the change that
+    # happened. Near a fold ψ is not linear over one step and a step can jump across it (chattering):
+    # μ grows by 4 while the prediction fails (ratio < 1/4) and halves while it holds (ratio > 3/4).
     mu = state[S_MU]
-    if defined and state[S_PSI] == state[S_PSI] and abs(state[S_PRED]) > _PRED_MIN:
-        ratio = _wrap(psi - state[S_PSI]) / state[S_PRED]
+    pred = 0.0  # J^ψ(q_prev) (q − q_prev): the change of ψ the linear model predicts for the motion made
+    for i in range(7):
+        pred += state[S_J + i] * (q[i] - state[S_Q + i])
+    if defined and state[S_PSI] == state[S_PSI] and abs(pred) > _PRED_MIN:
+        ratio = _wrap(psi - state[S_PSI]) / pred
         if ratio < 0.25:
             mu = max(4.0 * mu, _MU_MIN)
         elif ratio > 0.75:
@@ -378,11 +383,10 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, 
         flags |= EE_SCALED
     if s_psi < 1.0:
         flags |= PSI_SCALED
-    pred = 0.0
-    for i in range(7):
-        pred += JA[6, i] * qdot[i] if defined else 0.0
     state[S_PSI] = psi
-    state[S_PRED] = pred * dt
+    for i in range(7):
+        state[S_Q + i] = q[i]
+        state[S_J + i] = JA[6, i] if defined else 0.0
     for j in (j_ee, j_psi):
         if j >= 0:
             if abs(qdot[j]) >= v_max[j] * (1.0 - 1e-12):
@@ -403,9 +407,9 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, 
 
 
 SCRATCH_SIZE = 204
-# state: Jacobi warm starts V of J^A (7, 7) and of J^eeᵀ (6, 6), then ψ and the ψ change predicted
-# at the last step, and μ, the adaptive part of λ_ψ²
-S_PSI, S_PRED, S_MU, STATE_SIZE = 85, 86, 87, 88
+# state: Jacobi warm starts V of J^A (7, 7) and of J^eeᵀ (6, 6), then the last call's ψ, μ (the
+# adaptive part of λ_ψ²), q and J^ψ
+S_PSI, S_MU, S_Q, S_J, STATE_SIZE = 85, 86, 87, 94, 101
 
 
 @_jit
@@ -425,7 +429,9 @@ def initial_state():
     state = np.empty(STATE_SIZE)
     state[0:49] = np.eye(7).reshape(-1)
     state[49:85] = np.eye(6).reshape(-1)
-    state[S_PSI], state[S_PRED], state[S_MU] = np.nan, 0.0, 0.0
+    state[S_PSI], state[S_MU] = np.nan, 0.0
+    state[S_Q : S_Q + 7] = 0.0
+    state[S_J : S_J + 7] = 0.0
     return state
 
 
