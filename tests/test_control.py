@@ -396,3 +396,20 @@ def test_bad_input_is_refused(offset_arm: K1207) -> None:
         track(offset_arm, Q_CIRCLE, t, Ts, np.zeros(2))
     with pytest.raises(ValueError, match="ramp"):
         ramp(0.0, 1.0, 2.0, 1.0)
+
+
+def test_compiled_and_pinocchio_arms_agree(offset_arm: K1207) -> None:
+    """The fused compiled loop (kernels.task_jacobian + law) and the public-API loop on the Pinocchio-evaluated
+    K-1207 give the same q to 1e-9 rad over 0.5 s (two evaluations of the same kinematics; measured ≈ 1e-13)."""
+    slow = K1207(backend="pinocchio")
+    assert offset_arm.compiled is not None and slow.compiled is None
+    t = np.arange(0.0, 0.5 + DT / 2, DT)
+    T_d, _ = Circle(offset_arm.fk(Q_CIRCLE), 0.05, 0.2, 0.5)(t)
+    psi_d, _ = sinusoid(offset_arm.elbow_angle(Q_CIRCLE), np.deg2rad(60.0), 10.0)(t)
+    fast = track(offset_arm, Q_CIRCLE, t, T_d, psi_d)
+    ref = track(slow, Q_CIRCLE, t, T_d, psi_d)
+    assert np.max(np.abs(fast.q - ref.q)) <= 1e-9
+    assert np.array_equal(fast.flags, ref.flags)
+    a, b = ConfigurationController(offset_arm), ConfigurationController(slow)
+    sa, sb = a.step(Q_CIRCLE, T_d[5], float(psi_d[5])), b.step(Q_CIRCLE, T_d[5], float(psi_d[5]))
+    assert np.max(np.abs(sa.qdot - sb.qdot)) <= 1e-9 and sa.flags == sb.flags

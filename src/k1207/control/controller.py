@@ -1,14 +1,15 @@
 """ConfigurationController: one resolved-rate step of configuration control on J^A, for a live loop.
 
-The law (weighted damped least squares, limits) is :mod:`k1207.control.law`; this module feeds it
-the arm's kinematics at q — 0T_ee, ψ and J^A = [^0J_ee; J^ψ] (rows [ω; v; ψ̇], ω and v of O_ee in
-F_0) — through the public :class:`~k1207.arm.SEWArm` API, so any arm works.
+The law (prioritised damped least squares, limits) is :mod:`k1207.control.law`. It needs the
+arm's kinematics at q — 0T_ee, ψ and J^A = [^0J_ee; J^ψ] (rows [ω; v; ψ̇], ω and v of O_ee in
+F_0): for an arm of the compiled core (``arm.compiled``) one compiled call evaluates them with
+``k1207.kernels.task_jacobian`` and runs the law; any other arm is evaluated through the public
+:class:`~k1207.arm.SEWArm` API and the law is one compiled call.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -31,9 +32,8 @@ DEFAULT_EPSILON = 0.01  # σ_min below which damping starts (J^A mixes rad/rad a
 DEFAULT_LAMBDA_MAX = 0.01  # λ at σ_min = 0
 
 
-@dataclass(frozen=True)
 class Step:
-    """What one :meth:`ConfigurationController.step` did at q.
+    """What one :meth:`ConfigurationController.step` did at q (read-only views of one output vector).
 
     ``qdot`` [rad/s] (7,); ``flags`` the bits of :mod:`k1207.control.law` (DAMPED, VELOCITY_LIMIT,
     POSITION_LIMIT, EE_SCALED, PSI_SCALED, PSI_UNDEFINED); ``sigma_min`` = σ_min(J^A(q)) (NaN if ψ
@@ -43,28 +43,40 @@ class Step:
     [rad], ``psi_error`` [rad].
     """
 
-    qdot: Array
-    flags: int
-    sigma_min: float
-    sigma_min_ee: float
-    damping_psi: float
-    damping_ee: float
-    psi_gain: float
-    scale_ee: float
-    scale_psi: float
-    position_error: float
-    orientation_error: float
-    psi_error: float
+    __slots__ = ("_out", "flags")
+
+    def __init__(self, out: Array, flags: int) -> None:
+        self._out = out
+        self.flags = flags
+
+    def __repr__(self) -> str:
+        fields = ", ".join(f"{name}={getattr(self, name):.3g}" for name in INFO_FIELDS)
+        return f"Step(qdot={self.qdot.tolist()}, flags={self.flags}, {fields})"
+
+    @property
+    def qdot(self) -> Array:
+        return self._out[:7]
 
     @property
     def damped(self) -> bool:
-        """The damping was active: σ_min(J^A) or σ_min(J^ee) below ε."""
+        """The damping was active: σ_min(J^A) or σ_min(J^ee) below ε, or the ψ trust region."""
         return bool(self.flags & _law.DAMPED)
 
     @property
     def limited(self) -> bool:
         """A joint position or velocity limit bounded q̇."""
         return bool(self.flags & (_law.VELOCITY_LIMIT | _law.POSITION_LIMIT))
+
+    sigma_min = property(lambda self: float(self._out[7 + _law.I_SIGMA]))
+    sigma_min_ee = property(lambda self: float(self._out[7 + _law.I_SIGMA_EE]))
+    damping_psi = property(lambda self: float(self._out[7 + _law.I_LAMBDA_PSI]))
+    damping_ee = property(lambda self: float(self._out[7 + _law.I_LAMBDA_EE]))
+    psi_gain = property(lambda self: float(self._out[7 + _law.I_GAIN]))
+    scale_ee = property(lambda self: float(self._out[7 + _law.I_SEE]))
+    scale_psi = property(lambda self: float(self._out[7 + _law.I_SPSI]))
+    position_error = property(lambda self: float(self._out[7 + _law.I_POS]))
+    orientation_error = property(lambda self: float(self._out[7 + _law.I_ROT]))
+    psi_error = property(lambda self: float(self._out[7 + _law.I_PSI]))
 
 
 def _positive(value: Any, name: str, unit: str) -> float:
@@ -137,6 +149,11 @@ class ConfigurationController:
         self.q_min, self.q_max, self.v_max = lo, hi, v
         self.parameters = _law.pack(self.gain, lo, hi, v, self.epsilon, self.lambda_max)
         self._state = _law.initial_state()  # Jacobi warm starts: right singular vectors of the last step
+        self._gain_max = float(np.max(self.gain))
+        compiled = getattr(arm, "compiled", None)
+        self._chain = None if compiled is None else np.ascontiguousarray(compiled.chain, dtype=np.float64)
+        self._sew = None if compiled is None else np.ascontiguousarray(compiled.sew, dtype=np.float64)
+        self._step1 = _law.step1
 
     def __repr__(self) -> str:
         return (
@@ -174,10 +191,32 @@ class ConfigurationController:
         ``dt`` [s] is the period of the loop: the position limits bound q̇ by (q_max − q)/dt and
         (q_min − q)/dt. Integrate with q ← q + dt q̇ (or send q̇ to a velocity interface).
         """
+        out = np.empty(_law.OUT_SIZE)
+        if (
+            self._chain is not None
+            and q.__class__ is np.ndarray
+            and T_d.__class__ is np.ndarray
+            and (twist_d is None or twist_d.__class__ is np.ndarray)
+            and psi_d.__class__ is float
+            and psidot_d.__class__ is float
+            and dt.__class__ is float
+            and 0.0 < dt * self._gain_max < 2.0
+        ):  # the hot path: the kernel checks q's and T_d's values; anything else goes the slow way
+            try:
+                flags = self._step1(
+                    self._chain, self._sew, q, T_d, psi_d, _ZERO6 if twist_d is None else twist_d, psidot_d, dt,
+                    self.parameters, self._state, out,
+                )  # fmt: skip
+            except TypeError:  # not float64 C-contiguous of the right rank
+                flags = None
+            if flags is not None and flags >= 0:
+                return Step(out, flags)
+        return self._step_checked(q, T_d, psi_d, twist_d, psidot_d, dt, out)
+
+    def _step_checked(self, q: Any, T_d: Any, psi_d: Any, twist_d: Any, psidot_d: Any, dt: Any, out: Array) -> Step:
+        """:meth:`step` with every argument validated (clear errors), then the same law."""
         q = np.ascontiguousarray(joint_vector(q, 7))
-        Td = np.ascontiguousarray(T_d, dtype=np.float64) if isinstance(T_d, np.ndarray) else _target(T_d)
-        if Td.shape != (4, 4):
-            Td = _target(T_d)
+        Td = _target(T_d)
         tw = np.zeros(6) if twist_d is None else np.ascontiguousarray(twist_d, dtype=np.float64)
         if tw.shape != (6,) or not np.all(np.isfinite(tw)):
             raise ValueError(f"twist_d must be 6 finite numbers [ω_d (rad/s); v_d (m/s)], got {twist_d!r}")
@@ -185,12 +224,19 @@ class ConfigurationController:
         psidot_d = _finite(psidot_d, "psidot_d", "rad/s")
         dt = _positive(dt, "dt", "seconds")
         check_gain_period(self.gain, dt)
-        T, psi, JA = self.kinematics(q)
-        out = np.empty(_law.OUT_SIZE)
-        flags = _law.law1(q, T, psi, JA, Td, psi_d, tw, psidot_d, dt, self.parameters, self._state, out)
-        if flags == _law.BAD_TARGET:
-            _target(T_d)  # raises with the reason
-        return _step_from(out, int(flags))
+        if self._chain is not None:
+            flags = self._step1(
+                self._chain, self._sew, q, Td, psi_d, tw, psidot_d, dt, self.parameters, self._state, out
+            )
+        else:
+            T, psi, JA = self.kinematics(q)
+            flags = _law.law1(q, T, psi, JA, Td, psi_d, tw, psidot_d, dt, self.parameters, self._state, out)
+        if flags < 0:  # cannot happen after the checks above; kept as a guard
+            raise ValueError(f"the control law refused its input (code {flags})")
+        return Step(out, int(flags))
+
+
+_ZERO6 = np.zeros(6)
 
 
 def check_gain_period(gain: Array, dt: float) -> None:
@@ -205,15 +251,6 @@ def check_gain_period(gain: Array, dt: float) -> None:
 def _target(T_d: Any) -> Array:
     """T_d checked by :func:`k1207.ik.rigid_transform` (raises ValueError naming what is wrong)."""
     return rigid_transform(T_d, "T_d")
-
-
-def _step_from(out: Array, flags: int) -> Step:
-    info = out[7:]
-    return Step(
-        qdot=out[:7].copy(),
-        flags=flags,
-        **{name: float(info[index]) for name, index in INFO_FIELDS.items()},
-    )
 
 
 INFO_FIELDS = {

@@ -45,7 +45,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..kernels import BAD_Q as K_BAD_Q
+from ..kernels import task_jacobian
+
 __all__ = [
+    "BAD_INPUT",
+    "BAD_Q",
     "BAD_TARGET",
     "DAMPED",
     "EE_SCALED",
@@ -63,6 +68,8 @@ __all__ = [
     "log3",
     "pack",
     "rigid_ok",
+    "step1",
+    "track1",
     "task_error",
 ]
 
@@ -463,3 +470,61 @@ def _svd_array(A, sigma):
         for i in range(k):
             V[i, i] = 1.0
         jacobi_svd(A[n], V, B, sigma[n])
+
+
+# -- fused with the kinematics: one compiled call per step, one per trajectory -------------------
+
+BAD_Q = -2  # returned instead of flags: q is not 7 finite numbers
+BAD_INPUT = -3  # returned instead of flags: twist_d not 6 finite numbers, ψ_d or ψ̇_d not finite, dt ≤ 0
+_KIN = 16 + 49  # scratch for 0T_ee (4, 4) and J^A (7, 7)
+
+
+@_inline
+def _step_into(chain, sew, q, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, out):
+    """k1207.kernels.task_jacobian at q, then :func:`control_law`; returns (flags or BAD_Q, ψ(q))."""
+    T = W[SCRATCH_SIZE : SCRATCH_SIZE + 16].reshape((4, 4))
+    JA = W[SCRATCH_SIZE + 16 : SCRATCH_SIZE + _KIN].reshape((7, 7))
+    status, psi = task_jacobian(chain, sew, q, T, JA)
+    if status == K_BAD_Q:
+        return BAD_Q, psi
+    return control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, out), psi
+
+
+@_jit
+def step1(chain, sew, q, Td, psi_d, twist_d, psidot_d, dt, prm, state, out):
+    """One control step of a compiled arm (``arm.compiled.chain``, ``.sew``) as one call.
+
+    Returns the flags, BAD_TARGET, BAD_Q or BAD_INPUT; out as in :func:`control_law`.
+    """
+    if not rigid_ok(Td):
+        return BAD_TARGET
+    if twist_d.shape[0] != 6 or not (abs(psi_d) < np.inf and abs(psidot_d) < np.inf and dt > 0.0):
+        return BAD_INPUT
+    for i in range(6):
+        if not abs(twist_d[i]) < np.inf:
+            return BAD_INPUT
+    W = np.empty(SCRATCH_SIZE + _KIN)
+    flags, _ = _step_into(chain, sew, q, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, out)
+    return flags
+
+
+@_jit
+def track1(chain, sew, q0, Td, psi_d, twist_d, psidot_d, dts, prm, state, Q, out, psi, flags):
+    """The whole loop q[k+1] = q[k] + dt_k q̇[k] for a compiled arm; Td (N, 4, 4) already validated.
+
+    Fills Q (N, 7), out (N, OUT_SIZE), psi (N,) = ψ(q[k]), flags (N,); returns −1, or the index of
+    the first step whose q was bad (the rows from it on are not written).
+    """
+    W = np.empty(SCRATCH_SIZE + _KIN)
+    q = q0.copy()
+    for k in range(Td.shape[0]):
+        for i in range(7):
+            Q[k, i] = q[i]
+        f, p = _step_into(chain, sew, q, Td[k], psi_d[k], twist_d[k], psidot_d[k], dts[k], prm, state, W, out[k])
+        if f == BAD_Q:
+            return k
+        flags[k] = f
+        psi[k] = p
+        for i in range(7):
+            q[i] += dts[k] * out[k, i]
+    return -1

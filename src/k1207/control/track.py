@@ -169,16 +169,21 @@ def track(
     Q = np.empty((n, 7))
     out = np.empty((n, _law.OUT_SIZE))
     flags = np.empty(n, dtype=np.int64)
-    psi_q_all = np.empty(n)
+    psi_q = np.empty(n)
     tw, pd = np.ascontiguousarray(tw), np.ascontiguousarray(pd)
-    prm, state, law1, kinematics = controller.parameters, controller._state, _law.law1, controller.kinematics
-    for k in range(n):
-        Q[k] = q
-        Tq, psi_q, JA = kinematics(q)
-        psi_q_all[k] = psi_q
-        flags[k] = law1(q, Tq, psi_q, JA, T[k], psi[k], tw[k], pd[k], dts[k], prm, state, out[k])
-        q = q + dts[k] * out[k, :7]
-    return _result(t, Q, out, flags, psi_q_all, psi)
+    prm, state = controller.parameters, controller._state
+    if controller._chain is not None:  # the whole loop in one compiled call
+        bad = _law.track1(controller._chain, controller._sew, q, T, psi, tw, pd, dts, prm, state, Q, out, psi_q, flags)
+        if bad >= 0:
+            joint_vector(Q[bad] + dts[bad - 1] * out[bad - 1, :7], 7, name=f"q at step {bad}")  # raises
+    else:
+        law1, kinematics = _law.law1, controller.kinematics
+        for k in range(n):
+            Q[k] = q
+            Tq, psi_q[k], JA = kinematics(q)
+            flags[k] = law1(q, Tq, psi_q[k], JA, T[k], psi[k], tw[k], pd[k], dts[k], prm, state, out[k])
+            q = q + dts[k] * out[k, :7]
+    return _result(t, Q, out, flags, psi_q, psi)
 
 
 def _result(t: Array, Q: Array, out: Array, flags: Array, psi: Array, psi_d: Array) -> TrackResult:
