@@ -263,7 +263,7 @@ def _fit(base, u, lo, hi):
     return max(s, 0.0), joint
 
 
-@_inline
+@_jit  # not inlined: law1, step1 and track1 call one compiled copy (compiles in a third of the time)
 def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, out):
     """Joint rates q̇ for one step into out[:7]; returns the step flags (bits DAMPED … PSI_UNDEFINED).
 

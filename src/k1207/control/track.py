@@ -98,14 +98,16 @@ def _rigid_batch(T: Array) -> Array:
     R = T[:, :3, :3]
     finite = np.all(np.isfinite(T), axis=(1, 2))
     bottom = np.max(np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)), axis=1) <= RIGID_TOL
-    ortho = np.max(np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)), axis=(1, 2)) <= RIGID_TOL
+    ortho = np.max(np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)), axis=(1, 2)) <= RIGID_TOL  # NaN: False
     good = finite & bottom & ortho & (np.abs(np.linalg.det(np.where(finite[:, None, None], R, 0.0)) - 1.0) <= RIGID_TOL)
     if not np.all(good):
         k = int(np.flatnonzero(~good)[0])
         rigid_transform(T[k], f"T_d[{k}]")  # raises with the reason
-    U, _, Vt = np.linalg.svd(R)
+    # the polar factor by one Newton–Schulz step R (3I − RᵀR)/2: for ‖RᵀR − I‖ ≤ RIGID_TOL = 1e-9 its
+    # error is O(1e-18), below rounding, so this is rigid_transform's projection (an SVD) to rounding
+    RtR = np.swapaxes(R, 1, 2) @ R
     out = np.zeros_like(T)
-    out[:, :3, :3], out[:, :3, 3], out[:, 3, 3] = U @ Vt, T[:, :3, 3], 1.0
+    out[:, :3, :3], out[:, :3, 3], out[:, 3, 3] = R @ (1.5 * np.eye(3) - 0.5 * RtR), T[:, :3, 3], 1.0
     return out
 
 
@@ -116,7 +118,10 @@ def feedforward(t: ArrayLike, T_d: ArrayLike, psi_d: ArrayLike) -> tuple[Array, 
     This is the constant twist that carries sample k to sample k+1 in one period (rows [ω; v], F_0),
     the rate an Euler step needs; (N, 6) and (N,).
     """
-    t, T, psi = _samples(t, T_d, psi_d)
+    return _feedforward(*_samples(t, T_d, psi_d))
+
+
+def _feedforward(t: Array, T: Array, psi: Array) -> tuple[Array, Array]:
     dt = np.diff(t)
     omega = so3_log(T[1:, :3, :3] @ np.swapaxes(T[:-1, :3, :3], 1, 2)) / dt[:, None]
     v = np.diff(T[:, :3, 3], axis=0) / dt[:, None]
@@ -150,7 +155,7 @@ def track(
     if twist_d is None or psidot_d is None:
         if twist_d is not None or psidot_d is not None:
             raise ValueError("give both twist_d and psidot_d, or neither (then both come from the samples)")
-        tw, pd = feedforward(t, T, psi)
+        tw, pd = _feedforward(t, T, psi)
     else:
         tw = np.asarray(twist_d, dtype=np.float64)
         pd = np.asarray(psidot_d, dtype=np.float64)
