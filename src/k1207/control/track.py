@@ -191,7 +191,7 @@ def track(
     return _result(t, Q, out, flags, psi_q, psi)
 
 
-def _result(t: Array, Q: Array, out: Array, flags: Array, psi: Array, psi_d: Array) -> TrackResult:
+def _result(t: Array, Q: Array, out: Array, flags: NDArray[np.int64], psi: Array, psi_d: Array) -> TrackResult:
     info = out[:, 7:]
     fields = {name: info[:, index].copy() for name, index in INFO_FIELDS.items()}
     return TrackResult(
