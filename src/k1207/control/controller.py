@@ -129,6 +129,10 @@ class ConfigurationController:
         epsilon: σ_min threshold of the damping schedule (J^A mixes rad/rad and m/rad).
         lambda_max: damping λ at σ_min(J^A) = 0.
         limits: False ignores the joint limits (for comparisons).
+
+    A controller keeps state between calls (the Jacobi warm starts and the trust region of the ψ
+    damping): use one per control loop, not shared between threads, and :meth:`reset` it between
+    unrelated trajectories.
     """
 
     def __init__(
