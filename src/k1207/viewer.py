@@ -18,14 +18,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .arm import SEWArm
-from .elbow import ElbowGeometry
 from .exceptions import ElbowAngleUndefined
 from .sew import check_defined
 
 __all__ = [
     "ARC_COLOUR",
+    "ARC_HEAD_PATH",
     "BACKGROUND_COLOUR",
+    "GRID_PATH",
     "LABEL_PATH",
+    "LETTER_PATHS",
     "PLANE_OPACITY",
     "POINT_COLOUR",
     "SEW_PLANE_COLOUR",
@@ -40,7 +42,7 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-# -- the fixed colours (README "Viewer" explains them) ----------------------------------------------
+# -- the fixed colours (docs/viewer.md explains them) -----------------------------------------------
 SEW_PLANE_COLOUR = 0x1F77B4  # blue: plane SEW, the patch through S, E, W
 VERTICAL_PLANE_COLOUR = 0x2CA02C  # green: the vertical plane through SW containing V̂
 PLANE_OPACITY = 0.45  # both planes; flat (unlit) so their pixels are exactly colour over background
@@ -81,6 +83,12 @@ VECTOR_PATHS = {n: tuple(_path(OVERLAY_ROOT, "vectors", n, part) for part in ("s
 ARC_PATHS = tuple(_path(OVERLAY_ROOT, "arc", f"{k:02d}") for k in range(ARC_SEGMENTS))
 LABEL_PATH = _path(OVERLAY_ROOT, "label")  # "ψ = …°" next to the arc, facing the camera
 _LABEL_HEIGHT = 0.04  # m: height of the label's text box
+LETTER_PATHS = {n: _path(OVERLAY_ROOT, "letters", n) for n in POINTS}  # "S", "E", "W" beside the points
+_LETTER_HEIGHT = 0.05  # m
+ARC_HEAD_PATH = _path(OVERLAY_ROOT, "arc", "head")  # arrowhead at the p̂ end of the arc: the sign of ψ
+GRID_PATH = _path(ROOT, "grid")  # the floor grid at z = 0 of F_0 (moves with the scene, not the camera)
+GRID_COLOUR = 0xB0B0B0
+GRID_SIZE, GRID_STEP = 2.0, 0.1  # m: a 2 m × 2 m square about the origin of F_0, lines every 10 cm
 
 
 def _frame_label_path(i: int) -> str:
@@ -146,30 +154,43 @@ def _billboard(at: Array, facing: ArrayLike, up: Array) -> Array:
     return T
 
 
-def _label_object(text: str) -> Any:
-    """A thin box showing ``text`` (black on translucent white) on its +z face, _LABEL_HEIGHT high."""
+def _label_object(text: str, height: float = _LABEL_HEIGHT, backing: tuple[int, ...] = (255, 255, 255, 170)) -> Any:
+    """A thin box showing ``text`` (black on ``backing``, translucent white) on its +z face, ``height`` high."""
     import io
 
     import meshcat.geometry as mg
     from PIL import Image, ImageDraw, ImageFont
 
+    font: Any
     try:
         font = ImageFont.truetype("DejaVuSans.ttf", 64)
     except OSError:  # no DejaVu: Pillow's own font, which may lack ψ and °
         font = ImageFont.load_default(size=64)
         text = text.replace("ψ", "psi").replace("°", " deg")
     left, top, right, bottom = font.getbbox(text)
-    pad = 8
-    backing = (255, 255, 255, 170)  # translucent white keeps the text readable over the planes
-    image = Image.new("RGBA", (right - left + 2 * pad, bottom - top + 2 * pad), backing)
+    pad = 8  # a translucent white backing keeps the text readable over the planes
+    image = Image.new("RGBA", (int(right - left) + 2 * pad, int(bottom - top) + 2 * pad), backing)
     ImageDraw.Draw(image).text((pad - left, pad - top), text, font=font, fill=(0, 0, 0, 255))
     png = io.BytesIO()
     image.save(png, format="PNG")
     texture = mg.ImageTexture(image=mg.PngImage(png.getvalue()))
     # front side only (no mirrored text from behind), over everything else
     material = mg.MeshBasicMaterial(color=0xFFFFFF, map=texture, transparent=True, depthTest=False, side=0)
-    width = _LABEL_HEIGHT * image.width / image.height
-    return mg.Mesh(mg.Box([width, _LABEL_HEIGHT, 1e-5]), material)
+    width = height * image.width / image.height
+    return mg.Mesh(mg.Box([width, height, 1e-5]), material)
+
+
+def _grid_object() -> Any:
+    """Grey lines every :data:`GRID_STEP` over a :data:`GRID_SIZE` square in the x-y plane (z = 0)."""
+    import meshcat.geometry as mg
+
+    ticks = np.arange(-GRID_SIZE / 2, GRID_SIZE / 2 + 1e-9, GRID_STEP)
+    half = GRID_SIZE / 2
+    ends = []
+    for t in ticks:
+        ends += [[t, -half, 0.0], [t, half, 0.0], [-half, t, 0.0], [half, t, 0.0]]
+    points = mg.PointsGeometry(np.array(ends).T)
+    return mg.LineSegments(points, mg.LineBasicMaterial(color=GRID_COLOUR))
 
 
 def _decompose(T: Array) -> tuple[Array, Array, Array]:
@@ -233,8 +254,8 @@ _SHORT_REASONS = {
 }
 
 
-def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: ArrayLike = (1.0, 0.0, 0.0)) -> ScenePose:
-    """Transforms of every overlay for S (F_0, m) and one unbatched elbow geometry.
+def overlay_pose(S: ArrayLike, geometry: Any, scale: float, facing: ArrayLike = (1.0, 0.0, 0.0)) -> ScenePose:
+    """Transforms of every overlay for S (F_0, m) and one unbatched elbow geometry (conventional or stereographic).
 
     ``scale`` (m) sizes what has no length of its own: V̂ is drawn 0.25·scale long. Parts that
     need p̂ (SEW patch, p, arc) or ℓ̂ (vertical patch, ℓ̂, arc) are hidden where those are
@@ -253,8 +274,14 @@ def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: Ar
     W, E, D = S + g.w, S + g.e, S + g.d
     w_norm = float(np.linalg.norm(g.w))
     points = {"S": S, "E": E, "W": W}
+    facing_u = np.asarray(facing, dtype=np.float64) / np.linalg.norm(facing)
+    up = g.vertical - (g.vertical @ facing_u) * facing_u
+    up = up / np.linalg.norm(up) if np.linalg.norm(up) > 1e-6 else _complete_basis(facing_u)[0]
+    side = np.cross(up, facing_u)  # to the right on the screen
     for name, X in points.items():
         put(POINT_PATHS[name], _at(X))
+        # the letter up and to the left of its sphere, turned to the camera like the ψ label
+        put(LETTER_PATHS[name], _billboard(X + 0.045 * up - 0.045 * side, facing_u, g.vertical))
     # both patches span the same stretch of line SW (S to W, widened to reach the foot S + d of E)
     # and are hinged on it: SEW towards p̂ (so E is on its far edge), the vertical one towards ℓ̂
     with np.errstate(invalid="ignore"):
@@ -281,6 +308,20 @@ def overlay_pose(S: ArrayLike, geometry: ElbowGeometry, scale: float, facing: Ar
     m = np.cross(g.w_hat, g.ell_hat)
     ts = np.linspace(0.0, float(g.psi) if psi_ok else 0.0, ARC_SEGMENTS + 1)
     arc = D + ARC_FRACTION * height * (np.cos(ts)[:, None] * g.ell_hat + np.sin(ts)[:, None] * m)
+    # an arrowhead at the p̂ end: a cone on the chord from the body's end to the arc's end (shrunk
+    # on a short arc), pointing the way ψ turns; the body of the arc stops at the cone's base
+    radius = ARC_FRACTION * height
+    turn = float(ts[-1])
+    if psi_ok and abs(turn) * radius > _TINY:
+        cut = np.sign(turn) * min(_HEAD_LENGTH / radius, abs(turn) / 2)
+        ts = np.linspace(0.0, turn - cut, ARC_SEGMENTS + 1)
+        tip = arc[-1]
+        arc = D + radius * (np.cos(ts)[:, None] * g.ell_hat + np.sin(ts)[:, None] * m)
+        chord = tip - arc[-1]
+        size = float(np.linalg.norm(chord))
+        put(ARC_HEAD_PATH, _at((tip + arc[-1]) / 2, chord / size, size / _HEAD_LENGTH))
+    else:
+        put(ARC_HEAD_PATH, None)
     for k, path in enumerate(ARC_PATHS):
         a, b = arc[k], arc[k + 1]
         put(path, _along(a, b) if psi_ok and np.linalg.norm(b - a) > _TINY else None)
@@ -467,7 +508,7 @@ class SEWScene:
         visual_model: Pinocchio visual ``GeometryModel`` of the arm; by default built from
             ``arm.urdf`` (URDF text) when the arm has one.
         title: heading of the caption in :meth:`static_html`.
-        grid: show meshcat's ground grid.
+        grid: show the floor grid at z = 0 of F_0 (the base plane; meshcat's own grid is hidden).
     """
 
     def __init__(
@@ -531,8 +572,11 @@ class SEWScene:
         self.pose: ScenePose | None = None
         self.note = ""  # shown under ψ in the caption (set by animate)
         self._load_overlays()
-        if not grid:
-            viewer["/Grid"].set_property("visible", False)
+        # meshcat's own grid stays at the page origin, which look_at moves to the middle of the arm:
+        # it is replaced by one at z = 0 of F_0, inside the scene
+        viewer["/Grid"].set_property("visible", False)
+        viewer[GRID_PATH].set_object(_grid_object())
+        viewer[GRID_PATH].set_property("visible", bool(grid))
 
     @property
     def window(self) -> Any:
@@ -574,6 +618,9 @@ class SEWScene:
         arc = mg.MeshPhongMaterial(color=ARC_COLOUR)
         for path in ARC_PATHS:
             vis[path].set_object(mg.Cylinder(1.0, _ARC_RADIUS), arc)
+        vis[ARC_HEAD_PATH].set_object(mg.Cylinder(_HEAD_LENGTH, radiusTop=0.0, radiusBottom=_HEAD_RADIUS), arc)
+        for name, path in LETTER_PATHS.items():
+            vis[path].set_object(_label_object(name, _LETTER_HEIGHT, backing=(255, 255, 255, 0)))
 
     # -- placements at q ---------------------------------------------------------------------
 
@@ -674,7 +721,6 @@ class SEWScene:
         shift = np.eye(4)
         shift[:3, 3] = -target
         self.viewer.set_transform(shift)
-        self.viewer["/Grid"].set_transform(shift)
         self.viewer["/Axes"].set_transform(shift)
         # the camera sits in /Cameras/default/rotated, which meshcat turns by +90° about x (y up)
         local = [float(offset[0]), float(offset[2]), float(-offset[1])]
@@ -684,28 +730,37 @@ class SEWScene:
             if self._q is not None:
                 self.show(self._q)  # turn the label to the new camera
 
-    def fit_camera(self, direction: ArrayLike | None = None, margin: float = 0.95) -> None:
-        """Aim the camera at the arm, S, E, W and the label as shown by :meth:`show`.
+    def fit_camera(self, direction: ArrayLike | None = None, margin: float = 1.15) -> None:
+        """Aim the camera at the arm, S, E, W and the labels as shown by :meth:`show`.
 
         ``direction`` (F_0) points from the scene to the camera; by default it is normal to the
-        plane halfway between the two patches (both seen obliquely), tilted up by 25°.
+        plane halfway between the two patches (both seen obliquely), tilted up by 30°. The whole
+        bounding sphere (× ``margin``) fits the 75° view, and the arm sits right of the middle,
+        clear of the caption box of :meth:`static_html` at the bottom left.
         """
-        if self.pose is None:
+        if self.pose is None or self._q is None:
             raise ValueError("fit_camera needs a configuration: call show(q) first")
-        arm_points = [T[:3, 3] for T in self._arm_nodes(self._q).values()]
-        label_T, label_visible = self.pose.nodes[LABEL_PATH]
-        label = [label_T[:3, 3]] if label_visible else []
-        pts = np.array([*self.pose.points.values(), *arm_points, *label])
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        centre, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
         if direction is None:
             direction = self._default_direction()
         u = np.asarray(direction, dtype=np.float64)
         u /= np.linalg.norm(u)
+        V = self.arm.vertical
+        right = np.cross(-u, V)
+        right = right / np.linalg.norm(right) if np.linalg.norm(right) > 1e-6 else _complete_basis(u)[0]
+        arm_points = [T[:3, 3] for T in self._arm_nodes(self._q).values()]
+        label_T, label_visible = self.pose.nodes[LABEL_PATH]
+        # the ψ label is about 0.3 m wide (0.45 m when it says why ψ is undefined): its two ends count
+        half = 0.25 if self.pose.case else 0.15
+        label = [label_T[:3, 3] + k * half * right for k in (-1, 1)] if label_visible else []
+        pts = np.array([*self.pose.points.values(), *arm_points, *label])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
+        target = centre - 0.3 * radius * right  # the arm appears right of the page's middle
         fov = np.radians(75.0)  # meshcat's default camera: 75° vertical field of view
-        self.look_at(centre, centre + u * margin * radius / np.sin(fov / 2))
+        self.look_at(target, target + u * margin * radius / np.sin(fov / 2))
 
     def _default_direction(self) -> Array:
+        assert self._q is not None  # fit_camera checked
         g = self.arm.state(self._q).elbow
         V = self.arm.vertical
         if not bool(g.defined):
