@@ -25,7 +25,7 @@ __all__ = ["cross", "dot", "inline", "jit", "jit_nogil"]
 
 logger = logging.getLogger("k1207")
 _PACKAGE = Path(__file__).resolve().parent
-_SOURCES = ("_numba.py", "sew", "kernels")  # everything a compiled kernel may inline
+_SOURCES = ("_numba.py", "sew", "kernels", "control", "ik")  # everything a compiled kernel may inline
 _warned = False
 
 

@@ -830,7 +830,6 @@ def build_parser() -> argparse.ArgumentParser:
     add_arm_arguments(p)
     p.add_argument("--strict", action="store_true", help="exit 1 also when a backend was skipped (CI)")
     p.set_defaults(func=_cmd_validate, extras=("validate",))
-    __import__(f"{__package__}.cli_track", fromlist=["add_track_command"]).add_track_command(sub)
     for add in _REGISTERED:
         add(sub)
     return parser
@@ -965,6 +964,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     return 2  # not reached: sub.error exits
 
+
+
+from .cli_track import add_track_command  # noqa: E402  (it imports this module's helpers)
+
+register_subcommand(add_track_command)
 
 if __name__ == "__main__":
     sys.exit(main())
