@@ -1,17 +1,23 @@
-"""Benchmark of k1207's kinematics against Pinocchio (and roboticstoolbox-python when installed).
+"""Benchmark of k1207's kinematics against Pinocchio on the K-1207, the Franka Panda and a random 7R URDF.
 
-    python benchmarks/kinematics.py            # full run, a few minutes on a loaded 2-core machine
-    python benchmarks/kinematics.py --quick    # smaller N and fewer repeats, no cold-cache compile
+    python benchmarks/kinematics.py            # full run: N = 100 000, about 3 min on a loaded 2-core machine
+    python benchmarks/kinematics.py --quick    # N = 20 000, fewer repeats, no start-up section
+    python benchmarks/kinematics.py --json out.json   # also write every measured number
 
-Prints Markdown tables. Every ratio is ours / theirs measured in the same process, interleaved
-repeat by repeat (so a burst of load from other processes hits both): single calls report the
-median of the per-repeat ratios (< 1 means we are faster), batches the ratio of the best runs
-(speed-up > 1 means we are faster).
+Prints Markdown: first the targets (met / not met), then the machine, then one table per section.
+Every ratio is ours / Pinocchio (or a speed-up, Pinocchio / ours) measured in the same process
+on the same Pinocchio model, interleaved repeat by repeat so that a burst of load from other
+processes hits both sides; the table gives the median of the per-repeat ratios. Pinocchio's side
+is its bare call (``computeJointJacobians`` + ``getJointJacobian``, or ``forwardKinematics``)
+from Python, which returns less than ours does (no ψ, no [ω; v] reordering): the ratio is what a
+Python caller pays for k1207 over the cheapest Pinocchio call, not a like-for-like cost.
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
+import json
 import os
 import platform
 import statistics
@@ -22,37 +28,60 @@ import time
 import timeit
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from k1207 import K1207, dh, elbow, kernels
+from k1207 import K1207, SEWArm, arms, dh, kernels
 from k1207.kernels import _api, paper
+from k1207.sew.base import G_SIZE
 
 LWA = pin.LOCAL_WORLD_ALIGNED
-FUNCTIONS = ("fk", "link_transforms", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian")
+SINGLE = ("fk", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian")
+BATCH = ("fk", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian")
+CHECK_TOL = 1e-9  # ours vs the Pinocchio evaluator on the timed inputs: a sanity check, not the tests' 1e-12
 
 
 # -- machine and timing helpers --------------------------------------------------------------------
 
 
-def machine() -> str:
-    cpu = next(
-        (
-            ln.split(":", 1)[1].strip()
-            for ln in Path("/proc/cpuinfo").read_text().splitlines()
-            if ln.startswith("model name")
-        ),
-        platform.processor(),
-    )
-    blas = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
+def _cpu() -> str:
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+        return next(ln.split(":", 1)[1].strip() for ln in lines if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        return platform.processor() or "unknown CPU"
+
+
+def cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def machine() -> dict[str, Any]:
     import numba
 
+    return {
+        "cpu": _cpu(),
+        "cores": cores(),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": pin.__version__,
+        "numba": numba.__version__,
+        "k1207_threads": kernels._workers(),
+        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+    }
+
+
+def machine_line(m: dict[str, Any], load_end: list[float]) -> str:
+    la = lambda v: "/".join(f"{x:.1f}" for x in v)  # noqa: E731
     return (
-        f"{os.cpu_count()} cores ({cpu}), load average {os.getloadavg()[0]:.1f}, Python {platform.python_version()}, "
-        f"numpy {np.__version__}, pinocchio {pin.__version__}, numba {numba.__version__}"
-        + (f", {blas}" if blas else "")
+        f"{m['date']}; {m['cpu']}, {m['cores']} cores (k1207 batches use {m['k1207_threads']} threads); "
+        f"load average (1/5/15 min) {la(m['load_average'])} at start, {la(load_end)} at end; "
+        f"Python {m['python']}, numpy {m['numpy']}, pinocchio {m['pinocchio']}, numba {m['numba']}"
     )
 
 
@@ -70,15 +99,6 @@ def compare(
         a.append(per_call(ours, number))
         b.append(per_call(theirs, number))
     return statistics.median(a), statistics.median(b), statistics.median(x / y for x, y in zip(a, b, strict=True))
-
-
-def best_of(ours: Callable[[], object], theirs: Callable[[], object], repeat: int) -> tuple[float, float, float]:
-    """Interleaved single runs: (best s ours, best s theirs, best ours / best theirs), for batches."""
-    a, b = [], []
-    for _ in range(repeat):
-        a.append(per_call(ours, 1))
-        b.append(per_call(theirs, 1))
-    return min(a), min(b), min(a) / min(b)
 
 
 def python_seconds(code: str, env: dict[str, str] | None = None, repeat: int = 3) -> float:
@@ -102,84 +122,178 @@ def us(seconds: float) -> str:
     return f"{seconds * 1e6:.2f}"
 
 
-# -- Pinocchio doing the same work -------------------------------------------------------------
+# -- the arms --------------------------------------------------------------------------------------
 
 
-class PinocchioWork:
-    """The same quantities from bare Pinocchio calls: single calls do the minimum the issue names;
-    batches loop over rows in Python, store what they need, and do the ψ arithmetic vectorised."""
+def random_chain_urdf(rng: np.random.Generator) -> str:
+    """A 7R URDF with random joint placements (rpy and xyz) and random unit axes (none along x, y, z)."""
+    links = "".join(f'<link name="l{i}"/>' for i in range(8))
+    joints = ""
+    for i in range(1, 8):
+        xyz = " ".join(f"{v:.17g}" for v in rng.uniform(-0.3, 0.3, 3))
+        rpy = " ".join(f"{v:.17g}" for v in rng.uniform(-np.pi, np.pi, 3))
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        joints += (
+            f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/><child link="l{i}"/>'
+            f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{" ".join(f"{v:.17g}" for v in axis)}"/>'
+            '<limit lower="-3.14" upper="3.14" effort="1" velocity="1"/></joint>'
+        )
+    return f'<robot name="random7r">{links}{joints}</robot>'
 
-    def __init__(self, arm: K1207) -> None:
-        self.model, self.data = arm.model, arm.data
-        self.arm = arm
 
-    # single calls: the issue's baselines (no result extraction beyond getJointJacobian's array)
-    def single(self, name: str, q: np.ndarray) -> Callable[[], object]:
-        m, d = self.model, self.data
+@dataclass
+class Subject:
+    """One arm, its Pinocchio-evaluated twin (for the result check) and Pinocchio on the same model."""
+
+    name: str
+    arm: SEWArm
+    ref: SEWArm
+    targets: dict[str, float] = field(default_factory=dict)  # quantity → target
+
+    def __post_init__(self) -> None:
+        assert self.arm.backend == "fast", f"{self.name}: the compiled kernels do not take this model"
+        self.model = self.arm.model
+        self.data = self.model.createData()
+        self.joint = self.model.njoints - 1  # the last joint: the end effector's
+        self.ee_frame = self.arm._ee_id
+
+    def baseline(self, name: str, q: np.ndarray) -> tuple[Callable[[], object], str]:
+        """Pinocchio's bare single call for ``name`` on this model, and its description."""
+        m, d, j, f = self.model, self.data, self.joint, self.ee_frame
         if name == "fk":
-            return lambda: (pin.forwardKinematics(m, d, q), d.oMi[7].homogeneous)
-        if name == "link_transforms":
-            return lambda: (pin.forwardKinematics(m, d, q), [d.oMi[j].homogeneous for j in range(1, 8)])
+            return (
+                lambda: (pin.forwardKinematics(m, d, q), pin.updateFramePlacement(m, d, f).homogeneous),
+                "forwardKinematics + updateFramePlacement(ee).homogeneous",
+            )
         if name == "elbow_angle":
-            return lambda: pin.forwardKinematics(m, d, q)
-        return lambda: (pin.computeJointJacobians(m, d, q), pin.getJointJacobian(m, d, 7, LWA))
+            return lambda: pin.forwardKinematics(m, d, q), "forwardKinematics"
+        return (
+            lambda: (pin.computeJointJacobians(m, d, q), pin.getJointJacobian(m, d, j, LWA)),
+            "computeJointJacobians + getJointJacobian",
+        )
 
-    # batches
-    def fk(self, Q: np.ndarray) -> np.ndarray:
-        m, d = self.model, self.data
-        out = np.empty((len(Q), 4, 4))
-        for k, q in enumerate(Q):
-            pin.forwardKinematics(m, d, q)
-            out[k] = d.oMi[7].homogeneous
-        return out
+    def baseline_loop(self, name: str, Q: np.ndarray) -> Callable[[], object]:
+        """A Python loop of the bare call over the rows of Q (results not stored)."""
+        m, d, j = self.model, self.data, self.joint
+        if name in ("fk", "elbow_angle"):
 
-    def link_transforms(self, Q: np.ndarray) -> np.ndarray:
-        m, d = self.model, self.data
-        out = np.empty((len(Q), 8, 4, 4))
-        out[:, 0] = np.eye(4)
-        for k, q in enumerate(Q):
-            pin.forwardKinematics(m, d, q)
-            for j in range(1, 8):  # joint frame j is link frame j in the K-1207 URDF
-                out[k, j] = d.oMi[j].homogeneous
-        return out
+            def fk_loop() -> None:
+                for row in Q:
+                    pin.forwardKinematics(m, d, row)
 
-    def jacobian(self, Q: np.ndarray) -> np.ndarray:
-        m, d = self.model, self.data
-        out = np.empty((len(Q), 6, 7))
-        for k, q in enumerate(Q):
-            pin.computeJointJacobians(m, d, q)
-            out[k] = pin.getJointJacobian(m, d, 7, LWA)  # [v; ω]: not even reordered
-        return out
+            return fk_loop
 
-    def _points(self, Q: np.ndarray, jacobians: bool) -> tuple[np.ndarray, ...]:
-        m, d = self.model, self.data
-        P = np.empty((len(Q), 3, 3))
-        J7 = np.empty((len(Q), 6, 7)) if jacobians else None
-        J4 = np.empty((len(Q), 3, 7)) if jacobians else None
-        for k, q in enumerate(Q):
-            if jacobians:
-                pin.computeJointJacobians(m, d, q)
-                J7[k] = pin.getJointJacobian(m, d, 7, LWA)
-                J4[k] = pin.getJointJacobian(m, d, 4, LWA)[:3]
+        def jacobian_loop() -> None:
+            for row in Q:
+                pin.computeJointJacobians(m, d, row)
+                pin.getJointJacobian(m, d, j, LWA)
+
+        return jacobian_loop
+
+
+def subjects(tmp: Path) -> list[Subject]:
+    path = tmp / "random7r.urdf"
+    path.write_text(random_chain_urdf(np.random.default_rng(5)))
+    frames = {"shoulder": "l1", "elbow": "l4", "wrist": "l7", "end_effector": "l7"}
+    return [
+        Subject(
+            "K-1207",
+            K1207(),
+            K1207(backend="pinocchio"),
+            {"augmented_jacobian": 1.0, "elbow_angle": 1.0, "batch augmented_jacobian": 10.0},
+        ),
+        Subject(
+            "Franka Panda",
+            arms.panda(),
+            arms.panda(evaluator="pinocchio"),
+            {"augmented_jacobian": 2.0, "batch augmented_jacobian": 5.0},
+        ),
+        Subject(
+            "random 7R URDF",
+            SEWArm.from_urdf(path, **frames),
+            SEWArm.from_urdf(path, evaluator="pinocchio", **frames),
+            {"augmented_jacobian": 2.0, "batch augmented_jacobian": 5.0},
+        ),
+    ]
+
+
+def _check(name: str, ours: Any, ref: Any, label: str) -> None:
+    """The timed call gives the Pinocchio evaluator's numbers, or the comparison means nothing."""
+    ours, ref = np.asarray(ours), np.asarray(ref)
+    err = np.abs(np.nan_to_num(ours) - np.nan_to_num(ref)).max() if ours.size else 0.0
+    if ours.shape != ref.shape or not np.array_equal(np.isnan(ours), np.isnan(ref)) or err > CHECK_TOL:
+        raise AssertionError(f"{label}: {name} differs from the Pinocchio evaluator ({err:.1e})")
+
+
+# -- sections ------------------------------------------------------------------------------------
+
+
+def single_calls(s: Subject, number: int, repeat: int, results: dict[str, Any]) -> list[list[str]]:
+    q = np.random.default_rng(7).uniform(-np.pi, np.pi, 7)
+    rows = []
+    for name in SINGLE:
+        fn = getattr(s.arm, name)
+        _check(name, fn(q), getattr(s.ref, name)(q), s.name)
+        theirs_fn, what = s.baseline(name, q)
+        ours, theirs, ratio = compare(lambda f=fn: f(q), theirs_fn, number, repeat)
+        results[f"single {name}"] = {"ratio": ratio, "ours_us": ours * 1e6, "pinocchio_us": theirs * 1e6}
+        rows.append([s.name, f"`{name}(q)`", f"**{ratio:.2f}×**", us(ours), us(theirs), what])
+    return rows
+
+
+def batches(s: Subject, n: int, repeat: int, results: dict[str, Any]) -> list[list[str]]:
+    Q = np.random.default_rng(8).uniform(-np.pi, np.pi, (n, 7))
+    rows = []
+    for name in BATCH:
+        fn = getattr(s.arm, name)
+        _check(name, fn(Q[:200]), getattr(s.ref, name)(Q[:200]), s.name)
+        loop = s.baseline_loop(name, Q)
+        theirs_what = s.baseline(name, Q[0])[1]
+        a, b = [], []
+        for _ in range(repeat):
+            a.append(per_call(lambda f=fn: f(Q), 1))
+            b.append(per_call(loop, 1))
+        speedup = statistics.median(y / x for x, y in zip(a, b, strict=True))
+        ours, theirs = statistics.median(a), statistics.median(b)
+        results[f"batch {name}"] = {
+            "speedup": speedup,
+            "ours_ns_per_row": ours / n * 1e9,
+            "pinocchio_ns_per_row": theirs / n * 1e9,
+        }
+        rows.append(
+            [
+                s.name,
+                f"`{name}(Q)`",
+                f"**{speedup:.1f}×**",
+                f"{ours / n * 1e9:.0f}",
+                f"{theirs / n * 1e9:.0f}",
+                f"loop of {theirs_what}",
+            ]
+        )
+    return rows
+
+
+def targets_table(subs: list[Subject], results: dict[str, dict[str, Any]], n: int) -> str:
+    rows = []
+    for s in subs:
+        r = results[s.name]
+        for key, target in s.targets.items():
+            if key.startswith("batch"):
+                value = r[key]["speedup"]
+                met = value >= target
+                shown, goal = f"{value:.1f}× faster", f"≥ {target:g}× (N = 100 000)"
+                if n != 100_000:
+                    goal += f"; measured at N = {n}"
+                label = "batch `augmented_jacobian(Q)` vs Python loop of J"
             else:
-                pin.forwardKinematics(m, d, q)
-            P[k, 0], P[k, 1], P[k, 2] = d.oMi[1].translation, d.oMi[4].translation, d.oMi[7].translation
-        return P, J7, J4
-
-    def _geometry(self, P: np.ndarray) -> elbow.ElbowGeometry:
-        return elbow.elbow_geometry(P[:, 0], P[:, 1], P[:, 2], self.arm.vertical, self.arm.tolerances)
-
-    def elbow_angle(self, Q: np.ndarray) -> np.ndarray:
-        return self._geometry(self._points(Q, False)[0]).psi
-
-    def elbow_jacobian(self, Q: np.ndarray) -> np.ndarray:
-        P, J7, J4 = self._points(Q, True)
-        return elbow.elbow_jacobian(self._geometry(P), np.zeros_like(J4), J4, J7[:, :3])  # S = O_1 is fixed
-
-    def augmented_jacobian(self, Q: np.ndarray) -> np.ndarray:
-        P, J7, J4 = self._points(Q, True)
-        J_psi = elbow.elbow_jacobian(self._geometry(P), np.zeros_like(J4), J4, J7[:, :3])
-        return np.concatenate((J7[:, 3:], J7[:, :3], J_psi[:, None]), axis=1)
+                value = r[f"single {key}"]["ratio"]
+                met = value <= target
+                shown, goal = f"{value:.2f}×", f"≤ {target:g}×"
+                base = "forwardKinematics" if key == "elbow_angle" else "J"
+                label = f"single `{key}(q)` / Pinocchio {base}"
+            rows.append([s.name, label, f"**{shown}**", goal, "met" if met else "**not met**"])
+    return table(["arm", "measured", "value", "target (issue 11)", ""], rows)
 
 
 # -- the paper's claim: a D-H iteration without the structure, compiled the same way ---------
@@ -218,9 +332,6 @@ def generic_iteration_kernel() -> Callable[..., None]:
                 out[n, 5, i - 1] = zx * py - zy * px
 
     return generic_j07
-
-
-# -- sections ------------------------------------------------------------------------------------
 
 
 def startup_costs(cold: bool) -> str:
@@ -276,53 +387,7 @@ def startup_costs(cold: bool) -> str:
     return table(["what", "seconds (median of fresh interpreters)"], [[w, f"{s:.4f}"] for w, s in rows])
 
 
-def single_calls(arm: K1207, pw: PinocchioWork, ref: K1207, number: int, repeat: int) -> str:
-    q = np.random.default_rng(7).uniform(-np.pi, np.pi, 7)
-    baseline = {
-        "fk": "forwardKinematics + oMi[7].homogeneous",
-        "link_transforms": "forwardKinematics + oMi[1…7].homogeneous",
-        "elbow_angle": "forwardKinematics",
-        "jacobian": "computeJointJacobians + getJointJacobian",
-        "elbow_jacobian": "computeJointJacobians + getJointJacobian",
-        "augmented_jacobian": "computeJointJacobians + getJointJacobian",
-    }
-    rows = []
-    for name in FUNCTIONS:
-        ours_fn = getattr(arm, name)
-        ours, theirs, ratio = compare(lambda f=ours_fn: f(q), pw.single(name, q), number, repeat)
-        ref_fn = getattr(ref, name)
-        ref_t = statistics.median(per_call(lambda f=ref_fn: f(q), max(1, number // 200)) for _ in range(3))
-        rows.append([f"`{name}`", f"**{ratio:.2f}×**", us(ours), us(theirs), baseline[name], us(ref_t)])
-    return table(
-        ["function", "ours / Pinocchio", "ours µs", "Pinocchio µs", "Pinocchio call(s)", "backend='pinocchio' µs"], rows
-    )
-
-
-def batches(arm: K1207, pw: PinocchioWork, n: int, repeat: int) -> str:
-    Q = np.random.default_rng(8).uniform(-np.pi, np.pi, (n, 7))
-    rows = []
-    for name in FUNCTIONS:
-        ours_fn, theirs_fn = getattr(arm, name), getattr(pw, name)
-        ours, theirs, ratio = best_of(lambda f=ours_fn: f(Q), lambda f=theirs_fn: f(Q), repeat)
-        a, b = ours_fn(Q), theirs_fn(Q)  # same numbers, or the comparison means nothing
-        if name == "jacobian":
-            b = np.concatenate((b[:, 3:], b[:, :3]), axis=1)
-        assert np.allclose(a, b, atol=1e-9, equal_nan=True), name
-        rows.append(
-            [
-                f"`{name}`",
-                f"**{1 / ratio:.1f}×**",
-                f"{ours / n * 1e9:.0f}",
-                f"{theirs / n * 1e9:.0f}",
-                f"{n / ours / 1e6:.2f}",
-            ]
-        )
-    return table(
-        ["function", "speed-up vs Pinocchio loop", "ours ns/row", "Pinocchio loop ns/row", "ours Mrows/s"], rows
-    )
-
-
-def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int) -> str:
+def paper_claim(arm: K1207, n: int, number: int, repeat: int) -> str:
     prm = paper.pack(dh.dh_table(arm.zero_offset))
     table_si = dh.dh_table(arm.zero_offset)
     generic = generic_iteration_kernel()
@@ -339,31 +404,24 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
     assert np.abs(outN - ref).max() < 1e-12
     paper.j07_route_batch(Q, prm, outN)
     assert np.abs(outN - ref).max() < 1e-12
-    pin_single = pw.single("jacobian", q)
-    m, d = pw.model, pw.data
-    empty = np.empty((0, 4, 4)), np.empty((0, 6, 7))
+    m, d = arm.model, arm.model.createData()
+
+    def pin_single() -> None:
+        pin.computeJointJacobians(m, d, q)
+        pin.getJointJacobian(m, d, 7, LWA)
 
     def pin_batch() -> None:
         for row in Q:
             pin.computeJointJacobians(m, d, row)
             pin.getJointJacobian(m, d, 7, LWA)
 
-    what = kernels.JACOBIAN
+    ev = arm.evaluator
+    prm_arm, ee = ev._prm, ev._ee
+    none = np.empty((0, 8, 4, 4)), np.empty((0, 4, 4)), np.empty((0, G_SIZE)), np.empty((0, 7))
     routes = {
         "chain iteration, eq. (1) + (7) (our generic kernel, signed-permutation placements)": (
-            lambda: _api.jacobian1(q, arm.evaluator._prm, 11, -1, out1),
-            lambda: _api.batch(
-                Q,
-                arm.evaluator._prm,
-                11,
-                -1,
-                what,
-                np.empty((0, 8, 4, 4)),
-                empty[0],
-                outN,
-                np.empty((0, 36)),
-                np.empty((0, 7)),
-            ),
+            lambda: _api.jacobian1(q, prm_arm, ee, -1, out1),
+            lambda: _api.batch(Q, prm_arm, ee, -1, kernels.JACOBIAN, none[0], none[1], outN, none[2], none[3]),
         ),
         "3J3 route: eq. (12), shift by ³P₇ (eq. 8), rotate by ⁰R₃ (eq. 15)": (
             lambda: paper.j07_route1(q, prm, out1),
@@ -379,21 +437,27 @@ def paper_claim(arm: K1207, pw: PinocchioWork, n: int, number: int, repeat: int)
         ),
     }
     rows = []
+    s_pin = b_pin = float("nan")
     for label, (single, batch) in routes.items():
         if single is not None:
             s_ours, s_pin, s_ratio = compare(single, pin_single, number, repeat)
             single_cells = [f"{s_ratio:.2f}×", us(s_ours)]
         else:
             single_cells = ["–", "–"]
-        b_ours, b_pin, b_ratio = best_of(batch, pin_batch, 5)
-        rows.append([label, *single_cells, f"{1 / b_ratio:.1f}×", f"{b_ours / n * 1e9:.0f}"])
+        a, b = [], []
+        for _ in range(3):
+            a.append(per_call(batch, 1))
+            b.append(per_call(pin_batch, 1))
+        b_speedup = statistics.median(y / x for x, y in zip(a, b, strict=True))
+        b_pin = statistics.median(b)
+        rows.append([label, *single_cells, f"{b_speedup:.1f}×", f"{statistics.median(a) / n * 1e9:.0f}"])
     rows.append(["Pinocchio computeJointJacobians + getJointJacobian", "1", us(s_pin), "1", f"{b_pin / n * 1e9:.0f}"])
     return table(
         [
             "⁰J₇ computed by",
             "single: time / Pinocchio",
             "single µs (raw kernel call)",
-            "batch: speed-up vs Pinocchio loop",
+            "batch (one thread): speed-up vs Pinocchio loop",
             "batch ns/row",
         ],
         rows,
@@ -427,28 +491,68 @@ def robotics_toolbox(arm: K1207, number: int, repeat: int) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=100_000, help="batch size (default 100000)")
-    parser.add_argument("--repeat", type=int, default=15, help="interleaved repeats for single calls (default 15)")
-    parser.add_argument("--number", type=int, default=5000, help="calls per single-call timing (default 5000)")
-    parser.add_argument("--quick", action="store_true", help="N = 10000, 5 repeats, no cold-cache compile")
+    parser.add_argument("--n", type=int, default=100_000, help="batch size (default 100000, the issue's N)")
+    parser.add_argument("--repeat", type=int, default=31, help="interleaved repeats for single calls (default 31)")
+    parser.add_argument("--number", type=int, default=1000, help="calls per single-call timing (default 1000)")
+    parser.add_argument("--batch-repeat", type=int, default=5, help="interleaved repeats for batches (default 5)")
+    parser.add_argument("--quick", action="store_true", help="N = 20000, 11 × 300 single calls, 3 batch repeats")
     parser.add_argument("--no-cold", action="store_true", help="skip the empty-cache compile measurement")
+    parser.add_argument("--no-startup", action="store_true", help="skip the start-up section (fresh interpreters)")
+    parser.add_argument("--no-paper", action="store_true", help="skip the paper's 3J3-route comparison")
+    parser.add_argument("--json", metavar="PATH", help="also write every number to PATH as JSON")
     args = parser.parse_args(argv)
     if args.quick:
-        args.n, args.repeat, args.number, args.no_cold = 10_000, 5, 1000, True
+        args.n, args.repeat, args.number, args.batch_repeat = 20_000, 11, 300, 3
+        args.no_cold = args.no_startup = True
     t0 = time.perf_counter()
-    arm, ref = K1207(), K1207(backend="pinocchio")
-    pw = PinocchioWork(arm)
-    print(f"Machine: {machine()}\n")
-    print(f"Single calls: median of {args.repeat} interleaved repeats of {args.number} calls each\n")
-    print(single_calls(arm, pw, ref, args.number, args.repeat), "\n")
-    print(f"Batches, N = {args.n} random q: best of 5 interleaved runs each\n")
-    print(batches(arm, pw, args.n, 5), "\n")
-    print("The paper's claim (section 2.1, eqs. 11-16): ⁰J₇ by the structured iteration and by the 3J3 route\n")
-    print(paper_claim(arm, pw, args.n, args.number, args.repeat), "\n")
-    print(robotics_toolbox(arm, args.number, args.repeat), "\n")
-    print("Start-up costs\n")
-    print(startup_costs(not args.no_cold), "\n")
-    print(f"(benchmark ran {time.perf_counter() - t0:.0f} s)")
+    info = machine()
+    results: dict[str, dict[str, Any]] = {}
+    single_rows: list[list[str]] = []
+    batch_rows: list[list[str]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        subs = subjects(Path(tmp))
+        for s in subs:
+            results[s.name] = {}
+            single_rows += single_calls(s, args.number, args.repeat, results[s.name])
+        for s in subs:
+            batch_rows += batches(s, args.n, args.batch_repeat, results[s.name])
+    sections = [
+        "**Targets** (ratios measured in this process; medians of interleaved repeats)\n",
+        targets_table(subs, results, args.n),
+        "",
+        f"Machine: {machine_line(info, [round(x, 2) for x in os.getloadavg()])}. The machine is shared with "
+        "other users and was loaded during the run (see the load average): every number is a median of "
+        "interleaved repeats, and ratios move by ±10–20 % from run to run.",
+        "",
+        f"**Single calls**: median of {args.repeat} interleaved repeats of {args.number} calls each; "
+        "< 1× means k1207 is faster\n",
+        table(
+            ["arm", "call", "ours / Pinocchio", "ours µs", "Pinocchio µs", "Pinocchio call (same model)"], single_rows
+        ),
+        "",
+        f"**Batches**, N = {args.n} random q: median of {args.batch_repeat} interleaved runs; speed-up = "
+        f"Pinocchio loop time / ours (> 1× means k1207 is faster; k1207 splits a batch over {info['k1207_threads']} "
+        "threads, the Python loop uses one core)\n",
+        table(["arm", "call", "speed-up", "ours ns/row", "Pinocchio ns/row", "Pinocchio side"], batch_rows),
+        "",
+    ]
+    print("\n".join(sections))
+    if not args.no_paper:
+        print(
+            "**The paper's claim** (section 2.1, eqs. 11–16), K-1207: ⁰J₇ by the structured iteration "
+            "and by the 3J3 route\n"
+        )
+        print(paper_claim(subs[0].arm, args.n, args.number, args.repeat), "\n")
+    print(robotics_toolbox(subs[0].arm, args.number, args.repeat), "\n")
+    if not args.no_startup:
+        print("**Start-up costs**\n")
+        print(startup_costs(not args.no_cold), "\n")
+    elapsed = time.perf_counter() - t0
+    print(f"(benchmark ran {elapsed:.0f} s)")
+    if args.json:
+        payload = {"machine": info, "load_average_end": list(os.getloadavg()), "n": args.n, "results": results}
+        payload["targets"] = {s.name: {k: {"target": t} for k, t in s.targets.items()} for s in subs}
+        Path(args.json).write_text(json.dumps(payload, indent=2))
 
 
 if __name__ == "__main__":

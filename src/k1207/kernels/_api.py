@@ -10,12 +10,14 @@ inlined code, so they agree bit for bit.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .._numba import inline, jit, jit_nogil
 from ..chain import FRAME_ROW, HEADER, JOINT_ROW
 from ..sew.base import G_DEFINED, G_PSI, G_SIZE
 from ._chain import cos_sin_q, elbow_jacobian, frame_pose, jacobian, joint_frames, sew_geometry
+from ._stack import stack_buffer
 from ._trig import cos_sin_block
 
 __all__ = [
@@ -42,12 +44,13 @@ __all__ = [
 OK, BAD_Q, UNDEFINED = 0, 1, 2
 FRAMES, END_EFFECTOR, JACOBIAN, ELBOW, ELBOW_JACOBIAN, AUGMENTED = 1, 2, 4, 8, 16, 32
 _F, _G, _P = 96, G_SIZE, 63  # scratch: joint frames (8, 4, 3), geometry, S/E/W point Jacobians (3, 3, 7)
+_SCRATCH = _F + _G + _P + 14  # + cos q, sin q
 _BLOCK = 256  # batch rows whose cos/sin are computed together (a loop that vectorises)
 
 
 @inline
 def _scratch():  # type: ignore[no-untyped-def]
-    W = np.empty(_F + _G + _P + 14)
+    W = numba.carray(stack_buffer(_SCRATCH), (_SCRATCH,))  # on the stack: no allocation per call
     F = W[:_F].reshape((8, 4, 3))
     return F, W[_F : _F + _G], W[_F + _G : _F + _G + _P].reshape((3, 3, 7)), W[_F + _G + _P :]
 
