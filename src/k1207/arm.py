@@ -111,6 +111,7 @@ class SEWArm:
         frames = FrameSet(self._link_ids, *self._sew_ids, self._ee_id)
         self.evaluator = make_evaluator(model, frames, self.sew, tolerances, evaluator)
         self._ee_is_link = [i == self._ee_id for i in self._link_ids]
+        self._point_rows = tuple(-1 if ee else a for a, ee in enumerate(self._ee_is_link))  # _point() of an int
         self._local = threading.local()
         self._check_distinct_points()
 
@@ -242,11 +243,17 @@ class SEWArm:
         """The evaluators' point: a link index, or −1 for the end effector (also when the link is it)."""
         if point is None:
             return -1
+        if point.__class__ is int and 0 <= point < len(self._point_rows):  # type: ignore[operator]
+            return self._point_rows[point]  # type: ignore[index]
         a = self._link_index(point, -1, "point")
         return -1 if self._ee_is_link[a] else a
 
     def _frame(self, frame: FrameRef) -> int:
         """The evaluators' frame: a link index, or −1 for the world (link 0 when it is the world)."""
+        if frame is None:
+            return self._frame0
+        if frame.__class__ is int and 0 <= frame < len(self._point_rows):  # type: ignore[operator]
+            return self._frame0 if frame == 0 else frame  # type: ignore[return-value]
         r = self._link_index(frame, 0, "frame")
         return self._frame0 if r == 0 else r
 
@@ -286,6 +293,8 @@ class SEWArm:
 
     def augmented_jacobian(self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None) -> Array:
         """J^A = [^rJ_a; J^ψ], rows [ω; v; ψ̇], (7, 7) or (N, 7, 7); the top block as in :meth:`jacobian`."""
+        if point is None and frame is None:  # the hot path: no index conversions
+            return self.evaluator.augmented_jacobian(q, -1, self._frame0)
         return self.evaluator.augmented_jacobian(q, self._point(point), self._frame(frame))
 
     def jacobian_of(self, state: ArmState, point: FrameRef = None, frame: FrameRef = None) -> Array:

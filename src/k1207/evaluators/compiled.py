@@ -21,7 +21,7 @@ from .. import kernels
 from ..chain import Chain, chain_from_model
 from ..kernels import _api
 from ..sew import SEWAngle, SEWGeometry, packed
-from ..sew.base import G_SIZE, ElbowTolerances
+from ..sew.base import G_PSI, G_SIZE, ElbowTolerances
 from .base import ArmState, FrameSet, writable_q
 
 __all__ = ["CompiledData", "CompiledEvaluator"]
@@ -46,13 +46,10 @@ def _entry(kernel: Any) -> Any:
     return kernel.overloads[kernel.signatures[0]].entry_point
 
 
-def _single(q: Any) -> bool:
-    """q can go straight to an entry point: a 1-D, contiguous float64 ndarray (its length and values
-    are the kernel's check). The entry points reinterpret any 8-byte dtype and ignore strides."""
-    return q.__class__ is np.ndarray and q.dtype is _F64 and q.strides == _STRIDE
-
-
-_STRIDE, _F64 = (8,), np.dtype(np.float64)
+# A single call's q can go straight to an entry point when it is a 1-D, contiguous float64
+# ndarray (its length and values are the kernel's check): the entry points reinterpret any 8-byte
+# dtype and ignore strides. The wrappers below test exactly this, written out.
+_STRIDE, _F64, _ndarray = (8,), np.dtype(np.float64), np.ndarray
 
 
 class CompiledEvaluator:
@@ -70,7 +67,7 @@ class CompiledEvaluator:
         self._prm = np.concatenate((chain, packed(sew, tolerances)))  # the arm vector; never changed after this
         self._c, self._s = self._prm[: len(chain)], self._prm[len(chain) :]
         # numba's compiled entry points, past its dispatcher (which costs as much as the kernel):
-        # they unbox any float64 ndarray as C-contiguous 1-D, so _single() lets only such q through
+        # they unbox any float64 ndarray as C-contiguous 1-D, so the wrappers let only such q through
         self._fk1, self._links1, self._jacobian1 = (_entry(k) for k in (_api.fk1, _api.links1, _api.jacobian1))
         self._psi1, self._elbow_jacobian1 = _entry(_api.psi1), _entry(_api.elbow_jacobian1)
         self._augmented1 = _entry(_api.augmented1)
@@ -119,24 +116,26 @@ class CompiledEvaluator:
             "elbow_jacobian": (kernels.ELBOW_JACOBIAN, "jpsi"),
             "augmented_jacobian": (kernels.AUGMENTED, "jac"),
         }[name]
-        if name in ("elbow_jacobian", "augmented_jacobian"):
+        if single and name in ("elbow_jacobian", "augmented_jacobian"):
             what |= kernels.ELBOW  # the geometry says why ψ is undefined
         res = self._batch(q[None] if single else q, what, a, r)
-        if what & kernels.ELBOW:
-            g = SEWGeometry.from_rows(self.sew, res["geom"][0] if single else res["geom"], self.tolerances)
-            if single:
-                g.raise_if_undefined()
+        if single and what & kernels.ELBOW:
+            g = SEWGeometry.from_rows(self.sew, res["geom"][0], self.tolerances)
+            g.raise_if_undefined()
             if name == "elbow_angle":
-                return float(g.psi) if single else g.psi
+                return float(g.psi)
+        elif name == "elbow_angle":  # the kernel wrote NaN where ψ is undefined
+            return np.ascontiguousarray(res["geom"][:, G_PSI])
         return res[key][0] if single else res[key]
 
     # -- single calls: kernel first ------------------------------------------------------------------
-    # The wrappers repeat one pattern on purpose: a shared helper would add a Python call
-    # (~70 ns, a tenth of a single call) to the path the benchmark holds against Pinocchio.
+    # The wrappers repeat one pattern on purpose, with the entry-point test written out: a shared
+    # helper would add a Python call (~70 ns, a tenth of a single call) to the path the benchmark
+    # holds against Pinocchio.
 
     def fk(self, q: ArrayLike) -> Array:
         out = _empty((4, 4))
-        if _single(q):
+        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
             try:
                 if self._fk1(q, self._prm, out) == 0:
                     return out
@@ -146,7 +145,7 @@ class CompiledEvaluator:
 
     def link_transforms(self, q: ArrayLike) -> Array:
         out = _empty((self._n_links, 4, 4))
-        if _single(q):
+        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
             try:
                 if self._links1(q, self._prm, out) == 0:
                     return out
@@ -156,7 +155,7 @@ class CompiledEvaluator:
 
     def jacobian(self, q: ArrayLike, point: int, frame: int) -> Array:
         out = _empty((6, 7))
-        if _single(q):
+        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
             try:
                 if self._jacobian1(q, self._prm, self._ee if point < 0 else point, frame, out) == 0:
                     return out
@@ -165,7 +164,7 @@ class CompiledEvaluator:
         return self._slow("jacobian", q, point, frame)
 
     def elbow_angle(self, q: ArrayLike) -> Any:
-        if _single(q):
+        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
             try:
                 psi = self._psi1(q, self._prm)
                 if psi == psi:  # not NaN
@@ -176,7 +175,7 @@ class CompiledEvaluator:
 
     def elbow_jacobian(self, q: ArrayLike) -> Array:
         out = _empty(7)
-        if _single(q):
+        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
             try:
                 if self._elbow_jacobian1(q, self._prm, out) == 0:
                     return out
@@ -186,7 +185,7 @@ class CompiledEvaluator:
 
     def augmented_jacobian(self, q: ArrayLike, point: int, frame: int) -> Array:
         out = _empty((7, 7))
-        if _single(q):
+        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
             try:
                 if self._augmented1(q, self._prm, self._ee if point < 0 else point, frame, out) == 0:
                     return out

@@ -14,6 +14,7 @@ instead of compiling, which the evaluators use as their cheap type check.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import os
 import threading
@@ -134,6 +135,8 @@ def load() -> None:
 # -- batches over both cores ------------------------------------------------------------------------
 
 PARALLEL_MIN_ROWS = 4096  # below this one thread is faster than two (thread start-up ~20 µs)
+_CHUNKS_PER_WORKER = 8  # chunks per thread: load balance against ~5 µs of Python per chunk
+_MIN_CHUNK = 1024
 _pool: ThreadPoolExecutor | None = None
 
 
@@ -142,9 +145,12 @@ def _workers() -> int:
 
 
 def parallel_rows(run: Callable[[int, int], None], n: int) -> None:
-    """Call run(start, stop) over [0, n) split into one chunk per core; run must release the GIL.
+    """Call run(start, stop) over [0, n) in chunks shared out between one thread per core; run must
+    release the GIL.
 
-    Every row is computed by the same code whatever the split, so results do not depend on it.
+    The threads take chunks as they finish the previous one, so a thread that the OS deschedules
+    (a loaded machine) holds up only its current chunk. Every row is computed by the same code
+    whatever the split, so results do not depend on it.
     """
     global _pool
     workers = _workers()
@@ -155,8 +161,16 @@ def parallel_rows(run: Callable[[int, int], None], n: int) -> None:
         with _lock:
             if _pool is None:
                 _pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="k1207")
-    bounds = [n * k // workers for k in range(workers + 1)]
-    futures = [_pool.submit(run, bounds[k], bounds[k + 1]) for k in range(1, workers)]
-    run(bounds[0], bounds[1])
+    chunk = max(_MIN_CHUNK, -(-n // (_CHUNKS_PER_WORKER * workers)))
+    starts = itertools.count(0, chunk)  # next() is atomic (C code under the GIL): each chunk runs once
+
+    def work() -> None:
+        for start in starts:
+            if start >= n:
+                return
+            run(start, min(n, start + chunk))
+
+    futures = [_pool.submit(work) for _ in range(workers - 1)]
+    work()
     for f in futures:
         f.result()

@@ -43,16 +43,15 @@ __all__ = [
 
 OK, BAD_Q, UNDEFINED = 0, 1, 2
 FRAMES, END_EFFECTOR, JACOBIAN, ELBOW, ELBOW_JACOBIAN, AUGMENTED = 1, 2, 4, 8, 16, 32
-_F, _G, _P = 96, G_SIZE, 63  # scratch: joint frames (8, 4, 3), geometry, S/E/W point Jacobians (3, 3, 7)
-_SCRATCH = _F + _G + _P + 14  # + cos q, sin q
+_F, _G = 96, G_SIZE  # scratch: joint frames (8, 4, 3), geometry
+_SCRATCH = _F + _G + 14  # + cos q, sin q
 _BLOCK = 256  # batch rows whose cos/sin are computed together (a loop that vectorises)
 
 
 @inline
 def _scratch():  # type: ignore[no-untyped-def]
     W = numba.carray(stack_buffer(_SCRATCH), (_SCRATCH,))  # on the stack: no allocation per call
-    F = W[:_F].reshape((8, 4, 3))
-    return F, W[_F : _F + _G], W[_F + _G : _F + _G + _P].reshape((3, 3, 7)), W[_F + _G + _P :]
+    return W[:_F].reshape((8, 4, 3)), W[_F : _F + _G], W[_F + _G :]
 
 
 @inline
@@ -73,7 +72,7 @@ def _frames1(chain, q, F, CS):  # type: ignore[no-untyped-def]
 @inline
 def pose(chain, q, T):  # type: ignore[no-untyped-def]
     """0T_ee (4, 4) into T for one q (7,); returns OK or BAD_Q."""
-    F, _, _, CS = _scratch()
+    F, _, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
     frame_pose(chain, F, int(chain[0]) - 1, T)
@@ -86,14 +85,14 @@ def task_jacobian(chain, sew, q, T, JA):  # type: ignore[no-untyped-def]
 
     Returns (status, ψ): OK, BAD_Q or UNDEFINED (then ψ and row 6 are NaN).
     """
-    F, G, P, CS = _scratch()
+    F, G, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q, np.nan
     ee = int(chain[0]) - 1
     frame_pose(chain, F, ee, T)
     jacobian(chain, F, ee, -1, JA)
     psi, defined = sew_geometry(chain, sew, F, G)
-    elbow_jacobian(chain, F, G, P, JA[6])
+    elbow_jacobian(chain, F, G, JA[6])
     if not defined:
         return UNDEFINED, np.nan
     return OK, psi
@@ -108,7 +107,7 @@ def fk1(q, prm, out):  # type: ignore[no-untyped-def]
 @jit
 def links1(q, prm, out):  # type: ignore[no-untyped-def]
     chain = prm  # the SEW parameters after it are not needed
-    F, _, _, CS = _scratch()
+    F, _, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
     for k in range(out.shape[0]):
@@ -119,7 +118,7 @@ def links1(q, prm, out):  # type: ignore[no-untyped-def]
 @jit
 def jacobian1(q, prm, a, r, out):  # type: ignore[no-untyped-def]
     chain = prm  # the SEW parameters after it are not needed
-    F, _, _, CS = _scratch()
+    F, _, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
     jacobian(chain, F, a, r, out)
@@ -130,7 +129,7 @@ def jacobian1(q, prm, a, r, out):  # type: ignore[no-untyped-def]
 def psi1(q, prm):  # type: ignore[no-untyped-def]
     """ψ, or NaN for a bad q or an undefined ψ (the caller tells which)."""
     chain, sew = prm, prm[_sew_at(prm) :]
-    F, G, _, CS = _scratch()
+    F, G, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return np.nan
     psi, defined = sew_geometry(chain, sew, F, G)
@@ -140,23 +139,23 @@ def psi1(q, prm):  # type: ignore[no-untyped-def]
 @jit
 def elbow_jacobian1(q, prm, out):  # type: ignore[no-untyped-def]
     chain, sew = prm, prm[_sew_at(prm) :]
-    F, G, P, CS = _scratch()
+    F, G, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
     _, defined = sew_geometry(chain, sew, F, G)
-    elbow_jacobian(chain, F, G, P, out)
+    elbow_jacobian(chain, F, G, out)
     return OK if defined else UNDEFINED
 
 
 @jit
 def augmented1(q, prm, a, r, out):  # type: ignore[no-untyped-def]
     chain, sew = prm, prm[_sew_at(prm) :]
-    F, G, P, CS = _scratch()
+    F, G, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
     jacobian(chain, F, a, r, out)
     _, defined = sew_geometry(chain, sew, F, G)
-    elbow_jacobian(chain, F, G, P, out[6])
+    elbow_jacobian(chain, F, G, out[6])
     return OK if defined else UNDEFINED
 
 
@@ -168,7 +167,7 @@ def batch(Q, prm, a, r, what, frames, ee, jac, geom, jpsi):  # type: ignore[no-u
     as row 6 if AUGMENTED; geom (N, G_SIZE) (k1207.sew.base; ψ NaN where undefined); jpsi (N, 7).
     """
     chain, sew = prm, prm[_sew_at(prm) :]
-    F, G, P, _ = _scratch()
+    F, G, _ = _scratch()
     C, S = np.empty((_BLOCK, 7)), np.empty((_BLOCK, 7))
     n_ee = int(chain[0]) - 1
     rows = (what & (ELBOW_JACOBIAN | AUGMENTED)) != 0
@@ -190,6 +189,6 @@ def batch(Q, prm, a, r, what, frames, ee, jac, geom, jpsi):  # type: ignore[no-u
                 if what & ELBOW and Gn[G_DEFINED] == 0.0:
                     Gn[G_PSI] = np.nan
                 if rows:
-                    elbow_jacobian(chain, F, Gn, P, jpsi[n] if what & ELBOW_JACOBIAN else jac[n, 6])
+                    elbow_jacobian(chain, F, Gn, jpsi[n] if what & ELBOW_JACOBIAN else jac[n, 6])
                     if what & ELBOW_JACOBIAN and what & AUGMENTED:
                         jac[n, 6, :] = jpsi[n]

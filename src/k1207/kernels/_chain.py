@@ -10,7 +10,8 @@ import numpy as np
 
 from .._numba import cross, inline
 from ..chain import FRAME_ROW, HEADER, JOINT_ROW
-from ..sew._formula import geometry, psi_jacobian
+from ..sew._formula import geometry, psi_jacobian_column
+from ..sew.base import G_DEFINED, G_E, G_W
 from ._trig import cos_sin
 
 __all__ = [
@@ -22,7 +23,6 @@ __all__ = [
     "frame_rotation_row",
     "jacobian",
     "joint_frames",
-    "point_jacobian",
     "sew_geometry",
 ]
 
@@ -154,20 +154,6 @@ def jacobian(chain, F, a, r, J):  # type: ignore[no-untyped-def]
 
 
 @inline
-def point_jacobian(chain, F, f, JX):  # type: ignore[no-untyped-def]
-    """Linear Jacobian of the origin of frame f into JX (3, 7): ẑ_i × (X − O_i) for joints i ≤ k(f) (eqs. 17, 18)."""
-    k = frame_parent(chain, f)
-    x0, x1, x2 = frame_origin(chain, F, f)
-    for i in range(1, 8):
-        if i > k:
-            JX[0, i - 1], JX[1, i - 1], JX[2, i - 1] = 0.0, 0.0, 0.0
-        else:
-            JX[0, i - 1], JX[1, i - 1], JX[2, i - 1] = cross(
-                F[i, 2, 0], F[i, 2, 1], F[i, 2, 2], x0 - F[i, 3, 0], x1 - F[i, 3, 1], x2 - F[i, 3, 2]
-            )
-
-
-@inline
 def sew_geometry(chain, sew, F, G):  # type: ignore[no-untyped-def]
     """ψ and its geometry (k1207.sew) from the chain's S, E, W; returns (ψ, defined)."""
     S0, S1, S2 = frame_origin(chain, F, int(chain[1]))
@@ -177,12 +163,48 @@ def sew_geometry(chain, sew, F, G):  # type: ignore[no-untyped-def]
 
 
 @inline
-def elbow_jacobian(chain, F, G, P, out):  # type: ignore[no-untyped-def]
-    """J^ψ (eq. 20) into out (7,), with the point Jacobians of S, E, W in the scratch P (3, 3, 7)."""
-    point_jacobian(chain, F, int(chain[1]), P[0])
-    point_jacobian(chain, F, int(chain[2]), P[1])
-    point_jacobian(chain, F, int(chain[3]), P[2])
-    psi_jacobian(G, P[0], P[1], P[2], out)
+def _lever(cA, cS, d0, d1, d2, A0, A1, A2, S0, S1, S2, O0, O1, O2):  # type: ignore[no-untyped-def]
+    """r with ẑ × r = ẋ − ṡ for one joint (eqs. 17, 18): c_A (A − O) − c_S (S − O), where c says
+    whether the joint moves the point; d = A − S (from the geometry) when it moves both."""
+    if cA and cS:
+        return d0, d1, d2
+    if cA:
+        return A0 - O0, A1 - O1, A2 - O2
+    if cS:
+        return O0 - S0, O1 - S1, O2 - S2
+    return 0.0, 0.0, 0.0
+
+
+@inline
+def elbow_jacobian(chain, F, G, out):  # type: ignore[no-untyped-def]
+    """J^ψ (eq. 20) into out (7,); NaN where ψ is undefined.
+
+    Joint i moves a point X of frame f when i ≤ k(f), at ẑ_i × (X − O_i) (eqs. 17, 18), so its
+    ė = ẑ_i × r_E and ẇ = ẑ_i × r_W (:func:`_lever`), and J^ψ_i is k1207.sew's one formula of them.
+    """
+    kS, kE, kW = (
+        frame_parent(chain, int(chain[1])),
+        frame_parent(chain, int(chain[2])),
+        frame_parent(chain, int(chain[3])),
+    )
+    S0, S1, S2 = frame_origin(chain, F, int(chain[1]))
+    E0, E1, E2 = frame_origin(chain, F, int(chain[2]))
+    W0, W1, W2 = frame_origin(chain, F, int(chain[3]))
+    e0, e1, e2 = G[G_E], G[G_E + 1], G[G_E + 2]
+    w0, w1, w2 = G[G_W], G[G_W + 1], G[G_W + 2]
+    defined = G[G_DEFINED] != 0.0
+    for i in range(1, 8):
+        if not defined:
+            out[i - 1] = np.nan
+            continue
+        cS, cE, cW = i <= kS, i <= kE, i <= kW
+        z0, z1, z2 = F[i, 2, 0], F[i, 2, 1], F[i, 2, 2]
+        O0, O1, O2 = F[i, 3, 0], F[i, 3, 1], F[i, 3, 2]
+        a0, a1, a2 = _lever(cE, cS, e0, e1, e2, E0, E1, E2, S0, S1, S2, O0, O1, O2)
+        b0, b1, b2 = _lever(cW, cS, w0, w1, w2, W0, W1, W2, S0, S1, S2, O0, O1, O2)
+        dE0, dE1, dE2 = cross(z0, z1, z2, a0, a1, a2)
+        dW0, dW1, dW2 = cross(z0, z1, z2, b0, b1, b2)
+        out[i - 1] = psi_jacobian_column(G, dE0, dE1, dE2, dW0, dW1, dW2)
 
 
 _ = np

@@ -37,7 +37,7 @@ from .base import (
     P_TOL_MARGIN,
 )
 
-__all__ = ["geometry", "geometry_rows", "psi_jacobian", "psi_jacobian_rows"]
+__all__ = ["geometry", "geometry_rows", "psi_jacobian", "psi_jacobian_column", "psi_jacobian_rows"]
 
 
 @inline
@@ -95,6 +95,14 @@ def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G):  # type: ignore[no-unt
 
 
 @inline
+def psi_jacobian_column(G, dE0, dE1, dE2, dW0, dW1, dW2):  # type: ignore[no-untyped-def]
+    """One entry of J^ψ (eq. 20): ψ̇ = aᵀė + bᵀẇ for one joint at unit rate, given that joint's
+    ė = (J_E − J_S)_i and ẇ = (J_W − J_S)_i; a, b are G's rows. Valid only where ψ is defined."""
+    a, b = G_ROW_E, G_ROW_W
+    return (G[a] * dE0 + G[a + 1] * dE1 + G[a + 2] * dE2) + (G[b] * dW0 + G[b + 1] * dW1 + G[b + 2] * dW2)
+
+
+@inline
 def psi_jacobian(G, JS, JE, JW, out):  # type: ignore[no-untyped-def]
     """J^ψ (eq. 20) into out (n,) from linear point Jacobians (3, n) of S, E, W; NaN where undefined.
 
@@ -106,10 +114,10 @@ def psi_jacobian(G, JS, JE, JW, out):  # type: ignore[no-untyped-def]
         if not defined:
             out[i] = np.nan
             continue
-        s = 0.0
-        for k in range(3):
-            s += G[G_ROW_E + k] * (JE[k, i] - JS[k, i]) + G[G_ROW_W + k] * (JW[k, i] - JS[k, i])
-        out[i] = s
+        out[i] = psi_jacobian_column(
+            G, JE[0, i] - JS[0, i], JE[1, i] - JS[1, i], JE[2, i] - JS[2, i],
+            JW[0, i] - JS[0, i], JW[1, i] - JS[1, i], JW[2, i] - JS[2, i],
+        )  # fmt: skip
 
 
 @jit_nogil
