@@ -274,6 +274,14 @@ def batches(s: Subject, n: int, repeat: int, results: dict[str, Any]) -> list[li
     return rows
 
 
+def memory_floor(n: int, repeat: int) -> float:
+    """Seconds to allocate and write a fresh (n, 7, 7) float64 array (np.empty + fill), the output
+    of a batch ``augmented_jacobian``, in ns per row (median). A Python loop of Pinocchio stores
+    nothing, so this bounds the batch speed-up from above whatever the kernel costs."""
+    runs = [per_call(lambda: np.empty((n, 7, 7)).fill(0.0), 1) for _ in range(repeat)]
+    return statistics.median(runs) / n * 1e9
+
+
 def targets_table(subs: list[Subject], results: dict[str, dict[str, Any]], n: int) -> str:
     rows = []
     for s in subs:
@@ -516,13 +524,18 @@ def main(argv: list[str] | None = None) -> None:
             single_rows += single_calls(s, args.number, args.repeat, results[s.name])
         for s in subs:
             batch_rows += batches(s, args.n, args.batch_repeat, results[s.name])
+    floor_ns = memory_floor(args.n, args.batch_repeat)
+    k_loop = results[subs[0].name]["batch augmented_jacobian"]["pinocchio_ns_per_row"]
+    results["memory floor"] = {"ns_per_row": floor_ns, "max_speedup_k1207": k_loop / floor_ns}
+    load_end = [round(x, 2) for x in os.getloadavg()]
     sections = [
         "**Targets** (ratios measured in this process; medians of interleaved repeats)\n",
         targets_table(subs, results, args.n),
         "",
-        f"Machine: {machine_line(info, [round(x, 2) for x in os.getloadavg()])}. The machine is shared with "
-        "other users and was loaded during the run (see the load average): every number is a median of "
-        "interleaved repeats, and ratios move by ±10–20 % from run to run.",
+        f"Machine: {machine_line(info, load_end)}. The machine is shared with other users "
+        + ("and was loaded during the run" if max(info["load_average"][0], load_end[0]) > 0.5 * cores() else "")
+        + " (see the load average): every number is a median of interleaved repeats, and ratios move by "
+        "±10–20 % from run to run.",
         "",
         f"**Single calls**: median of {args.repeat} interleaved repeats of {args.number} calls each; "
         "< 1× means k1207 is faster\n",
@@ -534,6 +547,11 @@ def main(argv: list[str] | None = None) -> None:
         f"Pinocchio loop time / ours (> 1× means k1207 is faster; k1207 splits a batch over {info['k1207_threads']} "
         "threads, the Python loop uses one core)\n",
         table(["arm", "call", "speed-up", "ours ns/row", "Pinocchio ns/row", "Pinocchio side"], batch_rows),
+        "",
+        f"Memory floor: allocating and writing a fresh (N, 7, 7) float64 array (`np.empty` + `fill`, the "
+        f"output of a batch `augmented_jacobian`) takes {floor_ns:.0f} ns/row here, so against the K-1207's "
+        f"Pinocchio loop ({k_loop:.0f} ns/row) no batch returning that array can be faster than "
+        f"{k_loop / floor_ns:.1f}× on this machine, whatever the kernel costs.",
         "",
     ]
     print("\n".join(sections))
@@ -550,7 +568,7 @@ def main(argv: list[str] | None = None) -> None:
     elapsed = time.perf_counter() - t0
     print(f"(benchmark ran {elapsed:.0f} s)")
     if args.json:
-        payload = {"machine": info, "load_average_end": list(os.getloadavg()), "n": args.n, "results": results}
+        payload = {"machine": info, "load_average_end": load_end, "n": args.n, "results": results}
         payload["targets"] = {s.name: {k: {"target": t} for k, t in s.targets.items()} for s in subs}
         Path(args.json).write_text(json.dumps(payload, indent=2))
 
