@@ -290,14 +290,14 @@ def targets_table(subs: list[Subject], results: dict[str, dict[str, Any]], n: in
             if key.startswith("batch"):
                 value = r[key]["speedup"]
                 met = value >= target
-                shown, goal = f"{value:.1f}× faster", f"≥ {target:g}× (N = 100 000)"
+                shown, goal = f"{value:.2f}× faster", f"≥ {target:g}× (N = 100 000)"
                 if n != 100_000:
                     goal += f"; measured at N = {n}"
                 label = "batch `augmented_jacobian(Q)` vs Python loop of J"
             else:
                 value = r[f"single {key}"]["ratio"]
                 met = value <= target
-                shown, goal = f"{value:.2f}×", f"≤ {target:g}×"
+                shown, goal = f"{value:.3f}×", f"≤ {target:g}×"
                 base = "forwardKinematics" if key == "elbow_angle" else "J"
                 label = f"single `{key}(q)` / Pinocchio {base}"
             rows.append([s.name, label, f"**{shown}**", goal, "met" if met else "**not met**"])
