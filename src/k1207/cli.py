@@ -677,10 +677,10 @@ def _subcommand(sub: argparse._SubParsersAction, name: str, summary: str, detail
 
 
 # more subcommands: each function gets the subparsers action and adds its parser with _subcommand
-_REGISTERED: list[Callable[[argparse._SubParsersAction], None]] = []
+_REGISTERED: list[Callable[[argparse._SubParsersAction], object]] = []
 
 
-def register_subcommand(add: Callable[[argparse._SubParsersAction], None]) -> Callable[..., None]:
+def register_subcommand(add: Callable[[argparse._SubParsersAction], object]) -> Callable[..., object]:
     """Register ``add(subparsers)``, called by :func:`build_parser` after the built-in subcommands."""
     _REGISTERED.append(add)
     return add
