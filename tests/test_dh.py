@@ -27,8 +27,16 @@ def _trans(x: float, y: float, z: float) -> np.ndarray:
 
 def test_table1_inches_as_printed():
     lengths = dh.link_lengths_inches()
-    assert lengths == {"a1": 4.850, "a2": -4.250, "a3": -3.125, "a4": 3.125, "a5": -1.937, "a6": 1.937,
-                       "d3": 21.5, "d5": 21.5}
+    assert lengths == {
+        "a1": 4.850,
+        "a2": -4.250,
+        "a3": -3.125,
+        "a4": 3.125,
+        "a5": -1.937,
+        "a6": 1.937,
+        "d3": 21.5,
+        "d5": 21.5,
+    }
     alphas = [row.alpha_deg for row in dh.TABLE1_INCHES]
     assert alphas == [0, -90, 90, -90, 90, -90, 90]
 

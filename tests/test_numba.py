@@ -61,3 +61,25 @@ def test_a_corrupt_cache_entry_is_rewritten_with_one_warning():
     expected = repr(K1207(backend="pinocchio").elbow_jacobian(np.full(7, 0.3))[1])
     assert first.stdout.strip() == second.stdout.strip() == expected
     assert "could not be loaded" in first.stderr and "could not be loaded" not in second.stderr
+
+
+def test_an_edit_to_any_inlined_source_clears_the_cache(tmp_path, monkeypatch):
+    """numba keys a cache entry on its own file only; our digest covers every inlined source, and
+    tolerates a listed source that does not exist (a package split into modules later)."""
+    from k1207 import _numba
+
+    (tmp_path / "sew").mkdir()
+    (tmp_path / "sew" / "formula.py").write_text("x = 1\n")
+    cache = tmp_path / "sew" / "__pycache__"
+    cache.mkdir()
+    (cache / "formula.f-1.py311.nbi").write_text("index")
+    monkeypatch.setattr(_numba, "_PACKAGE", tmp_path)
+    monkeypatch.setattr(_numba, "_SOURCES", ("sew", "missing"))
+    _numba._drop_stale_cache()  # first time: no stamp, the entries go
+    assert not (cache / "formula.f-1.py311.nbi").exists()
+    (cache / "formula.f-1.py311.nbi").write_text("index")
+    _numba._drop_stale_cache()  # unchanged sources: kept
+    assert (cache / "formula.f-1.py311.nbi").exists()
+    (tmp_path / "sew" / "formula.py").write_text("x = 2\n")
+    _numba._drop_stale_cache()  # an edit: cleared
+    assert not (cache / "formula.f-1.py311.nbi").exists()

@@ -138,13 +138,20 @@ def test_arm_raises_on_the_singular_half_line_and_not_above(stereo_k1207):
     assert bool(st_.elbow.defined)
     assert arm.margins(q)["singular_margin"] == pytest.approx(float(st_.elbow.singular_margin))
     sew_through_w = StereographicSEW(singular_direction=st_.elbow.w_hat, reference_direction=_perp(st_.elbow.w_hat))
-    arm_bad = SEWArm(arm.model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7",
-                     sew=sew_through_w)
+    arm_bad = SEWArm(
+        arm.model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7", sew=sew_through_w
+    )
     with pytest.raises(ElbowAngleUndefined, match="singular direction"):
         arm_bad.elbow_angle(q)
     assert np.isnan(arm_bad.elbow_angle(q[None])[0])
-    arm_opposite = SEWArm(arm.model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7",
-                          sew=StereographicSEW(-st_.elbow.w_hat, _perp(st_.elbow.w_hat)))
+    arm_opposite = SEWArm(
+        arm.model,
+        shoulder="link_1",
+        elbow="link_4",
+        wrist="link_7",
+        end_effector="link_7",
+        sew=StereographicSEW(-st_.elbow.w_hat, _perp(st_.elbow.w_hat)),
+    )
     assert np.isfinite(arm_opposite.elbow_angle(q))
 
 

@@ -25,7 +25,7 @@ __all__ = ["cross", "dot", "inline", "jit", "jit_nogil"]
 
 logger = logging.getLogger("k1207")
 _PACKAGE = Path(__file__).resolve().parent
-_SOURCES = ("_numba.py", "sew", "kernels", "control", "ik")  # everything a compiled kernel may inline
+_SOURCES = ("_numba.py", "sew", "kernels", "control", "ik")  # what a kernel may inline; missing ones skipped
 _warned = False
 
 
@@ -33,7 +33,8 @@ def _sources_digest() -> str:
     h = hashlib.sha256()
     for name in _SOURCES:
         path = _PACKAGE / name
-        for f in sorted(path.glob("*.py")) if path.is_dir() else [path]:
+        files = sorted(path.glob("*.py")) if path.is_dir() else [path] if path.is_file() else []
+        for f in files:
             h.update(f.name.encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]

@@ -965,7 +965,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 2  # not reached: sub.error exits
 
 
-
 from .cli_track import add_track_command  # noqa: E402  (it imports this module's helpers)
 
 register_subcommand(add_track_command)

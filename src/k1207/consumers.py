@@ -432,4 +432,3 @@ CONSUMERS: dict[str, type[Consumer]] = {
 def open_consumer(name: str, chain: UrdfChain) -> Consumer:
     """Build consumer ``name`` (a key of :data:`CONSUMERS`); raises BackendUnavailable when it cannot."""
     return CONSUMERS[name](chain)
-

@@ -72,10 +72,7 @@ def dh_table(zero_offset: bool = False) -> NDArray[np.float64]:
     ``zero_offset=True`` gives the zero-offset arm of the paper (a1 … a6 = 0).
     """
     return np.array(
-        [
-            (np.deg2rad(row.alpha_deg), row.a_inches(zero_offset) * INCH, row.d_inches() * INCH)
-            for row in TABLE1_INCHES
-        ]
+        [(np.deg2rad(row.alpha_deg), row.a_inches(zero_offset) * INCH, row.d_inches() * INCH) for row in TABLE1_INCHES]
     )
 
 

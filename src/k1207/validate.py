@@ -248,9 +248,7 @@ def _sew_geometry(frames: Array, vertical: Array, tolerances: _elbow.ElbowTolera
     return _elbow.elbow_geometry(S, E, W, vertical, tolerances)
 
 
-def _central_differences(
-    fk: Callable[[Array], Array], Q: Array, h: float
-) -> tuple[Array, Array]:
+def _central_differences(fk: Callable[[Array], Array], Q: Array, h: float) -> tuple[Array, Array]:
     """fk at Q ± h e_j for every joint j: two arrays (N, n, …) (plus, minus)."""
     n = Q.shape[1]
     step = h * np.eye(n)
@@ -540,8 +538,6 @@ def _k1207_report(arm: Any, chain: UrdfChain, Q: Array, seed: int, subject: str,
     report.notes["0T_i"] = "the largest error over all of 0T_0 … 0T_7 (link_0 … link_7), rotation and translation"
     report.notes["psi, J_psi"] = _psi_note(arm, int(margin_ok.sum()))
     return _run_backends(report, K1207_BACKENDS, ctx)
-
-
 
 
 # -- any URDF ---------------------------------------------------------------------------------------

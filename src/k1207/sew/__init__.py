@@ -68,11 +68,12 @@ def _perpendicular(v: NDArray[np.float64], to: NDArray[np.float64]) -> NDArray[n
 
 def packed(sew: SEWAngle, tolerances: ElbowTolerances) -> NDArray[np.float64]:
     """The kernels' parameter vector of ``sew`` with the tolerances filled in."""
-    from .base import P_TOL_COLLINEAR, P_TOL_MARGIN
+    from .base import P_TOL_COLLINEAR, P_TOL_MARGIN, P_TOL_WRIST
 
     out = sew.packed.copy()
     out[P_TOL_COLLINEAR] = tolerances.collinear
     out[P_TOL_MARGIN] = sew.margin_tolerance(tolerances)
+    out[P_TOL_WRIST] = tolerances.shoulder_wrist
     return out
 
 

@@ -35,6 +35,7 @@ from .base import (
     P_CODE,
     P_TOL_COLLINEAR,
     P_TOL_MARGIN,
+    P_TOL_WRIST,
 )
 
 __all__ = ["geometry", "geometry_rows", "psi_jacobian", "psi_jacobian_column", "psi_jacobian_rows"]
@@ -75,7 +76,7 @@ def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G):  # type: ignore[no-unt
     tol = prm[P_TOL_COLLINEAR]
     if margin <= prm[P_TOL_MARGIN]:
         case = MARGIN_CASE
-    elif p_norm <= tol or w_norm <= tol:
+    elif p_norm <= tol or w_norm <= prm[P_TOL_WRIST]:
         case = COLLINEAR_CASE
     else:
         case = DEFINED

@@ -9,7 +9,7 @@ the chain kernels and used, compiled, for the Pinocchio path and the viewer too.
 Layouts shared with the kernels (plain ints, frozen into the compiled code):
 
 * parameter vector (:attr:`SEWAngle.packed`): [code, collinear tolerance, margin tolerance,
-  direction 1 (3), direction 2 (3)];
+  direction 1 (3), direction 2 (3), shoulder–wrist tolerance];
 * geometry vector of one configuration (``G_*`` offsets): w, e, d, p, x, ŵ, p̂, x̂, ψ, ‖p‖,
   margin, ‖w‖, defined, case, and the two rows of J^ψ (eq. 20): a (for ė) and b (for ẇ).
 """
@@ -29,7 +29,7 @@ __all__ = ["CASES", "ElbowTolerances", "SEWAngle", "SEWConvention", "SEWGeometry
 Array = NDArray[np.float64]
 
 # parameter vector
-P_CODE, P_TOL_COLLINEAR, P_TOL_MARGIN, P_DIR1, P_DIR2, P_SIZE = 0, 1, 2, 3, 6, 9
+P_CODE, P_TOL_COLLINEAR, P_TOL_MARGIN, P_DIR1, P_DIR2, P_TOL_WRIST, P_SIZE = 0, 1, 2, 3, 6, 9, 10
 # geometry vector
 G_W, G_E, G_D, G_P, G_X, G_W_HAT, G_P_HAT, G_X_HAT = 0, 3, 6, 9, 12, 15, 18, 21
 G_PSI, G_P_NORM, G_MARGIN, G_W_NORM, G_DEFINED, G_CASE, G_ROW_E, G_ROW_W, G_SIZE = 24, 25, 26, 27, 28, 29, 30, 33, 36
@@ -42,8 +42,11 @@ CASES = ("", "margin", "collinear")
 class ElbowTolerances:
     """Below these margins ψ is reported undefined.
 
-    ``collinear`` bounds ‖p‖ in metres (the distance of E from the line SW) and ‖w‖ = |SW| (W = S
-    leaves no line SW). ``vertical`` bounds ‖ŵ × V̂‖ (sine of the angle between SW and the vertical
+    ``collinear`` bounds ‖p‖ in metres (the distance of E from the line SW). ``shoulder_wrist``
+    bounds ‖w‖ = |SW| in metres: W = S leaves no line SW, and J^ψ's rounding error grows like
+    1e-17 m² / ‖w‖² relative (measured on the folded zero-offset arm: 3e-7 at ‖w‖ = 5.5e-6 m,
+    3e-3 at 5.5e-8 m, 0.3 at 5.5e-9 m), so the default 1e-5 m keeps it below about 1e-7.
+    ``vertical`` bounds ‖ŵ × V̂‖ (sine of the angle between SW and the vertical
     line) for the conventional angle; ``stereographic`` bounds ‖ŵ − ê_t‖ for the stereographic one.
     Rounding alone perturbs ψ by about 1e-16 m / ‖p‖ and 1e-16 / ‖ŵ × V̂‖ rad; J^ψ grows like
     1/‖p‖ and 1/(‖w‖ ‖ŵ × V̂‖), and its rounding error like 1e-16 / ‖w‖² relative.
@@ -52,9 +55,10 @@ class ElbowTolerances:
     collinear: float = 1e-9
     vertical: float = 1e-9
     stereographic: float = 1e-9
+    shoulder_wrist: float = 1e-5
 
     def __post_init__(self) -> None:
-        for name in ("collinear", "vertical", "stereographic"):
+        for name in ("collinear", "vertical", "stereographic", "shoulder_wrist"):
             value = getattr(self, name)
             real = isinstance(value, (int, float, np.integer, np.floating))
             number = real and not isinstance(value, (bool, np.bool_))
@@ -151,8 +155,8 @@ class SEWGeometry:
     @property
     def collinear(self) -> Any:
         """True where S, E, W are (within tolerance) collinear: p = 0, or W = S."""
-        tol = self.tolerances.collinear
-        return ((self.p_norm <= tol) | (self.w_norm <= tol))[()]
+        tol = self.tolerances
+        return ((self.p_norm <= tol.collinear) | (self.w_norm <= tol.shoulder_wrist))[()]
 
     @property
     def on_vertical(self) -> Any:
@@ -231,6 +235,9 @@ class SEWConvention:
         geometry.raise_if_undefined()
 
 
-def raise_collinear(p_norm: float, tolerances: ElbowTolerances) -> None:
-    """The collinear case (p = 0), shared by every convention."""
+def raise_collinear(p_norm: float, w_norm: float, tolerances: ElbowTolerances) -> None:
+    """The collinear case, shared by every convention: W (nearly) on S, or p = 0."""
+    if w_norm <= tolerances.shoulder_wrist:
+        detail = f"W coincides with S within the shoulder_wrist tolerance: |w| = {w_norm:.3e} m"
+        raise ElbowAngleUndefined("collinear", w_norm, tolerances.shoulder_wrist, detail)
     raise ElbowAngleUndefined("collinear", p_norm, tolerances.collinear)

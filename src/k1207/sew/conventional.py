@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._checks import unit_vector
 from .._numba import cross, dot, inline
 from ..exceptions import ElbowAngleUndefined
-from .base import MARGIN_CASE, P_DIR1, P_SIZE, P_TOL_COLLINEAR, ElbowTolerances, SEWConvention, raise_collinear
+from .base import MARGIN_CASE, P_DIR1, P_SIZE, P_TOL_WRIST, ElbowTolerances, SEWConvention, raise_collinear
 
 __all__ = ["ConventionalSEW", "reference"]
 
@@ -26,8 +26,8 @@ def reference(prm, w0, w1, w2, w_norm, h0, h1, h2):  # type: ignore[no-untyped-d
     g0, g1, g2 = cross(w0, w1, w2, V0, V1, V2)
     l0, l1, l2 = cross(g0, g1, g2, w0, w1, w2)  # ℓ = (w × V̂) × w
     l_norm = np.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
-    # ‖ℓ‖ = ‖w‖² ‖ŵ × V̂‖; W = S (‖w‖ within the collinear tolerance) leaves no line SW: margin 0
-    margin = l_norm / (w_norm * w_norm) if w_norm > prm[P_TOL_COLLINEAR] else 0.0
+    # ‖ℓ‖ = ‖w‖² ‖ŵ × V̂‖; W = S (‖w‖ within the shoulder–wrist tolerance) leaves no line SW: margin 0
+    margin = l_norm / (w_norm * w_norm) if w_norm > prm[P_TOL_WRIST] else 0.0
     f = dot(V0, V1, V2, w0, w1, w2) / l_norm
     r0, r1, r2 = cross(h0, h1, h2, l0 / l_norm, l1 / l_norm, l2 / l_norm)
     return l0, l1, l2, V0, V1, V2, margin, f * r0, f * r1, f * r2  # eq. 20: (V̂ᵀw/‖ℓ‖)(ŵ × ℓ̂)
@@ -59,14 +59,14 @@ class ConventionalSEW(SEWConvention):
         return tolerances.vertical
 
     def raise_for(self, p_norm: float, margin: float, w_norm: float, case: int, tolerances: ElbowTolerances) -> None:
-        collinear = p_norm <= tolerances.collinear or w_norm <= tolerances.collinear
+        collinear = p_norm <= tolerances.collinear or w_norm <= tolerances.shoulder_wrist
         if case == MARGIN_CASE:
             detail = "S, E, W are also collinear" if collinear else ""
-            if w_norm <= tolerances.collinear:
+            if w_norm <= tolerances.shoulder_wrist:
                 detail = f"W coincides with S: |w| = {w_norm:.3e} m"
             raise ElbowAngleUndefined("vertical", margin, tolerances.vertical, detail)
         if case != 0:
-            raise_collinear(p_norm, tolerances)
+            raise_collinear(p_norm, w_norm, tolerances)
 
     def legend(self) -> dict[str, str]:
         return {

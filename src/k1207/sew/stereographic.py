@@ -104,7 +104,7 @@ class StereographicSEW(SEWConvention):
         if case == MARGIN_CASE:
             raise ElbowAngleUndefined("stereographic", margin, tolerances.stereographic)
         if case != 0:
-            raise_collinear(p_norm, tolerances)
+            raise_collinear(p_norm, w_norm, tolerances)
 
     def legend(self) -> dict[str, str]:
         return {
