@@ -161,6 +161,9 @@ def test_scripts_the_readme_runs_exist_with_their_options():
 
 def test_the_layout_table_lists_every_module_and_only_existing_ones():
     layout = README[README.index("## Layout") :]
-    listed = set(re.findall(r"`(\w+\.py)`", layout.split("\n\n`tests/`", 1)[0]))
+    listed = set(re.findall(r"`(\w+(?:\.py|/))`", layout.split("\n\n`tests/`", 1)[0]))
     modules = {p.name for p in (REPO / "src" / "k1207").glob("*.py")} - {"__init__.py"}
-    assert listed == modules
+    packages = {p.parent.name for p in (REPO / "src" / "k1207").glob("*/__init__.py")}
+    # a package may be listed as `name/` or, like the module it replaced, as `name.py`
+    listed = {n[:-3] + "/" if n[:-3] in packages else n for n in listed}
+    assert listed == modules | {name + "/" for name in packages}

@@ -1,0 +1,151 @@
+"""Rigorous bounds on the distance of the end effector from the first joint's origin."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from ..arm import SEWArm
+
+__all__ = ["REACH_DIRECTIONS", "REACH_GRID", "reach_bound", "reach_interval"]
+
+Array = NDArray[np.float64]
+
+REACH_GRID = 512  # samples per joint angle of each 2-joint half-chain in :func:`reach_interval`
+REACH_DIRECTIONS = 256  # support directions in :func:`reach_interval`
+_REACH_CACHE: dict[bytes, tuple[float, float]] = {}
+
+
+def reach_bound(arm: SEWArm) -> tuple[Array, float]:
+    """(O, r): every end-effector position lies within r metres of O, the origin of the first joint.
+
+    p_ee = O + R_1 t_2 + … + R_7 t_ee with t_i the fixed joint-to-joint translations of the model,
+    so ‖p_ee − O‖ ≤ Σ‖t_i‖ (triangle inequality). A rigorous, loose bound, valid for any chain;
+    :func:`reach_interval` is tight for chains of 7 revolute joints.
+    """
+    model = arm.model
+    origin = model.jointPlacements[1].translation.copy()
+    total = sum(float(np.linalg.norm(model.jointPlacements[j].translation)) for j in range(2, model.njoints))
+    ee = model.frames[model.getFrameId(arm.end_effector)]
+    total += float(np.linalg.norm(ee.placement.translation))
+    return origin, total
+
+
+def _revolute_axes(model: pin.Model) -> list[Array] | None:
+    """Unit axis of each joint in its own frame; None unless the model is a chain of 7 one-dof revolute joints."""
+    if model.njoints != 8 or any(model.parents[j] != j - 1 or model.joints[j].nq != 1 for j in range(1, 8)):
+        return None
+    data = model.createData()
+    axes = []
+    for j in range(1, 8):
+        q = pin.neutral(model)
+        q[model.joints[j].idx_q] += 1.0
+        pin.forwardKinematics(model, data, q)
+        X = model.jointPlacements[j].inverse() * data.liMi[j]  # the joint's own motion at 1 rad
+        w = pin.log3(X.rotation)
+        if np.linalg.norm(X.translation) > 1e-12 or abs(np.linalg.norm(w) - 1.0) > 1e-9:
+            return None  # not a rotation by 1 rad about an axis through the joint origin
+        axes.append(w / np.linalg.norm(w))
+    return axes
+
+
+def _turn(axis: Array, angles: Array, v: Array) -> Array:
+    """Rodrigues: each row of v (N, 3) rotated by its angle (N,) about the unit ``axis``."""
+    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    return c * v + s * np.cross(axis, v) + (1 - c) * (v @ axis)[:, None] * axis
+
+
+def _perp(axis: Array, v: Array) -> float:
+    """‖v − (v·a)a‖: the distance of v from the line through 0 along the unit a."""
+    return float(np.linalg.norm(v - (v @ axis) * axis))
+
+
+def _cylindrical(axis: Array, p: Array) -> Array:
+    """(N, 2) coordinates (along a, distance from a) of points p (N, 3) about the line through 0 along a."""
+    z = p @ axis
+    return np.column_stack((z, np.linalg.norm(p - z[:, None] * axis, axis=1)))
+
+
+def _support(points: Array, directions: Array) -> Array:
+    """max over the points of u·x for each unit direction u (rows of ``directions``)."""
+    out = np.full(len(directions), -np.inf)
+    for chunk in np.array_split(points, max(1, len(points) // 8192)):
+        out = np.maximum(out, (chunk @ directions.T).max(axis=0))
+    return out
+
+
+def reach_interval(arm: SEWArm) -> tuple[Array, float, float]:
+    """(O, r_min, r_max): every end-effector position p has r_min ≤ ‖p − O‖ ≤ r_max, O = origin of joint 1.
+
+    Rigorous and, for chains of 7 revolute joints, tight to a few mm. The argument, with P_j the
+    fixed placement of joint j in its parent, X_j(q_j) its rotation about the unit axis a_j through
+    its origin, and W = O_7 the origin of joint 7 (on axis 7, so W does not depend on q7):
+
+    * O lies on axis 1, so ‖W − O‖ does not depend on q1. In the frame F of joint 4 before its
+      rotation, O is at A(q2, q3) = (P_2 X_2 P_3 X_3 P_4)⁻¹·0 and W at X_4(q4) B(q5, q6) with
+      B = P_5 X_5 P_6 X_6 P_7·0. X_4 turns B about a_4, so with cylindrical coordinates about axis 4,
+      A ↦ (z_A, ρ_A) and B ↦ (z_B, ρ_B), ‖W − O‖² = (z_A − z_B)² + ρ_A² + ρ_B² − 2ρ_Aρ_B cos φ over
+      a full turn φ. Hence r_max = max ‖(z_A, ρ_A) − (z_B, −ρ_B)‖ and r_min ≥ min ‖(z_A, ρ_A) − (z_B, ρ_B)‖,
+      distances between two planar sets, each the image of a 2-torus. Joint limits only shrink them.
+    * Each set is sampled on a periodic n × n grid (spacing h = 2π/n): every angle is within h/2 of
+      a node. ∂A/∂q_j has norm dist(O, axis j) ≤ L_j (L_2 = ‖(P_2⁻¹·0)_⊥a_2‖, L_3 = ‖(P_3⁻¹·0)_⊥a_3‖ +
+      ‖t_2‖), likewise for B (L_6 = ‖(t_7)_⊥a_6‖, L_5 = ‖(t_6)_⊥a_5‖ + ‖t_7‖), and the cylindrical
+      map is 1-Lipschitz, so every point of a set is within ε = (L_j + L_k)·h/2 of a sample.
+    * Distances between the sample sets come from their support functions h(u) = max u·x on K
+      directions u_k: for any pair, u·(x − y) over the nearest u_k is ≥ ‖x − y‖ cos(π/K), so
+      max ‖x − y‖ ≤ max_k [h_A(u_k) + h_B'(−u_k)] / cos(π/K); and any u separates:
+      ‖x − y‖ ≥ −h_A(−u) − h_B(u) for every u (nonzero only when the convex hulls are disjoint).
+    * r_max = that bound + ε_A + ε_B, r_min = max(0, separation − ε_A − ε_B), each widened by 1e-9 m
+      for rounding. An end effector at a fixed offset δ from W widens the interval by δ.
+
+    Other models (not 7 revolute joints in a chain) get (0, :func:`reach_bound`). Cached per geometry.
+    """
+    model = arm.model
+    origin, loose = reach_bound(arm)
+    frame = model.frames[model.getFrameId(arm.end_effector)]
+    axes = _revolute_axes(model)
+    if axes is None or frame.parentJoint != 7:
+        return origin, 0.0, loose
+    delta = float(np.linalg.norm(frame.placement.translation))  # |p_ee − W|, fixed in link 7
+    P = [None] + [model.jointPlacements[j] for j in range(1, 8)]
+    key = b"".join(P[j].homogeneous.tobytes() + axes[j - 1].tobytes() for j in range(1, 8))
+    if key not in _REACH_CACHE:
+        _REACH_CACHE[key] = _reach_w(P, axes)
+    r_lo, r_hi = _REACH_CACHE[key]
+    return origin, max(0.0, r_lo - delta), min(loose, r_hi + delta)
+
+
+def _reach_w(P: list[Any], axes: list[Array]) -> tuple[float, float]:
+    """(r_min, r_max) of ‖O_7 − O_1‖ for joint placements P[1..7] and axes (see :func:`reach_interval`)."""
+    n = REACH_GRID
+    h = 2 * np.pi / n
+    a, b = np.meshgrid(np.arange(n) * h - np.pi, np.arange(n) * h - np.pi, indexing="ij")
+    a, b = a.reshape(-1), b.reshape(-1)
+    # O_1 in the frame of joint 4 before its rotation: A = P_4⁻¹ X_3(b)ᵀ P_3⁻¹ X_2(a)ᵀ P_2⁻¹·0
+    A = _turn(axes[1], -a, np.broadcast_to(P[2].inverse().translation, (len(a), 3)))
+    A = _turn(axes[2], -b, (A - P[3].translation) @ P[3].rotation)
+    A = (A - P[4].translation) @ P[4].rotation
+    # O_7 in the frame of joint 4 after its rotation: B = P_5 X_5(a) P_6 X_6(b) P_7·0
+    B = _turn(axes[5], b, np.broadcast_to(P[7].translation, (len(a), 3)))
+    B = _turn(axes[4], a, B @ P[6].rotation.T + P[6].translation)
+    B = B @ P[5].rotation.T + P[5].translation
+    t = [None] + [P[j].translation for j in range(1, 8)]
+    a4 = axes[3]
+    cA, cB = _cylindrical(a4, A), _cylindrical(a4, B)
+    L2 = _perp(axes[1], P[2].inverse().translation)
+    L3 = _perp(axes[2], P[3].inverse().translation) + float(np.linalg.norm(t[2]))
+    L6 = _perp(axes[5], t[7])
+    L5 = _perp(axes[4], t[6]) + float(np.linalg.norm(t[7]))
+    eps = (L2 + L3 + L5 + L6) * h / 2 + 1e-9
+    K = REACH_DIRECTIONS
+    angle = 2 * np.pi * np.arange(K) / K
+    U = np.column_stack((np.cos(angle), np.sin(angle)))
+    mirrored = cB * (1.0, -1.0)  # (z_B, −ρ_B)
+    r_max = float(np.max(_support(cA, U) + _support(mirrored, -U))) / math.cos(math.pi / K) + eps
+    separation = float(np.max(-_support(cA, -U) - _support(cB, U)))
+    return max(0.0, separation - eps), r_max

@@ -1,0 +1,146 @@
+"""The task error of IK for (0T_ee, ψ) and the small geometry every IK module shares.
+
+The task error at q for a target (R_t, p_t, ψ_t) is the 7-vector, in the rows of J^A = [ω; v; ψ̇]
+(all in F_0, velocity point O_ee):
+
+    e = [log(R_t R(q)ᵀ); p_t − p(q); wrap(ψ_t − ψ(q))]
+
+with log the rotation-vector log map (accurate near 0 and π) and wrap into (−π, π]. Its norms
+are the residuals: orientation [rad], position [m], ψ [rad].
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from ..arm import ArmState, SEWArm
+
+__all__ = [
+    "GAIN_TOL",
+    "RANK_TOL",
+    "RIGID_TOL",
+    "augmented",
+    "converged",
+    "error_jacobian",
+    "margins_of",
+    "null_direction",
+    "psi_value",
+    "residuals",
+    "rigid_transform",
+    "state_valid",
+    "task_error",
+    "wrap",
+]
+
+Array = NDArray[np.float64]
+
+RIGID_TOL = 1e-9  # max |RᵀR − I|, |det R − 1| and |bottom row − (0,0,0,1)| accepted for a target T
+RANK_TOL = 1e-9  # σ_min/σ_max at or below which a Jacobian counts as rank-deficient
+GAIN_TOL = 1e-9  # |J^ψ n| [rad/rad] at or below which the ψ task is dependent (algorithmic)
+
+
+def rigid_transform(T: ArrayLike, name: str = "T") -> Array:
+    """Return T as a (4, 4) rigid transform with its rotation projected exactly onto SO(3).
+
+    Raises ``ValueError`` unless T is a finite 4×4 matrix with bottom row (0, 0, 0, 1) and a
+    rotation block orthonormal with det +1, each within :data:`RIGID_TOL`. The projection (polar
+    decomposition) moves R by at most about that tolerance; IK residuals are measured against the
+    projected R, which :attr:`IKResult.target` holds.
+    """
+    raw = np.asarray(T)
+    if raw.dtype.kind not in "iuf" or raw.shape != (4, 4):
+        raise ValueError(
+            f"{name} must be a 4x4 homogeneous transform (metres), got shape {raw.shape}, dtype {raw.dtype}"
+        )
+    M = raw.astype(np.float64)
+    if not np.all(np.isfinite(M)):
+        raise ValueError(f"{name} must be finite; NaN or inf at {np.argwhere(~np.isfinite(M)).tolist()[:5]}")
+    if np.max(np.abs(M[3] - (0.0, 0.0, 0.0, 1.0))) > RIGID_TOL:
+        raise ValueError(f"{name} must have bottom row (0, 0, 0, 1), got {M[3].tolist()}")
+    R = M[:3, :3]
+    ortho = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    det = float(np.linalg.det(R))
+    if ortho > RIGID_TOL or abs(det - 1.0) > RIGID_TOL:
+        raise ValueError(
+            f"{name}[:3, :3] must be a rotation (RᵀR = I, det R = +1 within {RIGID_TOL:g}); "
+            f"got max|RᵀR − I| = {ortho:.2e}, det R = {det:.9f}"
+        )
+    U, _, Vt = np.linalg.svd(R)
+    out = np.eye(4)
+    out[:3, :3] = U @ Vt
+    out[:3, 3] = M[:3, 3]
+    return out
+
+
+def psi_value(psi: Any) -> float:
+    if isinstance(psi, (bool, np.bool_)):
+        raise ValueError(f"psi must be a real number (elbow angle in radians), got {psi!r}")
+    try:
+        value = float(psi)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"psi must be a real number (elbow angle in radians), got {psi!r}") from exc
+    if not math.isfinite(value):
+        raise ValueError(f"psi must be finite (elbow angle in radians), got {psi!r}")
+    return wrap(value)
+
+
+def wrap(angle: float) -> float:
+    """angle wrapped into (−π, π]."""
+    w = math.remainder(angle, 2 * math.pi)
+    return math.pi if w == -math.pi else w
+
+
+def task_error(st: ArmState, target: Array, psi: float) -> Array:
+    """e = [log(R_t Rᵀ); p_t − p; wrap(ψ_t − ψ)] in the rows [ω; v; ψ̇] of J^A (NaN ψ row if undefined)."""
+    T = st.end_effector
+    e = np.empty(7)
+    e[:3] = pin.log3(target[:3, :3] @ T[:3, :3].T)  # rotation vector in F_0, accurate near 0
+    e[3:6] = target[:3, 3] - T[:3, 3]
+    e[6] = wrap(psi - float(st.elbow.psi)) if np.isfinite(st.elbow.psi) else np.nan
+    return e
+
+
+def residuals(e: Array) -> tuple[float, float, float]:
+    """(position [m], orientation [rad], ψ [rad]) from a task error."""
+    return float(np.linalg.norm(e[3:6])), float(np.linalg.norm(e[:3])), float(abs(e[6]))
+
+
+def augmented(st: ArmState) -> Array:
+    """J^A = [^0J_ee; J^ψ], rows [ω; v; ψ̇], from an evaluated state."""
+    return np.vstack((st.jacobian0, st.elbow_jacobian))
+
+
+def error_jacobian(st: ArmState, target: Array) -> Array:
+    """−de/dq: J^A with the ω rows mapped by the log's Jacobian (= J^A at the solution, e = 0).
+
+    With M = R_t Rᵀ and Ṙ = ω̃ R, Ṁ = −M ω̃, so d log M / dt = −J_log(M) ω (right Jacobian inverse).
+    """
+    J = augmented(st)
+    M = target[:3, :3] @ st.end_effector[:3, :3].T
+    J[:3] = pin.Jlog3(M) @ J[:3]
+    return J
+
+
+def margins_of(arm: SEWArm, g: Any) -> dict[str, float]:
+    """The ψ margins of ``arm.sew`` as floats, without the ``defined`` flag."""
+    return {k: float(v) for k, v in arm.sew.margins(g).items() if k != "defined"}
+
+
+def state_valid(st: ArmState) -> bool:
+    return bool(np.isfinite(st.elbow.psi)) and bool(np.all(np.isfinite(st.elbow_jacobian)))
+
+
+def converged(e: Array, tol: float) -> bool:
+    return bool(np.all(np.isfinite(e))) and max(residuals(e)) <= tol
+
+
+def null_direction(J: Array) -> tuple[Array, float]:
+    """Unit n with J n = 0 for a 6×7 J, and σ_6/σ_1 (0 when J is rank-deficient)."""
+    _, s, Vt = np.linalg.svd(J)
+    return Vt[-1], float(s[-1] / s[0])
