@@ -23,6 +23,7 @@ from .task import (
     converged,
     error_jacobian,
     null_direction,
+    positive_real,
     residuals,
     state_valid,
     task_error,
@@ -33,6 +34,7 @@ if TYPE_CHECKING:
     from ..arm import ArmState, SEWArm
 
 __all__ = [
+    "MAX_STEP_BOUND",
     "SCAN_MAX_STEPS",
     "SCAN_STEP",
     "SCAN_TOL",
@@ -49,6 +51,8 @@ Array = NDArray[np.float64]
 
 SCAN_STEP = 0.4  # rad: joint step of the arc-length walk along a self-motion component
 SCAN_TOL = 1e-8  # pose residual (m, rad) of the walk's corrector; the final polish reaches tol
+MAX_STEP_BOUND = 1.0  # rad: largest ``max_step`` of :func:`self_motion` (beyond it a predictor step can land
+# on another branch of the self-motion, whose corrector then converges there: 3 rad was seen to jump)
 SCAN_MAX_STEPS = 1000  # steps of one walk before it gives up
 
 
@@ -197,6 +201,8 @@ def self_motion(
     of J^ee, corrector Newton on J^A. Returns (len(psis), 7) continuous joint angles (not wrapped
     into the limits), every row with the same 0T_ee as q and the requested ψ within ``tol``
     (position m, orientation rad, ψ rad).
+    ``max_step`` must lie in (0, :data:`MAX_STEP_BOUND`] = (0, 1] rad and ``tol`` be positive, both
+    finite real numbers (``ValueError`` otherwise): a larger step can jump to another branch.
 
     Raises :class:`k1207.SelfMotionDiscontinuity` (rows reached so far attached) instead of
     jumping branches: at a turning point of ψ along the manifold (an algorithmic singularity,
@@ -213,8 +219,8 @@ def self_motion(
     psis_arr = raw.astype(np.float64).reshape(-1)
     if not np.all(np.isfinite(psis_arr)):
         raise ValueError("psis must be finite elbow angles in radians")
-    if not (math.isfinite(max_step) and max_step > 0):
-        raise ValueError(f"max_step must be a positive number of radians, got {max_step!r}")
+    max_step = positive_real(max_step, "max_step", "largest joint step in radians", upper=MAX_STEP_BOUND)
+    tol = positive_real(tol, "tol", "residual per task row, metres and radians")
     limits = JointLimits.of(arm)
     target = arm.fk(q)
     psi_cur = arm.elbow_angle(q)  # raises ElbowAngleUndefined when ψ(q) is undefined

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._checks import joint_vector
-from .task import GAIN_TOL, RANK_TOL, augmented, margins_of, null_direction, state_valid
+from .task import GAIN_TOL, RANK_TOL, augmented, margins_of, null_direction, real_number, state_valid
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -56,8 +56,18 @@ class SingularityReport:
 def singularities(
     arm: SEWArm, q: ArrayLike, rank_tol: float = RANK_TOL, gain_tol: float = GAIN_TOL
 ) -> SingularityReport:
-    """Manipulability, σ_min of J^ee and J^A, ψ margins and a classification at q (7,)."""
+    """Manipulability, σ_min of J^ee and J^A, ψ margins and a classification at q (7,).
+
+    ``rank_tol`` (a ratio σ_min/σ_max) must be a finite number in [0, 1), ``gain_tol`` (rad/rad) a
+    finite number ≥ 0; anything else (NaN would classify every q as regular) raises ``ValueError``.
+    """
     q = joint_vector(q, 7)
+    rank_tol = real_number(rank_tol, "rank_tol", "ratio sigma_min / sigma_max of J^ee")
+    if not 0.0 <= rank_tol < 1.0:
+        raise ValueError(f"rank_tol must be in [0, 1) (ratio sigma_min / sigma_max of J^ee), got {rank_tol!r}")
+    gain_tol = real_number(gain_tol, "gain_tol", "|J^psi n| in rad/rad")
+    if gain_tol < 0.0:
+        raise ValueError(f"gain_tol must be >= 0 (|J^psi n| in rad/rad), got {gain_tol!r}")
     st = arm.state(q)
     J = st.jacobian0
     s = np.linalg.svd(J, compute_uv=False)

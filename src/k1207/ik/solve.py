@@ -17,7 +17,10 @@ from .task import (
     RANK_TOL,
     converged,
     error_jacobian,
+    flag,
     margins_of,
+    positive_int,
+    positive_real,
     psi_value,
     residuals,
     rigid_transform,
@@ -237,12 +240,10 @@ def solve_ik(
     """
     target = rigid_transform(T)
     psi_t = psi_value(psi)
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise ValueError(f"tol must be a positive finite number, got {tol!r}")
-    if not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
-        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
-    if not (isinstance(seeds, (int, np.integer)) and seeds >= 1):
-        raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
+    tol = positive_real(tol, "tol", "success threshold per residual, metres and radians")
+    max_iter = positive_int(max_iter, "max_iter", "LM iterations per seed")
+    seeds = positive_int(seeds, "seeds", "number of deterministic seeds")
+    restarts = flag(restarts, "restarts", "whether the seeds follow a failed q0")
     limits = JointLimits.of(arm)
     if q0 is None:
         starts = limits.seeds(int(seeds))

@@ -12,6 +12,7 @@ are the residuals: orientation [rad], position [m], ψ [rad].
 from __future__ import annotations
 
 import math
+import numbers
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -28,9 +29,13 @@ __all__ = [
     "augmented",
     "converged",
     "error_jacobian",
+    "flag",
     "margins_of",
     "null_direction",
+    "positive_int",
+    "positive_real",
     "psi_value",
+    "real_number",
     "residuals",
     "rigid_transform",
     "state_valid",
@@ -78,22 +83,104 @@ def rigid_transform(T: ArrayLike, name: str = "T") -> Array:
     return out
 
 
+def real_number(value: Any, name: str, what: str) -> float:
+    """``value`` as a float: Python/numpy integers and floats (any width) and 0-d numeric arrays.
+
+    Raises ``ValueError`` naming ``name`` and ``what`` it stands for otherwise: strings and bytes
+    (``"0.5"`` is not an angle), booleans (True is not 1 rad), NaN and ±inf.
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a real number ({what}), got {value!r} of type {type(value).__name__}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite ({what}), got {value!r}")
+    return out
+
+
+def positive_real(value: Any, name: str, what: str, upper: float = math.inf) -> float:
+    """:func:`real_number`, also required to lie in (0, ``upper``]."""
+    out = real_number(value, name, what)
+    if not 0.0 < out <= upper:
+        bound = f"in (0, {upper:g}]" if math.isfinite(upper) else "positive"
+        raise ValueError(f"{name} must be {bound} ({what}), got {value!r}")
+    return out
+
+
+def positive_int(value: Any, name: str, what: str) -> int:
+    """``value`` as an int ≥ 1 (Python or numpy integer, not bool), else ``ValueError``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be a positive integer ({what}), got {value!r}")
+    return int(value)
+
+
+def flag(value: Any, name: str, what: str) -> bool:
+    """``value`` as a bool (Python or numpy bool only), else ``ValueError``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False ({what}), got {value!r}")
+    return bool(value)
+
+
 def psi_value(psi: Any) -> float:
-    if isinstance(psi, (bool, np.bool_)):
-        raise ValueError(f"psi must be a real number (elbow angle in radians), got {psi!r}")
-    try:
-        value = float(psi)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"psi must be a real number (elbow angle in radians), got {psi!r}") from exc
-    if not math.isfinite(value):
-        raise ValueError(f"psi must be finite (elbow angle in radians), got {psi!r}")
-    return wrap(value)
+    """The target elbow angle as a float reduced exactly into (−π, π] (see :func:`wrap`)."""
+    return wrap(real_number(psi, "psi", "elbow angle in radians"))
+
+
+# 2π as a fixed-point integer with _FIX_BITS fractional bits, from Machin's formula in integers:
+# enough for an exact reduction of every finite double (|x| < 2^1024 needs 1024 + 53 + guard bits).
+_FIX_BITS = 1200
+_TWO_PI_FIX: list[int] = []  # computed on first use
+
+
+def _atan_inv_fix(n: int, bits: int) -> int:
+    """atan(1/n) · 2^bits (rounded down, error a few units) by its Taylor series in integers."""
+    one = 1 << bits
+    term = one // n
+    total, k, n2 = term, 1, n * n
+    while term:
+        term //= n2
+        k += 2
+        total += -(term // k) if k % 4 == 3 else term // k
+    return total
+
+
+def _two_pi_fix() -> int:
+    if not _TWO_PI_FIX:
+        guard = 64
+        pi = 16 * _atan_inv_fix(5, _FIX_BITS + guard) - 4 * _atan_inv_fix(239, _FIX_BITS + guard)  # Machin
+        _TWO_PI_FIX.append((2 * pi) >> guard)
+    return _TWO_PI_FIX[0]
+
+
+_C1 = 2 * math.pi  # fl(2π); 2π = _C1 + _C2 to ~1e-32
+_C2 = 2.4492935982947064e-16
 
 
 def wrap(angle: float) -> float:
-    """angle wrapped into (−π, π]."""
-    w = math.remainder(angle, 2 * math.pi)
-    return math.pi if w == -math.pi else w
+    """angle wrapped into (−π, π], with the reduction by 2π exact to the last bit.
+
+    |angle| ≤ π is returned as is; up to 5π the two-part constant 2π = C1 + C2 (k·C1 exact for
+    |k| ≤ 2, so the result is within an ulp of the true one); beyond, the integer multiple is removed
+    in exact fixed-point integer arithmetic (2π to 1200 bits), so ψ = 1e6 or 1e15 reduce to the
+    correctly rounded residue (the float 2π alone errs by k · 2.4e-16: 3.9e-11 at 1e6).
+    """
+    if -math.pi < angle <= math.pi:
+        return angle
+    if abs(angle) <= 5 * math.pi:
+        k = round(angle / _C1)
+        w = (angle - k * _C1) - k * _C2
+    else:
+        num, den = angle.as_integer_ratio()  # den is a power of two ≤ 2^52 here
+        x = (num << _FIX_BITS) // den  # exact: den divides 2^_FIX_BITS
+        two_pi = _two_pi_fix()
+        k = (2 * x + two_pi) // (2 * two_pi)  # round(x / 2π)
+        w = (x - k * two_pi) / (1 << _FIX_BITS)  # correctly rounded (int true division)
+    if w <= -math.pi:
+        return w + _C1 if w < -math.pi else math.pi
+    if w > math.pi:
+        return w - _C1
+    return w
 
 
 def task_error(st: ArmState, target: Array, psi: float) -> Array:
