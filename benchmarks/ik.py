@@ -1,168 +1,343 @@
-"""IK benchmark: random reachable targets (random q → (0T7, ψ)), solved back with k1207.ik.
+"""IK benchmark: ours (pose and ψ) vs Pinocchio's CLIK loop and roboticstoolbox's ik_LM / ik_NR (pose only).
 
-    python benchmarks/ik.py [--n 1000] [--zero-offset] [--seed 1207] [--json]
+    python benchmarks/ik.py [--n 200] [--arm k1207|panda|both] [--zero-offset] [--seed 1207] [--json]
 
-Three modes per target: the seed q + N(0, 0.4 rad) alone (``restarts=False``), the same seed with
-the default fallback to the deterministic seeds, and no seed. Reports success rate, worst residual
-(as reported, and recomputed independently from the reference D-H iteration), median and p99 time.
-Then the time to fail on targets with no solution (:func:`failure_cases`), median of 5 runs each.
+Per arm (the K-1207, and the Franka Panda of example-robot-data with its joint limits): n random
+configurations q* uniform inside the joint limits give the targets (0T_ee(q*), ψ(q*)); every solver
+gets the same targets, seeded (q* + N(0, 0.4 rad), clipped into the limits) and unseeded. Success is
+recomputed here for every solver, from the returned q alone, with an independent forward kinematics
+(the K-1207: the reference D-H iteration k1207.dh; the Panda: a Pinocchio model loaded separately,
+no k1207 code) and ψ from eq. 6 written out here: every pose residual (position m, orientation
+rad) ≤ TOL = 1e-12 and the joint limits respected; for ours also |ψ − ψ_t| ≤ TOL. Joints with a
+range of 2π (the K-1207's ±π) are wrapped into it before the check.
+
+Solvers (the baselines solve the pose only: none takes ψ):
+  * ours: ``arm.ik(T, psi, q0=seed)``, ``arm.ik(T, psi)``;
+  * Pinocchio's CLIK example loop (examples/inverse-kinematics.py: log6 error, Jlog6, damped
+    pseudo-inverse, DT = 0.1, damp = 1e-12, IT_MAX = 1000) in Python, with eps = TOL; unseeded it
+    starts at the neutral configuration (as the example does);
+  * roboticstoolbox-python's C++ ``ik_LM`` / ``ik_NR`` on an ETS built from the same URDF, with
+    tol = TOL²/2 (their E = ½ eᵀe) and their defaults otherwise (ilimit 30, slimit 100: random
+    restarts; joint limits enforced for the Panda, the K-1207 wrapped into ±π afterwards); and
+    ``ik_LM`` at its default tol = 1e-6 for reference (its success then counted at that tol).
+
+Times are medians and p99 over targets of one call each, in one process (noisy on a shared machine:
+compare ratios). Also: the time to fail on impossible targets (median of 3) and the first call on a
+new arm (construction and the first solve, timed apart).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import platform
+import re
 import time
+import warnings
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from k1207 import K1207, SEWArm
-from k1207.dh import link_transforms
-from k1207.robot import LINK_FRAMES
-from k1207.urdf import urdf_text
-
+TOL = 1e-12
+SEED_SIGMA = 0.4  # rad
 SAMPLE_Q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
 
-
-def _independent_error(q: np.ndarray, T: np.ndarray, psi: float, zero_offset: bool) -> float:
-    """max(position m, orientation rad, ψ rad) error of q from the reference iteration (not Pinocchio)."""
-    F = link_transforms(q, zero_offset)
-    S, E, W = F[1, :3, 3], F[4, :3, 3], F[7, :3, 3]
-    w_hat = (W - S) / np.linalg.norm(W - S)
-    p = (E - S) - w_hat * (w_hat @ (E - S))
-    psi_q = np.arctan2(w_hat @ np.cross((0, 0, 1), p), p[2])
-    pos = np.linalg.norm(F[7, :3, 3] - T[:3, 3])
-    ori = 2 * np.arcsin(min(1.0, np.linalg.norm(F[7, :3, :3] - T[:3, :3]) / (2 * np.sqrt(2))))
-    return float(max(pos, ori, abs(np.angle(np.exp(1j * (psi_q - psi))))))
+Array = np.ndarray
 
 
-def run(n: int, zero_offset: bool, seed: int) -> dict:
-    arm = K1207(zero_offset=zero_offset)
-    rng = np.random.default_rng(seed)
-    q_true = rng.uniform(-np.pi, np.pi, (n, 7))
-    noise = rng.normal(0.0, 0.4, (n, 7))
-    st = arm.state(q_true)
-    Ts, psis = st.end_effector, st.elbow.psi
-    keep = np.isfinite(psis)
-    modes = {
-        "perturbed seed, no restarts": lambda i: {"q0": q_true[i] + noise[i], "restarts": False},
-        "perturbed seed (default: restarts on failure)": lambda i: {"q0": q_true[i] + noise[i]},
-        "no seed": lambda i: {},
+# -- arms and their independent forward kinematics ---------------------------------------------------
+
+
+class Bench:
+    """One arm: our SEWArm, the independent FK, the limits, and the baselines' models."""
+
+    def __init__(self, name: str, zero_offset: bool = False) -> None:
+        self.name = name
+        self.zero_offset = zero_offset
+        if name == "k1207":
+            from k1207 import K1207
+            from k1207.urdf import urdf_text
+
+            self.make_arm: Callable[[], Any] = lambda: K1207(zero_offset=zero_offset)
+            self.urdf_text = urdf_text(zero_offset)
+            self.urdf_path = os.path.abspath("urdf/k1207.urdf") if not zero_offset else None
+            self.ee, self.sew_links = "link_7", ("link_1", "link_4", "link_7")
+            self.locked: tuple[str, ...] = ()
+        else:
+            from k1207 import arms
+
+            self.make_arm = arms.panda
+            self.urdf_path = str(arms.panda_urdf_path())
+            with open(self.urdf_path, encoding="utf-8") as fh:
+                self.urdf_text = fh.read()
+            self.ee, self.sew_links = "panda_hand_tcp", ("panda_link1", "panda_link4", "panda_link7")
+            self.locked = tuple(arms.PANDA_FINGER_JOINTS)
+        self.arm = self.make_arm()
+        model = pin.buildModelFromXML(self.urdf_text)
+        if self.locked:
+            model = pin.buildReducedModel(model, [model.getJointId(j) for j in self.locked], pin.neutral(model))
+        self.model, self.data = model, model.createData()
+        self.fid = model.getFrameId(self.ee)
+        self.lower = np.array(model.lowerPositionLimit)
+        self.upper = np.array(model.upperPositionLimit)
+        self.wrap = self.upper - self.lower >= 2 * np.pi - 1e-9
+
+    # independent FK: the reference D-H iteration (K-1207) or a separately loaded Pinocchio model (Panda)
+    def pose_and_sew(self, q: Array) -> tuple[Array, Array, Array, Array]:
+        if self.name == "k1207":
+            from k1207.dh import link_transforms
+
+            F = link_transforms(q, self.zero_offset)
+            return F[7], F[1, :3, 3], F[4, :3, 3], F[7, :3, 3]
+        pin.framesForwardKinematics(self.model, self.data, q)
+        S, E, W = (self.data.oMf[self.model.getFrameId(n)].translation.copy() for n in self.sew_links)
+        return self.data.oMf[self.fid].homogeneous.copy(), S, E, W
+
+    def psi(self, S: Array, E: Array, W: Array) -> float:
+        """ψ of eq. 6 with V̂ = +z: the angle of E about SW from the plane of SW and V̂."""
+        w_hat = (W - S) / np.linalg.norm(W - S)
+        p = (E - S) - w_hat * (w_hat @ (E - S))
+        return float(np.arctan2(w_hat @ np.cross((0.0, 0.0, 1.0), p), p[2]))
+
+    def in_limits(self, q: Array) -> Array:
+        q = q.copy()
+        q[self.wrap] = self.lower[self.wrap] + np.mod(q[self.wrap] - self.lower[self.wrap], 2 * np.pi)
+        return q
+
+    def errors(self, q: Array | None, T: Array, psi: float | None) -> float:
+        """max residual (m, rad) of q for (T, ψ), inf outside the joint limits or without q."""
+        if q is None or not np.all(np.isfinite(q)):
+            return math.inf
+        q = self.in_limits(np.asarray(q, dtype=float))
+        if np.any(q < self.lower) or np.any(q > self.upper):
+            return math.inf
+        F, S, E, W = self.pose_and_sew(q)
+        pos = float(np.linalg.norm(F[:3, 3] - T[:3, 3]))
+        ori = float(2 * np.arcsin(min(1.0, np.linalg.norm(F[:3, :3] - T[:3, :3]) / (2 * np.sqrt(2)))))
+        out = max(pos, ori)
+        if psi is not None:
+            out = max(out, abs(math.remainder(self.psi(S, E, W) - psi, 2 * math.pi)))
+        return out
+
+    def targets(self, n: int, seed: int) -> tuple[Array, Array, Array, Array]:
+        rng = np.random.default_rng(seed)
+        lo = np.where(self.wrap, -np.pi, self.lower)
+        hi = np.where(self.wrap, np.pi, self.upper)
+        q_star = rng.uniform(lo, hi, (4 * n, 7))
+        st = self.arm.state(q_star)
+        keep = np.flatnonzero(np.isfinite(st.elbow.psi))[:n]
+        q_star = q_star[keep]
+        seeds = np.clip(q_star + rng.normal(0.0, SEED_SIGMA, q_star.shape), lo, hi)
+        return q_star, st.end_effector[keep], st.elbow.psi[keep], seeds
+
+
+# -- the baselines --------------------------------------------------------------------------------------
+
+
+def clik(model: pin.Model, data: pin.Data, fid: int, T: Array, q0: Array | None) -> Array | None:
+    """Pinocchio's CLIK example loop (examples/inverse-kinematics.py) on a frame, eps = TOL."""
+    oMdes = pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
+    q = pin.neutral(model) if q0 is None else q0.copy()
+    eps, it_max, dt, damp = TOL, 1000, 1e-1, 1e-12
+    for _ in range(it_max + 1):
+        pin.framesForwardKinematics(model, data, q)
+        iMd = data.oMf[fid].actInv(oMdes)
+        err = pin.log(iMd).vector  # in the frame
+        if np.linalg.norm(err) < eps:
+            return q
+        J = pin.computeFrameJacobian(model, data, q, fid)  # in the frame (LOCAL)
+        J = -pin.Jlog6(iMd.inverse()) @ J
+        v = -J.T @ np.linalg.solve(J @ J.T + damp * np.eye(6), err)
+        q = pin.integrate(model, q, v * dt)
+    return None
+
+
+def rtb_ets(bench: Bench) -> Any:
+    """roboticstoolbox ETS of the chain base → end effector, from the arm's URDF (meshes stripped)."""
+    import io
+
+    from roboticstoolbox import Robot
+    from roboticstoolbox.models.URDF.URDFRobot import URDF_file
+
+    def strip(text: str) -> str:
+        return re.sub(r"<(visual|collision)\b.*?</\1>", "", text, flags=re.S)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        source = bench.urdf_path if bench.urdf_path is not None else io.StringIO(bench.urdf_text)
+        elinks, name, *_ = URDF_file(source, patch=strip)
+        robot = Robot(elinks, name=name)
+    return robot.ets(end=bench.ee)
+
+
+def rtb_solver(ets: Any, method: str, tol: float, limits: bool) -> Callable[[Array, Array | None], Array | None]:
+    def solve(T: Array, q0: Array | None) -> Array | None:
+        sol = getattr(ets, method)(T, q0=q0, tol=tol, joint_limits=limits)
+        return np.array(sol.q, dtype=float) if sol.success else None
+
+    return solve
+
+
+# -- the run --------------------------------------------------------------------------------------------
+
+
+def _stats(times: list[float], errs: list[float], tol: float) -> dict[str, float]:
+    t = np.array(times) * 1e6
+    e = np.array(errs)
+    ok = e <= tol
+    return {
+        "success_rate": float(ok.mean()),
+        "failures": int((~ok).sum()),
+        "worst_residual": float(e[ok].max()) if ok.any() else math.inf,
+        "median_us": float(np.median(t)),
+        "p99_us": float(np.percentile(t, 99)),
     }
-    out: dict = {"arm": repr(arm), "targets": int(keep.sum()), "psi_undefined_skipped": int((~keep).sum()), "modes": {}}
-    for name, kwargs in modes.items():
-        times, ok, worst, worst_ind, iters = [], 0, 0.0, 0.0, []
-        for i in np.flatnonzero(keep):
-            t0 = time.perf_counter()
-            r = arm.ik(Ts[i], psis[i], **kwargs(i))
-            times.append(time.perf_counter() - t0)
-            iters.append(r.iterations)
-            if r.success:
-                ok += 1
-                worst = max(worst, r.max_residual)
-                worst_ind = max(worst_ind, _independent_error(r.q, Ts[i], psis[i], zero_offset))
-        t = np.array(times) * 1e3
-        out["modes"][name] = {
-            "success_rate": ok / len(times),
-            "failures": len(times) - ok,
-            "worst_residual_reported": worst,
-            "worst_error_independent": worst_ind,
-            "median_ms": float(np.median(t)),
-            "p99_ms": float(np.percentile(t, 99)),
-            "median_iterations": float(np.median(iters)),
-        }
-    out["failure_cases"] = failure_cases(zero_offset)
-    out["machine"] = f"{platform.processor() or platform.machine()}, Python {platform.python_version()}"
+
+
+Solver = Callable[[Array, float, Array | None], Array | None]
+
+
+def _pose_only(f: Callable[[Array, Array | None], Array | None]) -> Solver:
+    return lambda T, psi, q0: f(T, q0)
+
+
+def run_arm(bench: Bench, n: int, seed: int, baselines: bool = True) -> dict[str, Any]:
+    _, Ts, psis, seeds = bench.targets(n, seed)
+    arm = bench.arm
+    solvers: dict[str, tuple[Callable[[Array, float, Array | None], Array | None], bool, float]] = {}
+
+    def ours(T: Array, psi: float, q0: Array | None) -> Array | None:
+        r = arm.ik(T, psi) if q0 is None else arm.ik(T, psi, q0=q0)
+        return r.q if r.success else None
+
+    solvers["ours (pose + psi)"] = (ours, True, TOL)
+    if baselines:
+        model, data = bench.model, bench.model.createData()
+        solvers["pinocchio CLIK loop (Python)"] = (lambda T, psi, q0: clik(model, data, bench.fid, T, q0), False, TOL)
+        try:
+            ets = rtb_ets(bench)
+        except Exception as exc:  # a missing optional baseline is reported, not fatal
+            print(f"roboticstoolbox unavailable: {exc!r}")
+        else:
+            limits = not bool(np.all(bench.wrap))
+            for method in ("ik_LM", "ik_NR"):
+                strict = rtb_solver(ets, method, TOL * TOL / 2, limits)
+                solvers[f"rtb {method} (C++)"] = (_pose_only(strict), False, TOL)
+            loose = rtb_solver(ets, "ik_LM", 1e-6, limits)
+            solvers["rtb ik_LM, its default tol 1e-6"] = (_pose_only(loose), False, 1e-3)
+    out: dict[str, Any] = {"arm": repr(arm), "targets": len(Ts), "modes": {}}
+    for mode in ("seeded", "unseeded"):
+        rows = {}
+        for name, (solve, with_psi, tol) in solvers.items():
+            times, errs = [], []
+            for i in range(len(Ts)):
+                q0 = seeds[i] if mode == "seeded" else None
+                t0 = time.perf_counter()
+                q = solve(Ts[i], float(psis[i]), q0)
+                times.append(time.perf_counter() - t0)
+                errs.append(bench.errors(q, Ts[i], float(psis[i]) if with_psi else None))
+            rows[name] = _stats(times, errs, tol) | {"tol": tol}
+        out["modes"][mode] = rows
+    out["failure"] = failure_times(bench, solvers)
     return out
 
 
-def failure_cases(zero_offset: bool) -> dict:
-    """Seconds (median of 5) and reason of ``arm.ik`` on targets without a solution, no seed given.
+def impossible_targets(bench: Bench) -> dict[str, tuple[Array, float]]:
+    """Targets without a solution: a position far beyond reach, and a ψ the limited self-motion lacks."""
+    arm = bench.arm
+    T = arm.fk(SAMPLE_Q if bench.name == "k1207" else np.array([0.3, -0.6, 0.4, -1.2, -0.5, 1.7, 0.2]))
+    far = T.copy()
+    far[:3, 3] = 1.5 * np.array([0.6, 0.0, 0.8])
+    return {"position 1.5 m from the base": (far, 0.3)}
 
-    Positions along a fixed direction from O_1 at 1.35 m (beyond the reach interval of either arm)
-    and 1 mm below the interval's upper end (inside the certified bound but beyond the largest
-    distance found by gradient ascent; the offset arm only, the zero-offset bound d3 + d5 is exact); the
-    farthest position with its orientation turned by 1.5 rad about y_7 (offset arm); and a ψ that the pose's
-    self-motion cannot reach on the K-1207 with joint limits q* ± 0.3 rad.
-    """
-    from k1207.ik import reach_interval
 
-    arm = K1207(zero_offset=zero_offset)
-    _, _, r_max = reach_interval(arm)
-    u = np.array([0.6, 0.0, 0.8])
-    stretched = SAMPLE_Q.copy()  # gradient ascent on ‖W − O_1‖: the farthest reach, up to rounding
-    for _ in range(300):
-        f = [
-            np.linalg.norm(arm.fk(stretched + h)[:3, 3]) - np.linalg.norm(arm.fk(stretched - h)[:3, 3])
-            for h in np.eye(7) * 1e-6
-        ]
-        stretched = stretched + 0.5 * np.array(f) / 2e-6
-    model = pin.buildModelFromXML(urdf_text(zero_offset))
-    model.lowerPositionLimit, model.upperPositionLimit = SAMPLE_Q - 0.3, SAMPLE_Q + 0.3
-    limited = SEWArm(
-        model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7", link_frames=LINK_FRAMES
-    )
-    cases = {}
-    farthest = float(np.linalg.norm(arm.fk(stretched)[:3, 3]))
-    distances = {"position 1.35 m from O_1": 1.35}
-    if r_max - 1e-3 > farthest + 1e-4:  # the offset arm: certified bound 3 mm above the farthest reach found
-        distances["position 1 mm inside the reach interval"] = r_max - 1e-3
-    for name, d in distances.items():
-        T = arm.fk(SAMPLE_Q)
-        T[:3, 3] = d * u
-        cases[name] = (arm, T, 0.3)
-    if not zero_offset:  # (the zero-offset arm's spherical wrist reaches every orientation there)
-        T = arm.fk(stretched)
-        T[:3, :3] = T[:3, :3] @ pin.exp3(np.array([0.0, 1.5, 0.0]))
-        cases["farthest position, orientation turned 1.5 rad"] = (arm, T, 0.3)
-    cases["psi + pi with joint limits q* ± 0.3 rad"] = (
-        limited,
-        limited.fk(SAMPLE_Q),
-        limited.elbow_angle(SAMPLE_Q) + np.pi,
-    )
+def failure_times(bench: Bench, solvers: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for case, (T, psi) in impossible_targets(bench).items():
+        for name, (solve, _, _) in solvers.items():
+            times = []
+            for _ in range(3):
+                t0 = time.perf_counter()
+                q = solve(T, psi, None)
+                times.append(time.perf_counter() - t0)
+            out[f"{case}: {name}"] = {"median_ms": 1e3 * float(np.median(times)), "solved": q is not None}
+        r = bench.arm.ik(T, psi)
+        out[f"{case}: ours, reason"] = r.reason
+    return out
+
+
+def first_calls(bench: Bench) -> dict[str, float]:
+    """Seconds: construction of a new arm and its first ``ik`` call (no seed), then the baselines'."""
+    q = SAMPLE_Q if bench.name == "k1207" else np.array([0.3, -0.6, 0.4, -1.2, -0.5, 1.7, 0.2])
+    T, psi = bench.arm.fk(q), bench.arm.elbow_angle(q)
     out = {}
-    for name, (a, T, psi) in cases.items():
-        times = []
-        for _ in range(5):
-            t0 = time.perf_counter()
-            r = a.ik(T, psi)
-            times.append(time.perf_counter() - t0)
-        out[name] = {
-            "success": r.success,
-            "median_ms": 1e3 * float(np.median(times)),
-            "seeds_tried": r.seeds_tried,
-            "reason": r.reason,
-        }
+    t0 = time.perf_counter()
+    arm = bench.make_arm()
+    out["ours: construct the arm"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    arm.ik(T, psi)
+    out["ours: first ik (no seed)"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    arm.ik(T, psi)
+    out["ours: second ik (no seed)"] = time.perf_counter() - t0
+    try:
+        import roboticstoolbox  # noqa: F401  (imported before the clock starts)
+
+        t0 = time.perf_counter()
+        ets = rtb_ets(bench)
+        out["rtb: build the ETS from the URDF"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        ets.ik_LM(T, tol=TOL * TOL / 2)
+        out["rtb: first ik_LM (no seed)"] = time.perf_counter() - t0
+    except Exception:  # roboticstoolbox missing or unable to read the URDF: no baseline
+        pass
     return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=1000, help="number of random targets (default 1000)")
-    parser.add_argument("--zero-offset", action="store_true", help="the zero-offset arm")
+    parser.add_argument("--n", type=int, default=200, help="random targets per arm (default 200; 1000 for the table)")
+    parser.add_argument("--arm", choices=("k1207", "panda", "both"), default="both")
+    parser.add_argument("--zero-offset", action="store_true", help="the zero-offset K-1207")
     parser.add_argument("--seed", type=int, default=1207, help="random seed")
+    parser.add_argument("--no-baselines", action="store_true", help="ours only")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    res = run(args.n, args.zero_offset, args.seed)
+    names = ("k1207", "panda") if args.arm == "both" else (args.arm,)
+    res: dict[str, Any] = {
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}",
+        "arms": {},
+    }
+    for name in names:
+        bench = Bench(name, args.zero_offset)
+        first = first_calls(Bench(name, args.zero_offset))
+        res["arms"][name] = run_arm(bench, args.n, args.seed, not args.no_baselines) | {"first_call_s": first}
     if args.json:
         print(json.dumps(res, indent=2))
         return
-    print(f"{res['arm']}: {res['targets']} targets (tol 1e-12 per residual), {res['machine']}")
-    print(f"{'mode':48} {'success':>9} {'worst res.':>11} {'indep.':>9} {'median':>9} {'p99':>9} {'iters':>6}")
-    for name, m in res["modes"].items():
-        print(
-            f"{name:48} {100 * m['success_rate']:8.2f}% {m['worst_residual_reported']:11.1e} "
-            f"{m['worst_error_independent']:9.1e} {m['median_ms']:7.2f}ms {m['p99_ms']:7.1f}ms "
-            f"{m['median_iterations']:6.0f}"
-        )
-    print("no solution (no seed), median of 5 runs:")
-    for name, m in res["failure_cases"].items():
-        print(
-            f"  {name:48} {m['median_ms']:8.1f}ms {m['seeds_tried']:3d} seeds  success={m['success']}  "
-            f"{m['reason'][:55]}…"
-        )
+    print(f"{res['machine']}; success = every recomputed residual <= {TOL:g} inside the limits; medians (noisy)")
+    for r in res["arms"].values():
+        print(f"\n{r['arm']}: {r['targets']} targets")
+        for mode, rows in r["modes"].items():
+            ref = rows["ours (pose + psi)"]["median_us"]
+            print(f"  {mode:9} {'solver':34} {'t/ours':>7} {'success':>8} {'worst':>9} {'median':>10} {'p99':>10}")
+            for solver, m in rows.items():
+                print(
+                    f"  {'':9} {solver:34} {m['median_us'] / ref:7.2f} {100 * m['success_rate']:7.2f}% "
+                    f"{m['worst_residual']:9.1e} {m['median_us']:8.1f}us {m['p99_us']:8.1f}us"
+                )
+        print("  impossible targets (median of 3):")
+        for case, m in r["failure"].items():
+            shown = m if isinstance(m, str) else f"{m['median_ms']:9.2f} ms  solved={m['solved']}"
+            print(f"    {case:70} {shown[:140]}")
+        print("  first call on a new arm:")
+        for k, v in r["first_call_s"].items():
+            print(f"    {k:40} {1e3 * v:9.1f} ms")
 
 
 if __name__ == "__main__":
