@@ -12,12 +12,21 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from ..arm import SEWArm
 
-__all__ = ["REACH_DIRECTIONS", "REACH_GRID", "reach_bound", "reach_interval"]
+__all__ = [
+    "FAST_DIRECTIONS",
+    "FAST_GRID",
+    "REACH_DIRECTIONS",
+    "REACH_GRID",
+    "reach_bound",
+    "reach_interval",
+    "wrist_interval",
+]
 
 Array = NDArray[np.float64]
 
 REACH_GRID = 512  # samples per joint angle of each 2-joint half-chain in :func:`reach_interval`
 REACH_DIRECTIONS = 256  # support directions in :func:`reach_interval`
+FAST_GRID, FAST_DIRECTIONS = 128, 1024  # the cheap rigorous interval the compiled IK checks first
 _REACH_CACHE: dict[bytes, tuple[float, float]] = {}
 
 
@@ -72,14 +81,52 @@ def _cylindrical(axis: Array, p: Array) -> Array:
 
 
 def _support(points: Array, directions: Array) -> Array:
-    """max over the points of u·x for each unit direction u (rows of ``directions``)."""
-    out = np.full(len(directions), -np.inf)
-    for chunk in np.array_split(points, max(1, len(points) // 8192)):
-        out = np.maximum(out, (chunk @ directions.T).max(axis=0))
-    return out
+    """max over the points of u·x for each unit direction u (rows of ``directions``).
+
+    The maximum of a linear function over a finite set is attained at a vertex of its convex hull,
+    so the points are first reduced to their hull (Andrew's monotone chain, compiled), exactly.
+    """
+    order = np.lexsort((points[:, 1], points[:, 0]))
+    hull = _hull_kernel()(np.ascontiguousarray(points[order]))
+    return np.max(hull @ directions.T, axis=0)
 
 
-def reach_interval(arm: SEWArm) -> tuple[Array, float, float]:
+_HULL: list[Any] = []
+
+
+def _hull_kernel() -> Any:
+    if not _HULL:
+        from numba import njit
+
+        def hull(p: Array) -> Array:
+            """Vertices of the convex hull of points p (N, 2) sorted by (x, y): monotone chain."""
+            n = p.shape[0]
+            out = np.empty((2 * n + 1, 2))
+            k = 0
+            for sweep in range(2):
+                start = k
+                for m in range(n):
+                    i = m if sweep == 0 else n - 1 - m
+                    while k >= start + 2:
+                        ax, ay = out[k - 1, 0] - out[k - 2, 0], out[k - 1, 1] - out[k - 2, 1]
+                        bx, by = p[i, 0] - out[k - 2, 0], p[i, 1] - out[k - 2, 1]
+                        if ax * by - ay * bx > 0.0:  # a strict left turn keeps the last vertex
+                            break
+                        k -= 1
+                    out[k, 0], out[k, 1] = p[i, 0], p[i, 1]
+                    k += 1
+            return out[:k].copy()
+
+        try:
+            _HULL.append(njit(cache=True, nogil=True)(hull))
+        except RuntimeError:  # no writable cache: compile in memory
+            _HULL.append(njit(nogil=True)(hull))
+    return _HULL[0]
+
+
+def reach_interval(
+    arm: SEWArm, grid: int = REACH_GRID, directions: int = REACH_DIRECTIONS
+) -> tuple[Array, float, float]:
     """(O, r_min, r_max): every end-effector position p has r_min ≤ ‖p − O‖ ≤ r_max, O = origin of joint 1.
 
     Rigorous and, for chains of 7 revolute joints, tight to a few mm. The argument, with P_j the
@@ -103,26 +150,48 @@ def reach_interval(arm: SEWArm) -> tuple[Array, float, float]:
     * r_max = that bound + ε_A + ε_B, r_min = max(0, separation − ε_A − ε_B), each widened by 1e-9 m
       for rounding. An end effector at a fixed offset δ from W widens the interval by δ.
 
-    Other models (not 7 revolute joints in a chain) get (0, :func:`reach_bound`). Cached per geometry.
+    Other models (not 7 revolute joints in a chain) get (0, :func:`reach_bound`). Cached per geometry
+    and (``grid``, ``directions``): the default 512 × 512 grid and 256 directions take about 0.1 s
+    once; :data:`FAST_GRID` and :data:`FAST_DIRECTIONS` about 10 ms, with a wider but still rigorous
+    interval (ε grows like 1/grid).
+    """
+    origin, w_lo, w_hi, offset = wrist_interval(arm, grid, directions)
+    loose = reach_bound(arm)[1]
+    if offset is None:
+        return origin, 0.0, loose
+    delta = float(np.linalg.norm(offset))  # |p_ee − W|, fixed in link 7
+    return origin, max(0.0, w_lo - delta), min(loose, w_hi + delta)
+
+
+def wrist_interval(
+    arm: SEWArm, grid: int = REACH_GRID, directions: int = REACH_DIRECTIONS
+) -> tuple[Array, float, float, Array | None]:
+    """(O, w_min, w_max, t): w_min ≤ ‖W − O‖ ≤ w_max for W the origin of joint 7 (:func:`reach_interval`).
+
+    t is the end effector's fixed offset from W in the end-effector frame, so that a target T puts W
+    at p_t − R_t t: a target whose W lies outside the interval has an orientation the arm cannot
+    take at that position. t is None (and the interval the loose :func:`reach_bound`) for models
+    that are not 7 revolute joints in a chain with the end effector on joint 7.
     """
     model = arm.model
     origin, loose = reach_bound(arm)
     frame = model.frames[model.getFrameId(arm.end_effector)]
     axes = _revolute_axes(model)
     if axes is None or frame.parentJoint != 7:
-        return origin, 0.0, loose
-    delta = float(np.linalg.norm(frame.placement.translation))  # |p_ee − W|, fixed in link 7
+        return origin, 0.0, loose, None
+    X = frame.placement
+    offset = X.rotation.T @ X.translation  # W = p_ee − R_ee Xᵀ t: the offset in the end-effector frame
     P = [None] + [model.jointPlacements[j] for j in range(1, 8)]
     key = b"".join(P[j].homogeneous.tobytes() + axes[j - 1].tobytes() for j in range(1, 8))
+    key += np.array([grid, directions], dtype=np.int64).tobytes()
     if key not in _REACH_CACHE:
-        _REACH_CACHE[key] = _reach_w(P, axes)
-    r_lo, r_hi = _REACH_CACHE[key]
-    return origin, max(0.0, r_lo - delta), min(loose, r_hi + delta)
+        _REACH_CACHE[key] = _reach_w(P, axes, int(grid), int(directions))
+    w_lo, w_hi = _REACH_CACHE[key]
+    return origin, w_lo, min(loose, w_hi), offset
 
 
-def _reach_w(P: list[Any], axes: list[Array]) -> tuple[float, float]:
+def _reach_w(P: list[Any], axes: list[Array], n: int, K: int) -> tuple[float, float]:
     """(r_min, r_max) of ‖O_7 − O_1‖ for joint placements P[1..7] and axes (see :func:`reach_interval`)."""
-    n = REACH_GRID
     h = 2 * np.pi / n
     a, b = np.meshgrid(np.arange(n) * h - np.pi, np.arange(n) * h - np.pi, indexing="ij")
     a, b = a.reshape(-1), b.reshape(-1)
@@ -142,7 +211,6 @@ def _reach_w(P: list[Any], axes: list[Array]) -> tuple[float, float]:
     L6 = _perp(axes[5], t[7])
     L5 = _perp(axes[4], t[6]) + float(np.linalg.norm(t[7]))
     eps = (L2 + L3 + L5 + L6) * h / 2 + 1e-9
-    K = REACH_DIRECTIONS
     angle = 2 * np.pi * np.arange(K) / K
     U = np.column_stack((np.cos(angle), np.sin(angle)))
     mirrored = cB * (1.0, -1.0)  # (z_B, −ρ_B)
