@@ -369,10 +369,17 @@ class SEWArm:
     # -- redundancy resolution (k1207.ik) -------------------------------------------------------
 
     def ik(self, T: ArrayLike, psi: float, q0: ArrayLike | None = None, tol: float = 1e-12, **kwargs: Any) -> Any:
-        """q with 0T_ee(q) = T and ψ(q) = psi: :func:`k1207.ik.solve_ik` (returns an ``IKResult``)."""
+        """q with 0T_ee(q) = T and ψ(q) = psi: an ``IKResult`` (:func:`k1207.ik.solve`, arguments of
+        :func:`k1207.ik.solve_ik`; the compiled loop when the kernels take this arm, else Python).
+
+        Batch form: ``ik(Ts (N, 4, 4), psis (N,), q0s=None)`` → :class:`k1207.ik.IKBatchResult`
+        (:func:`k1207.ik.solve_batch`, rows over both cores).
+        """
         from . import ik
 
-        return ik.solve_ik(self, T, psi, q0=q0, tol=tol, **kwargs)
+        if np.ndim(T) == 3:
+            return ik.solve_batch(self, T, psi, q0s=kwargs.pop("q0s", q0), tol=tol, **kwargs)
+        return ik.solve(self, T, psi, q0=q0, tol=tol, **kwargs)
 
     def self_motion(self, q: ArrayLike, psis: ArrayLike, **kwargs: Any) -> Array:
         """Configurations along the self-motion of 0T_ee(q) at each ψ: :func:`k1207.ik.self_motion`."""

@@ -9,7 +9,10 @@ Modules, one concept each:
 * :mod:`.task` — the task error e = [log(R_t Rᵀ); p_t − p; wrap(ψ_t − ψ)], target checks, shared geometry;
 * :mod:`.limits` — joint limits as IK uses them (wrapped or clamped joints, seeds);
 * :mod:`.reach` — rigorous reach bounds (:func:`reach_bound`, :func:`reach_interval`);
-* :mod:`.solve` — :func:`solve_ik` and :class:`IKResult`;
+* :mod:`.solve` — :func:`solve_ik` (the Python solver: the reference and the fallback) and :class:`IKResult`;
+* :mod:`.compiled` — the compiled Newton/LM loop on J^A (numba, over k1207.kernels);
+* :mod:`.native` — :func:`solve` / :func:`solve_batch` (what ``arm.ik`` calls): the compiled loop,
+  seed table and fast failure for arms with ``arm.compiled``, else :func:`solve_ik`;
 * :mod:`.continuation` — :func:`self_motion` and the arc-length walk the solver uses;
 * :mod:`.singularity` — :func:`singularities` and :class:`SingularityReport`;
 * :mod:`.sweep` — :func:`sweep_self_motion` and :class:`SelfMotionSweep`.
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 from .continuation import branch_flips, scan, self_motion
 from .limits import JointLimits
+from .native import IKBatchResult, solve, solve_batch
 from .reach import reach_bound, reach_interval
 from .singularity import SingularityReport, singularities
 from .solve import IKResult, solve_ik
@@ -26,6 +30,7 @@ from .sweep import SelfMotionSweep, sweep_self_motion
 from .task import rigid_transform, task_error
 
 __all__ = [
+    "IKBatchResult",
     "IKResult",
     "SelfMotionSweep",
     "SingularityReport",
@@ -34,6 +39,8 @@ __all__ = [
     "rigid_transform",
     "self_motion",
     "singularities",
+    "solve",
+    "solve_batch",
     "solve_ik",
     "sweep_self_motion",
     "task_error",
