@@ -40,8 +40,11 @@ __all__ = [
     "NOT_CONVERGED",
     "STALLED",
     "UNDEFINED_AT_START",
+    "nearest",
+    "prepare",
+    "solve_batch",
     "solve_many",
-    "solve_one",
+    "table_features",
 ]
 
 MAX_STEP = 0.5  # rad: largest joint step of one iteration (as the Python path)
@@ -379,12 +382,6 @@ def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S):  #
 @_inline
 def _scratch():  # type: ignore[no-untyped-def]
     return np.empty((6, 7, 7))
-
-
-@_kernel
-def solve_one(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res):  # type: ignore[no-untyped-def]
-    """One run of the loop from q (in place); res (4,) ← [ori, pos, |dψ|, iterations]; returns the code."""
-    return _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, _scratch())
 
 
 @_inline
