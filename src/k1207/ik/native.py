@@ -465,13 +465,19 @@ def solve_batch(
     psi_raw = np.asarray(psis)
     if psi_raw.shape != (n,):
         raise ValueError(f"psis must have shape ({n},) (one elbow angle per target, radians), got {psi_raw.shape}")
-    targets = np.array([rigid_transform(raw[k], name=f"Ts[{k}]") for k in range(n)]).reshape(n, 4, 4)
+    data = _arm_ik(arm)
+    targets = np.zeros((n, 4, 4))
+    why: list[str | None] = [None] * n
+    for k in range(n):  # row by row as the single call does, so that every target is the same bits
+        if data is None:
+            targets[k] = rigid_transform(raw[k], name=f"Ts[{k}]")
+        else:
+            targets[k], why[k] = _target(data, raw[k], name=f"Ts[{k}]")
     psi_t = np.array([psi_value(psi_raw[k]) for k in range(n)], dtype=np.float64)
     tol_f, max_iter_i, seeds_i, restarts_b = _checked(tol, max_iter, seeds, restarts)
     starts0 = None if q0s is None else joint_vector(q0s, 7, batch=True, name="q0s").reshape(-1, 7)
     if starts0 is not None and len(starts0) != n:
         raise ValueError(f"q0s must have shape ({n}, 7) (one initial guess per target), got {starts0.shape}")
-    data = _arm_ik(arm)
     results: list[IKResult | None] = [None] * n
     if data is None:
         for k in range(n):
@@ -488,9 +494,9 @@ def solve_batch(
     else:
         todo: list[int] = []
         for k in range(n):
-            targets[k], why = _target(data, targets[k], name=f"Ts[{k}]")
-            if why is not None:
-                results[k] = _failure(targets[k], psi_t[k], tol_f, why)
+            reason = why[k]
+            if reason is not None:
+                results[k] = _failure(targets[k], psi_t[k], tol_f, reason)
             else:
                 todo.append(k)
         Q1, R1 = np.zeros((n, 7)), np.full((n, 6), np.nan)

@@ -1,0 +1,212 @@
+"""The compiled IK loop behind ``arm.ik`` (k1207.ik.compiled, k1207.ik.native).
+
+Independent checks: every returned q is re-evaluated with a forward kinematics that is not the
+kernels' — the reference D-H iteration (k1207.dh) for the K-1207, a Pinocchio model loaded here
+for the Panda — and ψ from eq. 6 written out here. The log map and its Jacobian are compared with
+Pinocchio's ``log3`` / ``Jlog3``.
+
+Tolerances: tol = 1e-12 per residual (the API's default) plus ROUNDING = 1e-14 for the difference
+of two FK implementations (measured ≤ 2e-15 on these arms).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from k1207 import K1207, SEWArm, arms
+from k1207.dh import link_transforms
+from k1207.ik import native
+from k1207.robot import LINK_FRAMES
+from k1207.urdf import urdf_text
+
+TOL = 1e-12
+ROUNDING = 1e-14
+PANDA_Q = np.array([0.3, -0.6, 0.4, -1.2, -0.5, 1.7, 0.2])
+
+
+@pytest.fixture(scope="module")
+def k1207() -> K1207:
+    return K1207()
+
+
+@pytest.fixture(scope="module")
+def panda() -> SEWArm:
+    return arms.panda()
+
+
+@pytest.fixture(scope="module")
+def panda_reference() -> tuple[pin.Model, pin.Data]:
+    model = pin.buildModelFromUrdf(str(arms.panda_urdf_path()))
+    ids = [model.getJointId(j) for j in arms.PANDA_FINGER_JOINTS]
+    model = pin.buildReducedModel(model, ids, pin.neutral(model))
+    return model, model.createData()
+
+
+def _psi(S: np.ndarray, E: np.ndarray, W: np.ndarray) -> float:
+    """Eq. 6, V̂ = +z."""
+    w_hat = (W - S) / np.linalg.norm(W - S)
+    p = (E - S) - w_hat * (w_hat @ (E - S))
+    return float(np.arctan2(w_hat @ np.cross((0.0, 0.0, 1.0), p), p[2]))
+
+
+def _k1207_reference(q: np.ndarray, zero_offset: bool = False) -> tuple[np.ndarray, float]:
+    F = link_transforms(q, zero_offset)
+    return F[7], _psi(F[1, :3, 3], F[4, :3, 3], F[7, :3, 3])
+
+
+def _panda_reference(ref: tuple[pin.Model, pin.Data], q: np.ndarray) -> tuple[np.ndarray, float]:
+    model, data = ref
+    pin.framesForwardKinematics(model, data, q)
+    S, E, W = (data.oMf[model.getFrameId(n)].translation.copy() for n in ("panda_link1", "panda_link4", "panda_link7"))
+    return data.oMf[model.getFrameId("panda_hand_tcp")].homogeneous.copy(), _psi(S, E, W)
+
+
+def _true_residuals(T_q: np.ndarray, psi_q: float, T: np.ndarray, psi: float) -> tuple[float, float, float]:
+    pos = float(np.linalg.norm(T_q[:3, 3] - T[:3, 3]))
+    ori = float(2 * np.arcsin(min(1.0, np.linalg.norm(T_q[:3, :3] - T[:3, :3]) / (2 * np.sqrt(2)))))
+    return pos, ori, abs(math.remainder(psi_q - psi, 2 * math.pi))
+
+
+def _targets(arm: SEWArm, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    lo, hi = np.array(arm.model.lowerPositionLimit), np.array(arm.model.upperPositionLimit)
+    q = np.random.default_rng(seed).uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi), (3 * n, 7))
+    psi = arm.state(q).elbow.psi
+    q = q[np.isfinite(psi)][:n]
+    return q, arm.fk(q), arm.elbow_angle(q)
+
+
+def test_the_arms_evaluate_through_the_kernels(k1207, panda):
+    assert native.compiled_data(k1207) is not None and native.compiled_data(panda) is not None
+    assert native.compiled_data(K1207(backend="pinocchio")) is None
+
+
+@pytest.mark.parametrize("seeded", [True, False])
+def test_k1207_success_is_honest(k1207, seeded):
+    q_star, Ts, psis = _targets(k1207, 60, 12)
+    noise = np.random.default_rng(5).normal(0.0, 0.4, q_star.shape)
+    for i in range(len(Ts)):
+        r = k1207.ik(Ts[i], psis[i], q0=q_star[i] + noise[i] if seeded else None)
+        assert r.success, r.reason
+        T_q, psi_q = _k1207_reference(r.q)
+        pos, ori, dpsi = _true_residuals(T_q, psi_q, r.target, psis[i])
+        assert max(pos, ori, dpsi) <= TOL + ROUNDING
+        # reported residuals are the true ones (within the two FKs' rounding)
+        assert abs(r.position_residual - pos) <= ROUNDING and abs(r.orientation_residual - ori) <= 1e-8
+        assert np.all(r.q >= -np.pi) and np.all(r.q <= np.pi)  # ±π limits: angles wrapped into range
+
+
+@pytest.mark.parametrize("seeded", [True, False])
+def test_panda_success_is_honest_and_inside_the_limits(panda, panda_reference, seeded):
+    q_star, Ts, psis = _targets(panda, 40, 13)
+    lo, hi = np.array(panda.model.lowerPositionLimit), np.array(panda.model.upperPositionLimit)
+    seeds = np.clip(q_star + np.random.default_rng(6).normal(0.0, 0.4, q_star.shape), lo, hi)
+    for i in range(len(Ts)):
+        r = panda.ik(Ts[i], psis[i], q0=seeds[i] if seeded else None)
+        assert r.success, r.reason
+        assert np.all(r.q >= lo) and np.all(r.q <= hi)
+        T_q, psi_q = _panda_reference(panda_reference, r.q)
+        assert max(_true_residuals(T_q, psi_q, r.target, psis[i])) <= TOL + ROUNDING
+
+
+def test_the_iterations_run_in_compiled_code(k1207, monkeypatch):
+    # with the Python solver made unusable, reachable targets are still solved: by the compiled loop
+    def refuse(*args, **kwargs):
+        raise AssertionError("the Python solver was called")
+
+    monkeypatch.setattr(native, "solve_ik", refuse)
+    q_star, Ts, psis = _targets(k1207, 20, 14)
+    for i in range(len(Ts)):
+        assert k1207.ik(Ts[i], psis[i]).success
+        assert k1207.ik(Ts[i], psis[i], q0=q_star[i] + 0.2).success
+
+
+def test_the_python_path_serves_arms_without_kernels():
+    arm = K1207(backend="pinocchio")
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    r = arm.ik(arm.fk(q), arm.elbow_angle(q), q0=q + 0.1)
+    assert r.success
+    T_q, psi_q = _k1207_reference(r.q)
+    assert max(_true_residuals(T_q, psi_q, r.target, arm.elbow_angle(q))) <= TOL + ROUNDING
+
+
+def test_a_failure_is_never_called_success(k1207):
+    # a tol below what rounding allows: every run must fail honestly, with the best q and its residuals
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    T, psi = k1207.fk(q), k1207.elbow_angle(q)
+    r = native.solve(k1207, T, psi, q0=q + 0.1, tol=1e-30, restarts=False)
+    assert not r.success and r.reason != "converged"
+
+
+# -- fast failure with a reason ----------------------------------------------------------------------
+
+
+def test_beyond_reach_fails_at_once_with_the_reason(k1207, panda):
+    for arm in (k1207, panda):
+        T = arm.fk(PANDA_Q)
+        T[:3, 3] = [0.9, 0.0, 1.2]  # 1.5 m from the base: beyond either arm
+        r = arm.ik(T, 0.3)
+        assert not r.success and r.q is None and r.iterations == 0
+        assert r.reason.startswith("unreachable") and "reach_interval" in r.reason
+
+
+def test_an_orientation_the_wrist_cannot_take_there_fails_at_once(panda):
+    # the farthest position along x with the hand pointing back at the base puts W beyond its reach
+    from k1207.ik.reach import FAST_DIRECTIONS, FAST_GRID, wrist_interval
+
+    origin, _, w_hi, offset = wrist_interval(panda, FAST_GRID, FAST_DIRECTIONS)
+    delta = float(np.linalg.norm(offset))
+    T = np.eye(4)
+    T[:3, :3] = pin.exp3(np.array([0.0, -np.pi / 2, 0.0]))  # tool z along −x: W = p − R t lies beyond p
+    # choose the position so the end effector is inside its interval but W = p − R t is outside W's
+    u = np.array([1.0, 0.0, 0.0])
+    T[:3, 3] = origin + (w_hi + 0.5 * delta) * u
+    w = np.linalg.norm(T[:3, 3] - T[:3, :3] @ offset - origin)
+    assert w > w_hi and np.linalg.norm(T[:3, 3] - origin) <= w_hi + delta  # the case this test is about
+    r = panda.ik(T, 0.0)
+    assert not r.success and r.iterations == 0
+    assert r.reason.startswith("orientation not reachable"), r.reason
+
+
+def test_a_psi_outside_the_limited_self_motion_says_so():
+    q_star = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    model = pin.buildModelFromXML(urdf_text())
+    model.lowerPositionLimit, model.upperPositionLimit = q_star - 0.3, q_star + 0.3
+    arm = SEWArm(
+        model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7", link_frames=LINK_FRAMES
+    )
+    assert native.compiled_data(arm) is not None
+    r = arm.ik(arm.fk(q_star), arm.elbow_angle(q_star) + np.pi)
+    assert not r.success
+    assert "psi" in r.reason and ("not reached" in r.reason or "outside" in r.reason), r.reason
+    assert np.all(r.q >= q_star - 0.3) and np.all(r.q <= q_star + 0.3)
+
+
+# -- the log map of the task error -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-7, 0.3, 2.0, 2.5, np.pi - 1e-4, np.pi - 1e-9, np.pi])
+def test_log3_and_its_jacobian_match_pinocchio(angle):
+    from k1207.ik.compiled import _jlog3_rows, _log3
+
+    rng = np.random.default_rng(int(angle * 1e6) % 1000)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    M = pin.exp3(angle * axis)
+    r = np.zeros(3)
+    theta = _log3(M, r)
+    ref = pin.log3(M)
+    if angle >= np.pi - 1e-9:  # ±axis are the same rotation at π: compare up to sign
+        ref = ref if ref @ r >= 0 else -ref
+    # near π Pinocchio and our symmetric-part formula each lose ~1e-8 (the axis of M is ill-conditioned
+    # there as sin θ → 0); elsewhere both are accurate to rounding (measured ≤ 3e-16)
+    assert np.max(np.abs(r - ref)) <= (1e-7 if angle > 3.0 else 1e-14)
+    assert abs(theta - np.linalg.norm(ref)) <= 1e-7
+    if angle < 3.0:  # Jlog3 is singular at π
+        J = rng.normal(size=(7, 7))
+        expected = pin.Jlog3(M) @ J[:3]
+        _jlog3_rows(r, theta, J)
+        assert np.max(np.abs(J[:3] - expected)) <= 1e-12 * max(1.0, float(np.max(np.abs(expected))))
