@@ -185,8 +185,9 @@ def rtb_solver(ets: Any, method: str, tol: float, limits: bool) -> Callable[[Arr
 # -- the run --------------------------------------------------------------------------------------------
 
 
-def _stats(times: list[float], errs: list[float], tol: float) -> dict[str, float]:
+def _stats(times: list[float], cpu: list[float], errs: list[float], tol: float) -> dict[str, float]:
     t = np.array(times) * 1e6
+    c = np.array(cpu) * 1e6
     e = np.array(errs)
     ok = e <= tol
     return {
@@ -195,6 +196,8 @@ def _stats(times: list[float], errs: list[float], tol: float) -> dict[str, float
         "worst_residual": float(e[ok].max()) if ok.any() else math.inf,
         "median_us": float(np.median(t)),
         "p99_us": float(np.percentile(t, 99)),
+        "cpu_median_us": float(np.median(c)),
+        "cpu_p99_us": float(np.percentile(c, 99)),
     }
 
 
@@ -230,17 +233,24 @@ def run_arm(bench: Bench, n: int, seed: int, baselines: bool = True) -> dict[str
             loose = rtb_solver(ets, "ik_LM", 1e-6, limits)
             solvers["rtb ik_LM, its default tol 1e-6"] = (_pose_only(loose), False, 1e-3)
     out: dict[str, Any] = {"arm": repr(arm), "targets": len(Ts), "modes": {}}
+    from k1207.ik import native
+
     for mode in ("seeded", "unseeded"):
         rows = {}
         for name, (solve, with_psi, tol) in solvers.items():
-            times, errs = [], []
+            times, cpu, errs = [], [], []
+            fallbacks = native.FALLBACKS[0]
             for i in range(len(Ts)):
                 q0 = seeds[i] if mode == "seeded" else None
+                c0 = time.thread_time()
                 t0 = time.perf_counter()
                 q = solve(Ts[i], float(psis[i]), q0)
                 times.append(time.perf_counter() - t0)
+                cpu.append(time.thread_time() - c0)
                 errs.append(bench.errors(q, Ts[i], float(psis[i]) if with_psi else None))
-            rows[name] = _stats(times, errs, tol) | {"tol": tol}
+            rows[name] = _stats(times, cpu, errs, tol) | {"tol": tol}
+            if name.startswith("ours"):
+                rows[name]["python_fallbacks"] = native.FALLBACKS[0] - fallbacks
         out["modes"][mode] = rows
     out["failure"] = failure_times(bench, solvers)
     return out
@@ -255,8 +265,47 @@ def impossible_targets(bench: Bench) -> dict[str, tuple[Array, float]]:
     return {"position 1.5 m from the base": (far, 0.3)}
 
 
+def ours_only_failures(bench: Bench) -> dict[str, tuple[Any, Array, float]]:
+    """Targets only ours can be given (they involve ψ or need the wrist check): (arm, T, ψ)."""
+    from k1207 import SEWArm
+
+    arm = bench.arm
+    cases: dict[str, tuple[Any, Array, float]] = {}
+    if bench.name == "k1207" and not bench.zero_offset:
+        from k1207.robot import LINK_FRAMES
+
+        model = pin.buildModelFromXML(bench.urdf_text)
+        model.lowerPositionLimit, model.upperPositionLimit = SAMPLE_Q - 0.3, SAMPLE_Q + 0.3
+        limited = SEWArm(
+            model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7", link_frames=LINK_FRAMES
+        )
+        cases["psi + pi with joint limits q* +- 0.3 rad"] = (
+            limited,
+            limited.fk(SAMPLE_Q),
+            limited.elbow_angle(SAMPLE_Q) + np.pi,
+        )
+    if bench.name == "panda":
+        from k1207.ik.reach import FAST_DIRECTIONS, FAST_GRID, wrist_interval
+
+        origin, _, w_hi, offset = wrist_interval(arm, FAST_GRID, FAST_DIRECTIONS)
+        T = np.eye(4)
+        T[:3, :3] = pin.exp3(np.array([0.0, -np.pi / 2, 0.0]))
+        T[:3, 3] = origin + (w_hi + 0.5 * float(np.linalg.norm(offset))) * np.array([1.0, 0.0, 0.0])
+        cases["hand pointing back at the base at full reach"] = (arm, T, 0.0)
+    return cases
+
+
 def failure_times(bench: Bench, solvers: dict[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
+    for case, (arm, T, psi) in ours_only_failures(bench).items():
+        arm.ik(T, psi)  # the arm's first call (its tables) is timed in first_calls, not here
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            r = arm.ik(T, psi)
+            times.append(time.perf_counter() - t0)
+        out[f"{case}: ours (pose + psi)"] = {"median_ms": 1e3 * float(np.median(times)), "solved": r.success}
+        out[f"{case}: ours, reason"] = r.reason
     for case, (T, psi) in impossible_targets(bench).items():
         for name, (solve, _, _) in solvers.items():
             times = []
@@ -325,11 +374,18 @@ def main() -> None:
         print(f"\n{r['arm']}: {r['targets']} targets")
         for mode, rows in r["modes"].items():
             ref = rows["ours (pose + psi)"]["median_us"]
-            print(f"  {mode:9} {'solver':34} {'t/ours':>7} {'success':>8} {'worst':>9} {'median':>10} {'p99':>10}")
+            cref = rows["ours (pose + psi)"]["cpu_median_us"]
+            fell = rows["ours (pose + psi)"]["python_fallbacks"]
+            print(f"  {mode}: ours finished by the Python solver on {fell} targets")
+            print(
+                f"  {mode:9} {'solver':34} {'t/ours':>7} {'cpu/ours':>8} {'success':>8} {'worst':>9} "
+                f"{'median':>10} {'p99':>10} {'cpu med.':>10} {'cpu p99':>10}"
+            )
             for solver, m in rows.items():
                 print(
-                    f"  {'':9} {solver:34} {m['median_us'] / ref:7.2f} {100 * m['success_rate']:7.2f}% "
-                    f"{m['worst_residual']:9.1e} {m['median_us']:8.1f}us {m['p99_us']:8.1f}us"
+                    f"  {'':9} {solver:34} {m['median_us'] / ref:7.2f} {m['cpu_median_us'] / cref:8.2f} "
+                    f"{100 * m['success_rate']:7.2f}% {m['worst_residual']:9.1e} {m['median_us']:8.1f}us "
+                    f"{m['p99_us']:8.1f}us {m['cpu_median_us']:8.1f}us {m['cpu_p99_us']:8.1f}us"
                 )
         print("  impossible targets (median of 3):")
         for case, m in r["failure"].items():

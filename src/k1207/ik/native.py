@@ -48,6 +48,7 @@ Array = NDArray[np.float64]
 TABLE_SIZE = 4096  # seed-table configurations per arm
 W_PSI = 0.25  # weight of wrap(ψ − ψ_t)² in the table distance (orientation weighs ‖ΔR‖²_F / 8)
 BATCH_CHUNK = 16  # rows per task of the batch thread pool
+FALLBACKS = [0]  # how many solves the Python solver finished (for benchmarks/ik.py)
 _MARGIN = 1e-9  # m added to the reach intervals for rounding in the distance itself
 
 
@@ -255,6 +256,8 @@ def _python(
     first: IKResult | None,
 ) -> IKResult:
     """The Python solver after the compiled starts failed; its iterations and seeds add to theirs."""
+    with _ARMS_LOCK:
+        FALLBACKS[0] += 1
     r = solve_ik(arm, target, psi, q0=q0, tol=tol, max_iter=max_iter, seeds=seeds, restarts=restarts)
     if first is None:
         return r
