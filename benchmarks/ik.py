@@ -253,6 +253,23 @@ def run_arm(bench: Bench, n: int, seed: int, baselines: bool = True) -> dict[str
                 rows[name]["python_fallbacks"] = native.FALLBACKS[0] - fallbacks
         out["modes"][mode] = rows
     out["failure"] = failure_times(bench, solvers)
+    out["batch"] = batch_times(bench, Ts, psis, seeds)
+    return out
+
+
+def batch_times(bench: Bench, Ts: Array, psis: Array, seeds: Array) -> dict[str, float]:
+    """Seconds for all targets: one ``arm.ik(Ts, psis[, q0s])`` batch (thread pool) vs a loop of single calls."""
+    arm = bench.arm
+    out = {}
+    for mode, q0s in (("seeded", seeds), ("unseeded", None)):
+        t0 = time.perf_counter()
+        for i in range(len(Ts)):
+            arm.ik(Ts[i], psis[i], q0=None if q0s is None else q0s[i])
+        out[f"{mode}: loop of single calls"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        batch = arm.ik(Ts, psis, q0s=q0s)
+        out[f"{mode}: one batch call"] = time.perf_counter() - t0
+        out[f"{mode}: batch success rate"] = float(batch.success.mean())
     return out
 
 
@@ -391,6 +408,9 @@ def main() -> None:
         for case, m in r["failure"].items():
             shown = m if isinstance(m, str) else f"{m['median_ms']:9.2f} ms  solved={m['solved']}"
             print(f"    {case:70} {shown[:140]}")
+        print("  batch (all targets, seconds):")
+        for k, v in r["batch"].items():
+            print(f"    {k:40} {v:9.3f}")
         print("  first call on a new arm:")
         for k, v in r["first_call_s"].items():
             print(f"    {k:40} {1e3 * v:9.1f} ms")

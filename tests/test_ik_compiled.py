@@ -210,3 +210,32 @@ def test_log3_and_its_jacobian_match_pinocchio(angle):
         expected = pin.Jlog3(M) @ J[:3]
         _jlog3_rows(r, theta, J)
         assert np.max(np.abs(J[:3] - expected)) <= 1e-12 * max(1.0, float(np.max(np.abs(expected))))
+
+
+@pytest.mark.parametrize("q0", [np.full(7, np.nan), np.array([0.1] * 6 + [np.inf]), np.zeros(6), "0,0,0,0,0,0,0"])
+def test_a_bad_q0_is_refused_on_the_compiled_path(k1207, q0):
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    with pytest.raises(ValueError, match="q0"):
+        k1207.ik(k1207.fk(q), k1207.elbow_angle(q), q0=q0)
+
+
+@pytest.mark.parametrize("psi", ["0.5", b"0.5", True])
+def test_arm_ik_refuses_a_psi_that_is_not_a_number(k1207, psi):
+    with pytest.raises(ValueError, match="psi"):
+        k1207.ik(k1207.fk(np.zeros(7) + 0.3), psi)
+
+
+@pytest.mark.parametrize("kwargs", [{"tol": True}, {"max_iter": True}, {"seeds": True}, {"restarts": "no"}])
+def test_arm_ik_refuses_loose_arguments(k1207, kwargs):
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    with pytest.raises(ValueError, match=next(iter(kwargs))):
+        k1207.ik(k1207.fk(q), k1207.elbow_angle(q), q0=q, **kwargs)
+
+
+def test_arm_ik_reduces_a_huge_psi_exactly(k1207):
+    import mpmath
+
+    with mpmath.workprec(2000):
+        residue = float(mpmath.mpf(1e15) - 2 * mpmath.pi * mpmath.nint(mpmath.mpf(1e15) / (2 * mpmath.pi)))
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    assert k1207.ik(k1207.fk(q), 1e15, q0=q).psi == residue

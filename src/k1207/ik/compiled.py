@@ -545,3 +545,88 @@ def prepare(T, out, origin, w_lo, w_hi, offset, delta, rigid_tol, info):  # type
     if delta > 0.0 and (wdist < w_lo or wdist > w_hi):
         return 5
     return 0
+
+
+@_kernel
+def solve_rows(  # type: ignore[no-untyped-def]
+    chain,
+    sew,
+    Ts,
+    psis,
+    q0s,
+    use_q0,
+    restarts,
+    table_q,
+    feat,
+    w_pos,
+    w_psi,
+    k_near,
+    lower,
+    upper,
+    wrap,
+    tol,
+    max_iter,
+    bounds,
+    offset,
+    rigid_tol,
+    targets,
+    codes,
+    info,
+    q_out,
+    res_out,
+    lo,
+    hi,
+):
+    """Rows lo … hi−1 of a solve: the single call is the row of a batch of one (the same bits).
+
+    Per row: :func:`prepare` the target (code into ``codes``, 0 = feasible); then the loop from
+    q0s[n] alone (when ``use_q0``); then, if that failed and ``restarts`` (or without q0), from the
+    ``k_near`` table entries nearest to the target (:func:`nearest`). ``bounds`` = [O (3), w_lo,
+    w_hi, δ]. res_out[n] = [ori, pos, |dψ|, iterations, starts tried, code] as :func:`solve_many`.
+    """
+    origin = bounds[:3]
+    idx = np.zeros(k_near, dtype=np.int64)
+    starts = np.empty((k_near, 7))
+    one = np.empty((1, 7))
+    q1, r1 = np.empty(7), np.empty(6)
+    for n in range(lo, hi):
+        code = prepare(Ts[n], targets[n], origin, bounds[3], bounds[4], offset, bounds[5], rigid_tol, info[n])
+        codes[n] = code
+        if code != 0:
+            for j in range(7):
+                q_out[n, j] = np.nan
+            res_out[n, 0] = res_out[n, 1] = res_out[n, 2] = np.inf
+            res_out[n, 3] = res_out[n, 4] = 0.0
+            res_out[n, 5] = -1.0
+            continue
+        first = False
+        if use_q0:
+            for j in range(7):
+                one[0, j] = q0s[n, j]
+            solve_many(chain, sew, targets[n], psis[n], one, lower, upper, wrap, tol, max_iter, q1, r1)
+            if r1[5] == CONVERGED or not restarts:
+                for j in range(7):
+                    q_out[n, j] = q1[j]
+                for j in range(6):
+                    res_out[n, j] = r1[j]
+                continue
+            first = True
+        nearest(feat, targets[n], psis[n], w_pos, w_psi, idx)
+        for k in range(k_near):
+            for j in range(7):
+                starts[k, j] = table_q[idx[k], j]
+        solve_many(chain, sew, targets[n], psis[n], starts, lower, upper, wrap, tol, max_iter, q_out[n], res_out[n])
+        if first:
+            r2 = res_out[n]
+            keep_first = (
+                r2[5] != CONVERGED
+                and r1[5] >= 0
+                and (r2[5] < 0 or r1[0] ** 2 + r1[1] ** 2 + r1[2] ** 2 < r2[0] ** 2 + r2[1] ** 2 + r2[2] ** 2)
+            )
+            total, tried = r1[3] + r2[3], r1[4] + r2[4]
+            if keep_first:
+                for j in range(7):
+                    q_out[n, j] = q1[j]
+                for j in range(6):
+                    res_out[n, j] = r1[j]
+            res_out[n, 3], res_out[n, 4] = total, tried

@@ -80,6 +80,7 @@ class _ArmIK:
     delta: float
     reach: float
     offset_vec: Array = field(default_factory=lambda: np.zeros(3))
+    bounds: Array = field(default_factory=lambda: np.zeros(6))  # [O (3), w_lo, w_hi, δ] for the kernels
     table_q: Array | None = None
     table_feat: Array | None = None
     table_seconds: float = math.nan
@@ -135,6 +136,7 @@ def _arm_ik(arm: SEWArm) -> _ArmIK | None:
                 max(w_hi + delta, 1e-3),
                 np.zeros(3) if offset is None else np.ascontiguousarray(offset, dtype=np.float64),
             )
+            data.bounds = np.array([*origin, data.w_lo, data.w_hi, delta], dtype=np.float64)
             _ARMS[arm] = data
     return data
 
@@ -164,70 +166,25 @@ def _reason(data: _ArmIK, code: int, info: Array) -> str:
     )
 
 
-def _target(data: _ArmIK, T: ArrayLike, name: str = "T") -> tuple[Array, str | None]:
-    """(target with R projected onto SO(3), reason it is infeasible or None); ValueError if malformed."""
-    from .compiled import prepare
-
-    raw = T if isinstance(T, np.ndarray) and T.dtype == np.float64 and T.shape == (4, 4) else None
-    if raw is None:
-        raw = rigid_transform(T, name)  # the checks and messages of the Python path
-    out = np.empty((4, 4))
-    info = np.zeros(3)
-    code = prepare(
-        np.ascontiguousarray(raw), out, data.origin, data.w_lo, data.w_hi, data.offset_vec, data.delta, RIGID_TOL, info
-    )
-    if code in (1, 2, 3):
-        rigid_transform(T, name)  # raises with its message
-        raise AssertionError("rigid_transform accepted what prepare refused")  # pragma: no cover
-    return out, (_reason(data, code, info) if code else None)
-
-
 # -- starts ------------------------------------------------------------------------------------------
 
 
-def _table_starts(data: _ArmIK, target: Array, psi: float, seeds: int) -> Array:
-    """(K, 7): the ``seeds`` table entries nearest to (target, ψ), nearest first."""
-    from .compiled import nearest
-
-    table_q, feat = data.table()
-    idx = np.zeros(min(int(seeds), len(table_q)), dtype=np.int64)
-    nearest(feat, target, psi, 1.0 / data.reach**2, W_PSI, idx)
-    return table_q[idx]
-
-
 def _result(target: Array, psi: float, tol: float, q: Array, res: Array) -> IKResult:
-    ori, pos, dpsi, iterations, tried, code = (float(x) for x in res)
-    ok = code == 0 and max(ori, pos, dpsi) <= tol
+    ori, pos, dpsi = float(res[0]), float(res[1]), float(res[2])
+    ok = res[5] == 0 and ori <= tol and pos <= tol and dpsi <= tol
     return IKResult(
-        q=q.copy(),
-        success=bool(ok),
-        iterations=int(iterations),
-        position_residual=pos,
-        orientation_residual=ori,
-        psi_residual=dpsi,
-        reason="converged" if ok else "no start converged",
-        tol=float(tol),
-        target=target,
-        psi=psi,
-        seeds_tried=int(tried),
+        q.copy(),
+        bool(ok),
+        int(res[3]),
+        pos,
+        ori,
+        dpsi,
+        "converged" if ok else "no start converged",
+        tol,
+        target,
+        psi,
+        int(res[4]),
     )
-
-
-def _run(data: _ArmIK, target: Array, psi: float, starts: Array, tol: float, max_iter: int) -> tuple[Array, Array]:
-    from .compiled import solve_many
-
-    q = np.zeros(7)
-    res = np.zeros(6)
-    solve_many(data.chain, data.sew, target, psi, starts, data.lower, data.upper, data.wrap, tol, max_iter, q, res)
-    return q, res
-
-
-def _combine(first: Array, second: Array) -> Array:
-    """Residuals of the second stage with the iterations and starts of both."""
-    out = second.copy()
-    out[3] += first[3]
-    out[4] += first[4]
-    return out
 
 
 def _failure(target: Array, psi: float, tol: float, reason: str) -> IKResult:
@@ -278,6 +235,107 @@ def _python(
     )
 
 
+def _rows(
+    data: _ArmIK,
+    Ts: Array,
+    psis: Array,
+    q0s: Array | None,
+    restarts: bool,
+    seeds: int,
+    tol: float,
+    max_iter: int,
+    pool: bool,
+) -> tuple[Array, Array, Array, Array, Array]:
+    """The compiled solve of every row of Ts (N, 4, 4) float64: (targets, codes, info, q, res)."""
+    from .compiled import solve_rows
+
+    n = len(Ts)
+    need_table = q0s is None or restarts
+    table_q, feat = data.table() if need_table else (np.zeros((1, 7)), np.zeros((1, 13)))
+    k_near = min(int(seeds), len(table_q))
+    targets, codes, info = np.zeros((n, 4, 4)), np.zeros(n, dtype=np.int64), np.zeros((n, 3))
+    Q, R = np.zeros((n, 7)), np.zeros((n, 6))
+    q0 = np.zeros((n, 7)) if q0s is None else q0s
+    w_pos = 1.0 / data.reach**2
+
+    def run(lo: int, hi: int) -> None:
+        solve_rows(
+            data.chain,
+            data.sew,
+            Ts,
+            psis,
+            q0,
+            q0s is not None,
+            restarts,
+            table_q,
+            feat,
+            w_pos,
+            W_PSI,
+            k_near,
+            data.lower,
+            data.upper,
+            data.wrap,
+            tol,
+            max_iter,
+            data.bounds,
+            data.offset_vec,
+            RIGID_TOL,
+            targets,
+            codes,
+            info,
+            Q,
+            R,
+            lo,
+            hi,
+        )
+
+    bounds = [*range(0, n, BATCH_CHUNK), n]
+    if pool and len(bounds) > 2:
+        for f in [_pool().submit(run, a, b) for a, b in itertools.pairwise(bounds)]:
+            f.result()
+    else:
+        run(0, n)
+    return targets, codes, info, Q, R
+
+
+def _row_result(
+    arm: SEWArm,
+    data: _ArmIK,
+    raw: Any,
+    target: Array,
+    code: int,
+    info: Array,
+    q: Array,
+    res: Array,
+    psi: float,
+    q0: Array | None,
+    tol: float,
+    max_iter: int,
+    seeds: int,
+    restarts: bool,
+    name: str,
+) -> IKResult:
+    if code in (1, 2, 3):
+        rigid_transform(raw, name)  # raises with the Python path's message
+        raise AssertionError("rigid_transform accepted what the compiled check refused")  # pragma: no cover
+    if code:
+        return _failure(target, psi, tol, _reason(data, code, info))
+    r = _result(target, psi, tol, q, res)
+    if r.success:
+        return r
+    if res[5] < 0:  # no start could be evaluated
+        r = IKResult(None, False, r.iterations, math.inf, math.inf, math.inf, r.reason, tol, target, psi, r.seeds_tried)
+    return _python(arm, target, psi, q0, tol, max_iter, seeds, restarts, r)
+
+
+def _as_float64(T: Any, name: str) -> Array:
+    """T as a float64 (4, 4) array: as is when it already is one (the compiled check follows), else
+    through :func:`rigid_transform` (its checks and messages)."""
+    if isinstance(T, np.ndarray) and T.dtype == np.float64 and T.shape == (4, 4):
+        return T
+    return rigid_transform(T, name)
+
+
 def solve(
     arm: SEWArm,
     T: ArrayLike,
@@ -292,52 +350,54 @@ def solve(
     data = _arm_ik(arm)
     if data is None:
         return solve_ik(arm, T, psi, q0=q0, tol=tol, max_iter=max_iter, seeds=seeds, restarts=restarts)
-    target, why = _target(data, T)
+    raw = _as_float64(T, "T")
     psi_t = psi if type(psi) is float and -math.pi < psi <= math.pi else psi_value(psi)
     if (
         type(tol) is float
         and type(max_iter) is int
         and type(seeds) is int
         and type(restarts) is bool
-        and tol > 0.0
-        and math.isfinite(tol)
+        and 0.0 < tol < math.inf
         and max_iter >= 1
         and seeds >= 1
     ):
         tol_f, max_iter_i, seeds_i, restarts_b = tol, max_iter, seeds, restarts
     else:
         tol_f, max_iter_i, seeds_i, restarts_b = _checked(tol, max_iter, seeds, restarts)
-    start = None if q0 is None else joint_vector(q0, 7, name="q0").copy()
-    if why is not None:
-        return _failure(target, psi_t, tol_f, why)
-    q, res = _stages(data, target, psi_t, start, tol_f, max_iter_i, seeds_i, restarts_b)
-    r = _result(target, psi_t, tol_f, q, res)
-    if r.success:
-        return r
-    return _python(arm, target, psi_t, start, tol_f, max_iter_i, seeds_i, restarts_b, r)
-
-
-def _stages(
-    data: _ArmIK, target: Array, psi: float, start: Array | None, tol: float, max_iter: int, seeds: int, restarts: bool
-) -> tuple[Array, Array]:
-    """q0 alone first; then (with restarts, or without q0) the table's nearest entries."""
-    first = None
-    if start is not None:
-        q, res = _run(data, target, psi, start[None, :], tol, max_iter)
-        if res[5] == 0 or not restarts:
-            return q, res
-        first = res
-    q2, res2 = _run(data, target, psi, _table_starts(data, target, psi, seeds), tol, max_iter)
-    return _pick(q if first is not None else None, first, q2, res2)
-
-
-def _pick(q1: Array | None, res1: Array | None, q2: Array, res2: Array) -> tuple[Array, Array]:
-    """The better of the two stages (the second's if it converged), with the iterations and starts of both."""
-    if q1 is None or res1 is None:
-        return q2, res2
-    if res2[5] != 0 and res1[5] >= 0 and (res2[5] < 0 or math.hypot(*res1[:3]) < math.hypot(*res2[:3])):
-        return q1, _combine(res2, res1)  # the first stage's q stays the best
-    return q2, _combine(res1, res2)
+    if q0 is None:
+        start = None
+    elif isinstance(q0, np.ndarray) and q0.dtype == np.float64 and q0.shape == (7,) and math.isfinite(q0.sum()):
+        start = q0.copy()
+    else:
+        start = joint_vector(q0, 7, name="q0").copy()
+    targets, codes, info, Q, R = _rows(
+        data,
+        raw[None],
+        np.array([psi_t]),
+        None if start is None else start[None],
+        restarts_b,
+        seeds_i,
+        tol_f,
+        max_iter_i,
+        pool=False,
+    )
+    return _row_result(
+        arm,
+        data,
+        T,
+        targets[0],
+        int(codes[0]),
+        info[0],
+        Q[0],
+        R[0],
+        psi_t,
+        start,
+        tol_f,
+        max_iter_i,
+        seeds_i,
+        restarts_b,
+        "T",
+    )
 
 
 # -- batches -------------------------------------------------------------------------------------------
@@ -399,53 +459,6 @@ def _pool() -> ThreadPoolExecutor:
     return _POOL[0]
 
 
-def _kernel_rows(
-    data: _ArmIK,
-    targets: Array,
-    psis: Array,
-    starts: Array,
-    rows: list[int],
-    tol: float,
-    max_iter: int,
-    Q: Array,
-    R: Array,
-) -> None:
-    """The compiled loop on rows ``rows`` (starts (N, K, 7)) into Q, R, chunks of BATCH_CHUNK rows over the pool."""
-    from .compiled import solve_batch as kernel
-
-    idx = np.array(rows, dtype=np.int64)
-    T_sub = np.ascontiguousarray(targets[idx])
-    P_sub = np.ascontiguousarray(psis[idx])
-    S_sub = np.ascontiguousarray(starts[idx])
-    Q_sub, R_sub = np.zeros((len(idx), 7)), np.zeros((len(idx), 6))
-
-    def run(lo: int, hi: int) -> None:
-        kernel(
-            data.chain,
-            data.sew,
-            T_sub,
-            P_sub,
-            S_sub,
-            data.lower,
-            data.upper,
-            data.wrap,
-            tol,
-            max_iter,
-            Q_sub,
-            R_sub,
-            lo,
-            hi,
-        )
-
-    bounds = [*range(0, len(idx), BATCH_CHUNK), len(idx)]
-    if len(bounds) > 2:
-        for f in [_pool().submit(run, a, b) for a, b in itertools.pairwise(bounds)]:
-            f.result()
-    else:
-        run(0, len(idx))
-    Q[idx], R[idx] = Q_sub, R_sub
-
-
 def solve_batch(
     arm: SEWArm,
     Ts: ArrayLike,
@@ -469,13 +482,6 @@ def solve_batch(
     if psi_raw.shape != (n,):
         raise ValueError(f"psis must have shape ({n},) (one elbow angle per target, radians), got {psi_raw.shape}")
     data = _arm_ik(arm)
-    targets = np.zeros((n, 4, 4))
-    why: list[str | None] = [None] * n
-    for k in range(n):  # row by row as the single call does, so that every target is the same bits
-        if data is None:
-            targets[k] = rigid_transform(raw[k], name=f"Ts[{k}]")
-        else:
-            targets[k], why[k] = _target(data, raw[k], name=f"Ts[{k}]")
     psi_t = np.array([psi_value(psi_raw[k]) for k in range(n)], dtype=np.float64)
     tol_f, max_iter_i, seeds_i, restarts_b = _checked(tol, max_iter, seeds, restarts)
     starts0 = None if q0s is None else joint_vector(q0s, 7, batch=True, name="q0s").reshape(-1, 7)
@@ -486,7 +492,7 @@ def solve_batch(
         for k in range(n):
             results[k] = solve_ik(
                 arm,
-                targets[k],
+                raw[k],
                 psi_t[k],
                 q0=None if starts0 is None else starts0[k],
                 tol=tol_f,
@@ -495,37 +501,33 @@ def solve_batch(
                 restarts=restarts_b,
             )
     else:
-        todo: list[int] = []
+        # rows as the single call takes them: float64 as is, anything else through rigid_transform
+        rows = raw if raw.dtype == np.float64 else np.zeros((n, 4, 4))
+        if raw.dtype != np.float64:
+            for k in range(n):
+                rows[k] = rigid_transform(raw[k], name=f"Ts[{k}]")
+        rows = np.ascontiguousarray(rows)
+        starts = None if starts0 is None else np.ascontiguousarray(starts0)
+        targets, codes, info, Q, R = _rows(data, rows, psi_t, starts, restarts_b, seeds_i, tol_f, max_iter_i, True)
         for k in range(n):
-            reason = why[k]
-            if reason is not None:
-                results[k] = _failure(targets[k], psi_t[k], tol_f, reason)
-            else:
-                todo.append(k)
-        Q1, R1 = np.zeros((n, 7)), np.full((n, 6), np.nan)
-        Q2, R2 = np.zeros((n, 7)), np.full((n, 6), np.nan)
-        second = todo
-        if starts0 is not None and todo:
-            _kernel_rows(data, targets, psi_t, starts0[:, None, :], todo, tol_f, max_iter_i, Q1, R1)
-            second = [k for k in todo if restarts_b and R1[k, 5] != 0]
-        if second:
-            starts = np.zeros((n, min(seeds_i, TABLE_SIZE), 7))
-            for k in second:
-                starts[k] = _table_starts(data, targets[k], psi_t[k], seeds_i)
-            _kernel_rows(data, targets, psi_t, starts, second, tol_f, max_iter_i, Q2, R2)
-        in_second = set(second)
-        for k in todo:
-            if starts0 is None:
-                q, res = Q2[k], R2[k]
-            elif k in in_second:
-                q, res = _pick(Q1[k], R1[k], Q2[k], R2[k])
-            else:
-                q, res = Q1[k], R1[k]
-            r = _result(targets[k], psi_t[k], tol_f, q, res)
-            if not r.success:
-                q0 = None if starts0 is None else starts0[k].copy()
-                r = _python(arm, targets[k], psi_t[k], q0, tol_f, max_iter_i, seeds_i, restarts_b, r)
-            results[k] = r
+            results[k] = _row_result(
+                arm,
+                data,
+                raw[k],
+                targets[k],
+                int(codes[k]),
+                info[k],
+                Q[k],
+                R[k],
+                float(psi_t[k]),
+                None if starts0 is None else starts0[k].copy(),
+                tol_f,
+                max_iter_i,
+                seeds_i,
+                restarts_b,
+                f"Ts[{k}]",
+            )
+    targets = np.array([r.target for r in results if r is not None]).reshape(n, 4, 4)
     done = [r for r in results if r is not None]
     assert len(done) == n
     return IKBatchResult(
