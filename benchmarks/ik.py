@@ -364,6 +364,40 @@ def first_calls(bench: Bench) -> dict[str, float]:
     return out
 
 
+def markdown(res: dict[str, Any]) -> str:
+    """The result as the Markdown tables of docs/ik-benchmark.md (ratios first)."""
+    lines = [f"Machine: {res['machine']}.", ""]
+    for r in res["arms"].values():
+        lines += [f"**{r['arm']}**, {r['targets']} targets", ""]
+        lines += [
+            "| mode | solver | time / ours (median) | CPU time / ours (median) | success | worst residual | "
+            "median | p99 | CPU median | CPU p99 |",
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        ]
+        for mode, rows in r["modes"].items():
+            ours = rows["ours (pose + psi)"]
+            for solver, m in rows.items():
+                lines.append(
+                    f"| {mode} | {solver} | {m['median_us'] / ours['median_us']:.2f} | "
+                    f"{m['cpu_median_us'] / ours['cpu_median_us']:.2f} | {100 * m['success_rate']:.2f} % | "
+                    f"{m['worst_residual']:.1e} | {m['median_us']:.1f} µs | {m['p99_us']:.0f} µs | "
+                    f"{m['cpu_median_us']:.1f} µs | {m['cpu_p99_us']:.0f} µs |"
+                )
+        lines += ["", "| impossible target | solver | median time | solved |", "|---|---|---:|---|"]
+        for case, m in r["failure"].items():
+            if isinstance(m, str):
+                continue
+            target, solver = case.split(": ", 1)
+            lines.append(f"| {target} | {solver} | {m['median_ms']:.2f} ms | {m['solved']} |")
+        lines += [""] + [f"- reason ({k.split(':')[0]}): {v}" for k, v in r["failure"].items() if isinstance(v, str)]
+        lines += ["", "| batch, all targets | seconds |", "|---|---:|"]
+        lines += [f"| {k} | {v:.3f} |" for k, v in r["batch"].items()]
+        lines += ["", "| first call on a new arm | ms |", "|---|---:|"]
+        lines += [f"| {k} | {1e3 * v:.1f} |" for k, v in r["first_call_s"].items()]
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=200, help="random targets per arm (default 200; 1000 for the table)")
@@ -372,7 +406,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1207, help="random seed")
     parser.add_argument("--no-baselines", action="store_true", help="ours only")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--markdown", metavar="JSON", help="print the tables of a --json result file as Markdown")
     args = parser.parse_args()
+    if args.markdown:
+        with open(args.markdown, encoding="utf-8") as fh:
+            print(markdown(json.load(fh)))
+        return
     names = ("k1207", "panda") if args.arm == "both" else (args.arm,)
     res: dict[str, Any] = {
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
