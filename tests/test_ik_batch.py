@@ -66,3 +66,19 @@ def test_batch_refuses_mismatched_shapes():
 def test_empty_batch():
     batch = K1207().ik(np.zeros((0, 4, 4)), np.zeros(0))
     assert len(batch) == 0 and batch.q.shape == (0, 7)
+
+
+@pytest.mark.parametrize("make_arm", [K1207, arms.panda], ids=["k1207", "panda"])
+def test_one_arm_shared_by_threads_gives_the_single_threaded_results(make_arm):
+    from concurrent.futures import ThreadPoolExecutor
+
+    arm = make_arm()
+    q, Ts, psis = _targets(arm, 24, 31)
+    q0s = q + np.random.default_rng(3).normal(0.0, 0.4, q.shape)
+    jobs = [(k, None if k % 2 else q0s[k]) for k in range(len(Ts))] * 4
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        threaded = list(pool.map(lambda job: arm.ik(Ts[job[0]], psis[job[0]], q0=job[1]), jobs))
+    for (k, q0), r in zip(jobs, threaded, strict=True):
+        single = arm.ik(Ts[k], psis[k], q0=q0)
+        assert r.success and single.success
+        np.testing.assert_array_equal(r.q, single.q)
