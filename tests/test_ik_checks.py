@@ -15,7 +15,7 @@ import pytest
 from k1207 import K1207
 from k1207.dh import link_transforms
 from k1207.ik import self_motion, singularities, solve_ik
-from k1207.ik.task import wrap
+from k1207.ik.task import reduce_angle
 
 SAMPLE_Q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
 
@@ -48,18 +48,18 @@ def _psi_reference(q: np.ndarray) -> float:
 @pytest.mark.parametrize(
     "x", [1e6, -1e6, 1e15, -3.5e15, 1e300, -1.7e308, 7.0, -7.0, 5 * math.pi, 2 * math.pi, math.pi, -math.pi]
 )
-def test_wrap_equals_the_correctly_rounded_residue(x):
+def test_reduce_angle_equals_the_correctly_rounded_residue(x):
     # the float 2π alone errs by k · 2.4e-16 (3.9e-11 at 1e6, 0.039 at 1e15); exact reduction gives
     # the correctly rounded residue: equality (measured: every case equal)
-    assert wrap(x) == _residue(x)
+    assert reduce_angle(x) == _residue(x)
 
 
-def test_wrap_on_random_magnitudes_is_correctly_rounded():
+def test_reduce_angle_on_random_magnitudes_is_correctly_rounded():
     rng = np.random.default_rng(16)
     xs = np.concatenate((rng.uniform(-20, 20, 300), rng.choice((-1, 1), 300) * 10 ** rng.uniform(0, 308, 300)))
     # within 1 ulp of the residue (measured: equal everywhere; the two-part constant used up to 5π is
     # accurate to ~1e-32, so a tie could round the other way)
-    assert all(abs(wrap(float(x)) - _residue(float(x))) <= math.ulp(abs(_residue(float(x)))) for x in xs)
+    assert all(abs(reduce_angle(float(x)) - _residue(float(x))) <= math.ulp(abs(_residue(float(x)))) for x in xs)
 
 
 @pytest.mark.parametrize("psi_big", [1e6, 1e15])

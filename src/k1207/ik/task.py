@@ -36,6 +36,7 @@ __all__ = [
     "positive_real",
     "psi_value",
     "real_number",
+    "reduce_angle",
     "residuals",
     "rigid_transform",
     "state_valid",
@@ -123,8 +124,8 @@ def flag(value: Any, name: str, what: str) -> bool:
 
 
 def psi_value(psi: Any) -> float:
-    """The target elbow angle as a float reduced exactly into (−π, π] (see :func:`wrap`)."""
-    return wrap(real_number(psi, "psi", "elbow angle in radians"))
+    """The target elbow angle as a float reduced exactly into (−π, π] (:func:`reduce_angle`)."""
+    return reduce_angle(real_number(psi, "psi", "elbow angle in radians"))
 
 
 # 2π as a fixed-point integer with _FIX_BITS fractional bits, from Machin's formula in integers:
@@ -158,7 +159,18 @@ _C2 = 2.4492935982947064e-16
 
 
 def wrap(angle: float) -> float:
-    """angle wrapped into (−π, π], with the reduction by 2π exact to the last bit.
+    """A difference of angles wrapped into (−π, π] with the float 2π (``math.remainder``).
+
+    For differences (|angle| ≤ a few π) the subtraction that formed them already rounds by up to an
+    ulp of 2π, so this is as accurate as they are; ψ targets given by the user go through the exact
+    :func:`reduce_angle` instead (:func:`psi_value`).
+    """
+    w = math.remainder(angle, 2 * math.pi)
+    return math.pi if w == -math.pi else w
+
+
+def reduce_angle(angle: float) -> float:
+    """angle reduced into (−π, π] with the reduction by 2π exact to the last bit.
 
     |angle| ≤ π is returned as is; up to 5π the two-part constant 2π = C1 + C2 (k·C1 exact for
     |k| ≤ 2, so the result is within an ulp of the true one); beyond, the integer multiple is removed

@@ -21,7 +21,6 @@ import time
 import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 from typing import Any
 
 from . import _api
@@ -58,7 +57,7 @@ __all__ = [
 logger = logging.getLogger("k1207")
 
 _V1, _M2, _M3, _M4 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "float64[:, :, :, ::1]"
-_ARGS = f"{_V1}, {_V1}, {_V1}"  # q, chain, sew
+_ARGS = f"{_V1}, {_V1}"  # q, the arm vector (chain, then SEW parameters)
 
 
 def _signatures() -> dict[Any, list[str]]:
@@ -71,7 +70,7 @@ def _signatures() -> dict[Any, list[str]]:
         _api.psi1: [f"float64({_ARGS})"],
         _api.elbow_jacobian1: [f"int64({_ARGS}, {_V1})"],
         _api.augmented1: [f"int64({_ARGS}, int64, int64, {_M2})"],
-        _api.batch: [f"void({_M2}, {_V1}, {_V1}, int64, int64, int64, {_M4}, {_M3}, {_M3}, {_M2}, {_M2})"],
+        _api.batch: [f"void({_M2}, {_V1}, int64, int64, int64, {_M4}, {_M3}, {_M3}, {_M2}, {_M2})"],
         _formula.geometry_rows: [f"void({_M3}, {_V1}, {_M2})"],
         _formula.psi_jacobian_rows: [f"void({_M2}, {_M4}, {_M2})"],
     }
@@ -83,25 +82,36 @@ FIRST_COMPILE_SECONDS = 20  # measured cold compile of every kernel on a 2-core 
 
 
 def _cached(kernel: Any) -> bool:
-    """Whether numba's disk cache holds an index for this kernel (a warm start)."""
-    cache = getattr(kernel, "_cache", None)
-    path = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-    return bool(path) and Path(path).is_file()
+    """Whether numba's disk cache holds entries for this kernel's source as it is now (a warm start).
+
+    numba's index reader gives {} for a missing index and for one stamped with an older source.
+    """
+    cache_file = getattr(getattr(kernel, "_cache", None), "_cache_file", None)
+    try:
+        return bool(cache_file._load_index())  # type: ignore[union-attr]
+    except Exception:  # no cache (NullCache) or an unreadable index: the compile is cold
+        return False
 
 
 def _compile(kernel: Any, signature: str) -> None:
+    """Compile ``signature`` or load it from the disk cache; an unreadable cache entry is rewritten."""
     try:
         kernel.compile(signature)
-    except Exception as exc:  # a corrupt or incompatible cache file: compile afresh, in memory
-        from numba.core.caching import NullCache
-
+        return
+    except Exception as exc:  # a corrupt or incompatible cache file (UnpicklingError, EOFError, …)
         warnings.warn(
             f"k1207: numba's cached copy of {kernel.__name__} could not be loaded ({type(exc).__name__}: {exc}); "
-            "compiling it again without the cache",
+            "compiling it again and replacing the cache entry",
             RuntimeWarning,
             stacklevel=4,
         )
-        kernel._cache = NullCache()
+    try:
+        kernel._cache.flush()  # an empty index: the next compile writes a good entry
+        kernel.compile(signature)
+    except Exception:
+        from numba.core.caching import NullCache
+
+        kernel._cache = NullCache()  # the cache cannot be repaired: compile in memory
         kernel.compile(signature)
 
 
