@@ -1,0 +1,545 @@
+"""IK through the compiled loop (:mod:`k1207.ik.compiled`) for every arm the kernels take.
+
+Per arm, built once and kept in memory (weakly keyed by the arm, thread-safe):
+
+* the chain and SEW parameter vectors of ``arm.compiled`` and the joint limits;
+* a cheap rigorous reach check (:func:`~k1207.ik.reach.wrist_interval` on a coarse grid, ~10 ms):
+  the target position against the end effector's interval (**unreachable**), and the wrist point
+  W = p_t − R_t t it implies against W's interval (**orientation not reachable** at that position);
+* a seed table (:data:`TABLE_SIZE` configurations uniform inside the limits with their 0T_ee and ψ,
+  ~5 ms), built at the first call without a seed: the starts are its entries nearest to the target
+  in (position / reach, ‖R − R_t‖_F, ψ) — a start on the right IK branch and near the right ψ.
+
+A solve runs the loop from q0 (then, with ``restarts``, the table's nearest entries) or from the
+``seeds`` nearest entries, all inside one compiled call. Only when every start fails does the
+Python solver (:func:`k1207.ik.solve.solve_ik`: self-motion walks, branch flips, the tight reach
+interval) take over, for a solution or a reason. Batches split their rows over a thread pool; the
+compiled call releases the GIL, and each row runs exactly the computation of the single call, so
+a batch row equals the single result bit for bit.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import threading
+import time
+import weakref
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._checks import joint_vector
+from .limits import JointLimits
+from .reach import FAST_DIRECTIONS, FAST_GRID, wrist_interval
+from .solve import N_SEEDS, IKResult, solve_ik
+from .task import RIGID_TOL, flag, positive_int, positive_real, psi_value, rigid_transform
+
+if TYPE_CHECKING:
+    from ..arm import SEWArm
+
+__all__ = ["TABLE_SIZE", "IKBatchResult", "compiled_data", "solve", "solve_batch", "table_build_seconds"]
+
+Array = NDArray[np.float64]
+TABLE_SIZE = 4096  # seed-table configurations per arm
+W_PSI = 0.25  # weight of wrap(ψ − ψ_t)² in the table distance (orientation weighs ‖ΔR‖²_F / 8)
+BATCH_CHUNK = 16  # rows per task of the batch thread pool
+FALLBACKS = [0]  # how many solves the Python solver finished (for benchmarks/ik.py)
+_MARGIN = 1e-9  # m added to the reach intervals for rounding in the distance itself
+
+
+def compiled_data(arm: SEWArm) -> tuple[Array, Array] | None:
+    """(chain, sew) parameter vectors of ``arm.compiled`` for the kernels, or None (Python path)."""
+    c = getattr(arm, "compiled", None)
+    if c is None:
+        return None
+    chain, sew = getattr(c, "chain", None), getattr(c, "sew", None)
+    if not (isinstance(chain, np.ndarray) and isinstance(sew, np.ndarray)):
+        return None
+    return (
+        np.ascontiguousarray(chain, dtype=np.float64).copy(),
+        np.ascontiguousarray(sew, dtype=np.float64).copy(),
+    )
+
+
+@dataclass
+class _ArmIK:
+    chain: Array
+    sew: Array
+    lower: Array
+    upper: Array
+    wrap: NDArray[np.bool_]
+    origin: Array
+    w_lo: float
+    w_hi: float
+    offset: Array | None
+    delta: float
+    reach: float
+    offset_vec: Array = field(default_factory=lambda: np.zeros(3))
+    bounds: Array = field(default_factory=lambda: np.zeros(6))  # [O (3), w_lo, w_hi, δ] for the kernels
+    table_q: Array | None = None
+    table_feat: Array | None = None
+    table_seconds: float = math.nan
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def table(self) -> tuple[Array, Array]:
+        if self.table_feat is None:
+            with self.lock:
+                if self.table_feat is None:
+                    from .compiled import table_features
+
+                    start = time.perf_counter()
+                    lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
+                    hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
+                    Q = np.random.default_rng(1207).uniform(lo, hi, (TABLE_SIZE, 7))
+                    feat = np.empty((TABLE_SIZE, 13))
+                    table_features(self.chain, self.sew, Q, feat)
+                    self.table_q = Q
+                    self.table_seconds = time.perf_counter() - start
+                    self.table_feat = feat
+        assert self.table_q is not None and self.table_feat is not None
+        return self.table_q, self.table_feat
+
+
+_ARMS: weakref.WeakKeyDictionary[Any, _ArmIK] = weakref.WeakKeyDictionary()
+_ARMS_LOCK = threading.Lock()
+
+
+def _arm_ik(arm: SEWArm) -> _ArmIK | None:
+    data = _ARMS.get(arm)
+    if data is not None:
+        return data
+    kernel_data = compiled_data(arm)
+    if kernel_data is None:
+        return None
+    with _ARMS_LOCK:
+        data = _ARMS.get(arm)
+        if data is None:
+            limits = JointLimits.of(arm)
+            origin, w_lo, w_hi, offset = wrist_interval(arm, FAST_GRID, FAST_DIRECTIONS)
+            delta = float(np.linalg.norm(offset)) if offset is not None else 0.0
+            data = _ArmIK(
+                kernel_data[0],
+                kernel_data[1],
+                limits.lower.copy(),
+                limits.upper.copy(),
+                np.ascontiguousarray(limits.wrap),
+                origin,
+                w_lo - _MARGIN,
+                w_hi + _MARGIN,
+                offset,
+                delta,
+                max(w_hi + delta, 1e-3),
+                np.zeros(3) if offset is None else np.ascontiguousarray(offset, dtype=np.float64),
+            )
+            data.bounds = np.array([*origin, data.w_lo, data.w_hi, delta], dtype=np.float64)
+            _ARMS[arm] = data
+    return data
+
+
+def table_build_seconds(arm: SEWArm) -> float:
+    """Seconds the seed table of ``arm`` took to build (NaN before its first unseeded solve)."""
+    data = _arm_ik(arm)
+    return math.nan if data is None else data.table_seconds
+
+
+# -- fast failure ----------------------------------------------------------------------------------
+
+
+def _reason(data: _ArmIK, code: int, info: Array) -> str:
+    """The failure reason for :func:`k1207.ik.compiled.prepare`'s codes 4 and 5 (rigorous bounds)."""
+    if code == 4:
+        lo, hi = max(0.0, data.w_lo - data.delta), data.w_hi + data.delta
+        return (
+            f"unreachable: the target position is {info[0]:.6f} m from the first joint's origin, outside the "
+            f"interval [{lo:.6f}, {hi:.6f}] m that bounds every end-effector position (reach_interval)"
+        )
+    return (
+        f"orientation not reachable: at this position and orientation the wrist point W = p - R t "
+        f"(t = {data.delta:.6f} m from W to the end effector) is {info[1]:.6f} m from the first joint's "
+        f"origin, outside the interval [{max(0.0, data.w_lo):.6f}, {data.w_hi:.6f}] m of every W "
+        "(wrist_interval, reach_interval)"
+    )
+
+
+# -- starts ------------------------------------------------------------------------------------------
+
+
+def _result(target: Array, psi: float, tol: float, q: Array, res: Array) -> IKResult:
+    ori, pos, dpsi = float(res[0]), float(res[1]), float(res[2])
+    ok = res[5] == 0 and ori <= tol and pos <= tol and dpsi <= tol
+    return IKResult(
+        q.copy(),
+        bool(ok),
+        int(res[3]),
+        pos,
+        ori,
+        dpsi,
+        "converged" if ok else "no start converged",
+        tol,
+        target,
+        psi,
+        int(res[4]),
+    )
+
+
+def _failure(target: Array, psi: float, tol: float, reason: str) -> IKResult:
+    inf = math.inf
+    return IKResult(None, False, 0, inf, inf, inf, reason, float(tol), target, psi, 0)
+
+
+def _checked(tol: Any, max_iter: Any, seeds: Any, restarts: Any) -> tuple[float, int, int, bool]:
+    return (
+        positive_real(tol, "tol", "success threshold per residual, metres and radians"),
+        positive_int(max_iter, "max_iter", "LM iterations per seed"),
+        positive_int(seeds, "seeds", "number of seeds"),
+        flag(restarts, "restarts", "whether the seeds follow a failed q0"),
+    )
+
+
+def _python(
+    arm: SEWArm,
+    target: Array,
+    psi: float,
+    q0: Array | None,
+    tol: float,
+    max_iter: int,
+    seeds: int,
+    restarts: bool,
+    first: IKResult | None,
+) -> IKResult:
+    """The Python solver after the compiled starts failed; its iterations and seeds add to theirs."""
+    with _ARMS_LOCK:
+        FALLBACKS[0] += 1
+    r = solve_ik(arm, target, psi, q0=q0, tol=tol, max_iter=max_iter, seeds=seeds, restarts=restarts)
+    if first is None:
+        return r
+    if not r.success and first.q is not None and r.q is None:
+        return first
+    return IKResult(
+        r.q,
+        r.success,
+        r.iterations + first.iterations,
+        r.position_residual,
+        r.orientation_residual,
+        r.psi_residual,
+        r.reason,
+        r.tol,
+        r.target,
+        r.psi,
+        r.seeds_tried + first.seeds_tried,
+    )
+
+
+def _rows(
+    data: _ArmIK,
+    Ts: Array,
+    psis: Array,
+    q0s: Array | None,
+    restarts: bool,
+    seeds: int,
+    tol: float,
+    max_iter: int,
+    pool: bool,
+) -> tuple[Array, Array, Array, Array, Array]:
+    """The compiled solve of every row of Ts (N, 4, 4) float64: (targets, codes, info, q, res)."""
+    from .compiled import solve_rows
+
+    n = len(Ts)
+    need_table = q0s is None or restarts
+    table_q, feat = data.table() if need_table else (np.zeros((1, 7)), np.zeros((1, 13)))
+    k_near = min(int(seeds), len(table_q))
+    targets, codes, info = np.zeros((n, 4, 4)), np.zeros(n, dtype=np.int64), np.zeros((n, 3))
+    Q, R = np.zeros((n, 7)), np.zeros((n, 6))
+    q0 = np.zeros((n, 7)) if q0s is None else q0s
+    w_pos = 1.0 / data.reach**2
+
+    def run(lo: int, hi: int) -> None:
+        solve_rows(
+            data.chain,
+            data.sew,
+            Ts,
+            psis,
+            q0,
+            q0s is not None,
+            restarts,
+            table_q,
+            feat,
+            w_pos,
+            W_PSI,
+            k_near,
+            data.lower,
+            data.upper,
+            data.wrap,
+            tol,
+            max_iter,
+            data.bounds,
+            data.offset_vec,
+            RIGID_TOL,
+            targets,
+            codes,
+            info,
+            Q,
+            R,
+            lo,
+            hi,
+        )
+
+    bounds = [*range(0, n, BATCH_CHUNK), n]
+    if pool and len(bounds) > 2:
+        for f in [_pool().submit(run, a, b) for a, b in itertools.pairwise(bounds)]:
+            f.result()
+    else:
+        run(0, n)
+    return targets, codes, info, Q, R
+
+
+def _row_result(
+    arm: SEWArm,
+    data: _ArmIK,
+    raw: Any,
+    target: Array,
+    code: int,
+    info: Array,
+    q: Array,
+    res: Array,
+    psi: float,
+    q0: Array | None,
+    tol: float,
+    max_iter: int,
+    seeds: int,
+    restarts: bool,
+    name: str,
+) -> IKResult:
+    if code in (1, 2, 3):
+        rigid_transform(raw, name)  # raises with the Python path's message
+        raise AssertionError("rigid_transform accepted what the compiled check refused")  # pragma: no cover
+    if code:
+        return _failure(target, psi, tol, _reason(data, code, info))
+    r = _result(target, psi, tol, q, res)
+    if r.success:
+        return r
+    if res[5] < 0:  # no start could be evaluated
+        r = IKResult(None, False, r.iterations, math.inf, math.inf, math.inf, r.reason, tol, target, psi, r.seeds_tried)
+    return _python(arm, target, psi, q0, tol, max_iter, seeds, restarts, r)
+
+
+def _as_float64(T: Any, name: str) -> Array:
+    """T as a float64 (4, 4) array: as is when it already is one (the compiled check follows), else
+    through :func:`rigid_transform` (its checks and messages)."""
+    if isinstance(T, np.ndarray) and T.dtype == np.float64 and T.shape == (4, 4):
+        return T
+    return rigid_transform(T, name)
+
+
+def solve(
+    arm: SEWArm,
+    T: ArrayLike,
+    psi: Any,
+    q0: ArrayLike | None = None,
+    tol: Any = 1e-12,
+    max_iter: Any = 50,
+    seeds: Any = N_SEEDS,
+    restarts: Any = True,
+) -> IKResult:
+    """:func:`k1207.ik.solve_ik` with the compiled loop when ``arm.compiled`` is set (same arguments, result)."""
+    data = _arm_ik(arm)
+    if data is None:
+        return solve_ik(arm, T, psi, q0=q0, tol=tol, max_iter=max_iter, seeds=seeds, restarts=restarts)
+    raw = _as_float64(T, "T")
+    psi_t = psi if type(psi) is float and -math.pi < psi <= math.pi else psi_value(psi)
+    if (
+        type(tol) is float
+        and type(max_iter) is int
+        and type(seeds) is int
+        and type(restarts) is bool
+        and 0.0 < tol < math.inf
+        and max_iter >= 1
+        and seeds >= 1
+    ):
+        tol_f, max_iter_i, seeds_i, restarts_b = tol, max_iter, seeds, restarts
+    else:
+        tol_f, max_iter_i, seeds_i, restarts_b = _checked(tol, max_iter, seeds, restarts)
+    if q0 is None:
+        start = None
+    elif isinstance(q0, np.ndarray) and q0.dtype == np.float64 and q0.shape == (7,) and math.isfinite(q0.sum()):
+        start = q0.copy()
+    else:
+        start = joint_vector(q0, 7, name="q0").copy()
+    targets, codes, info, Q, R = _rows(
+        data,
+        raw[None],
+        np.array([psi_t]),
+        None if start is None else start[None],
+        restarts_b,
+        seeds_i,
+        tol_f,
+        max_iter_i,
+        pool=False,
+    )
+    return _row_result(
+        arm,
+        data,
+        T,
+        targets[0],
+        int(codes[0]),
+        info[0],
+        Q[0],
+        R[0],
+        psi_t,
+        start,
+        tol_f,
+        max_iter_i,
+        seeds_i,
+        restarts_b,
+        "T",
+    )
+
+
+# -- batches -------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class IKBatchResult:
+    """Stacked outcome of ``arm.ik(Ts, psis)``: row n is what ``arm.ik(Ts[n], psis[n], q0s[n])`` returns.
+
+    ``q`` (N, 7) is NaN in rows without a configuration; residuals (N,) are inf there; ``reasons``
+    holds each row's reason ("converged" on success). ``results(n)`` gives row n as an IKResult.
+    """
+
+    q: Array
+    success: NDArray[np.bool_]
+    iterations: NDArray[np.int64]
+    position_residual: Array
+    orientation_residual: Array
+    psi_residual: Array
+    reasons: tuple[str, ...]
+    tol: float
+    targets: Array = field(repr=False)
+    psis: Array = field(repr=False)
+    seeds_tried: NDArray[np.int64] = field(repr=False)
+
+    def __len__(self) -> int:
+        return len(self.success)
+
+    @property
+    def max_residual(self) -> Array:
+        return np.maximum(np.maximum(self.position_residual, self.orientation_residual), self.psi_residual)
+
+    def result(self, n: int) -> IKResult:
+        q = self.q[n]
+        return IKResult(
+            None if not np.all(np.isfinite(q)) else q.copy(),
+            bool(self.success[n]),
+            int(self.iterations[n]),
+            float(self.position_residual[n]),
+            float(self.orientation_residual[n]),
+            float(self.psi_residual[n]),
+            self.reasons[n],
+            self.tol,
+            self.targets[n],
+            float(self.psis[n]),
+            int(self.seeds_tried[n]),
+        )
+
+
+_POOL: list[ThreadPoolExecutor] = []
+
+
+def _pool() -> ThreadPoolExecutor:
+    if not _POOL:
+        with _ARMS_LOCK:
+            if not _POOL:
+                workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+                _POOL.append(ThreadPoolExecutor(max_workers=max(1, min(8, workers)), thread_name_prefix="k1207-ik"))
+    return _POOL[0]
+
+
+def solve_batch(
+    arm: SEWArm,
+    Ts: ArrayLike,
+    psis: ArrayLike,
+    q0s: ArrayLike | None = None,
+    tol: Any = 1e-12,
+    max_iter: Any = 50,
+    seeds: Any = N_SEEDS,
+    restarts: Any = True,
+) -> IKBatchResult:
+    """IK for N targets Ts (N, 4, 4), psis (N,), optional q0s (N, 7): an :class:`IKBatchResult`.
+
+    Rows are solved on a thread pool (both cores) by the compiled loop; rows it cannot solve take
+    the single-call path (the Python solver), so every row equals ``solve(arm, Ts[n], psis[n], q0s[n])``.
+    """
+    raw = np.asarray(Ts)
+    if raw.ndim != 3 or raw.shape[1:] != (4, 4):
+        raise ValueError(f"Ts must have shape (N, 4, 4) (homogeneous transforms, metres), got shape {raw.shape}")
+    n = raw.shape[0]
+    psi_raw = np.asarray(psis)
+    if psi_raw.shape != (n,):
+        raise ValueError(f"psis must have shape ({n},) (one elbow angle per target, radians), got {psi_raw.shape}")
+    data = _arm_ik(arm)
+    psi_t = np.array([psi_value(psi_raw[k]) for k in range(n)], dtype=np.float64)
+    tol_f, max_iter_i, seeds_i, restarts_b = _checked(tol, max_iter, seeds, restarts)
+    starts0 = None if q0s is None else joint_vector(q0s, 7, batch=True, name="q0s").reshape(-1, 7)
+    if starts0 is not None and len(starts0) != n:
+        raise ValueError(f"q0s must have shape ({n}, 7) (one initial guess per target), got {starts0.shape}")
+    results: list[IKResult | None] = [None] * n
+    if data is None:
+        for k in range(n):
+            results[k] = solve_ik(
+                arm,
+                raw[k],
+                psi_t[k],
+                q0=None if starts0 is None else starts0[k],
+                tol=tol_f,
+                max_iter=max_iter_i,
+                seeds=seeds_i,
+                restarts=restarts_b,
+            )
+    else:
+        # rows as the single call takes them: float64 as is, anything else through rigid_transform
+        rows = raw if raw.dtype == np.float64 else np.zeros((n, 4, 4))
+        if raw.dtype != np.float64:
+            for k in range(n):
+                rows[k] = rigid_transform(raw[k], name=f"Ts[{k}]")
+        rows = np.ascontiguousarray(rows)
+        starts = None if starts0 is None else np.ascontiguousarray(starts0)
+        targets, codes, info, Q, R = _rows(data, rows, psi_t, starts, restarts_b, seeds_i, tol_f, max_iter_i, True)
+        for k in range(n):
+            results[k] = _row_result(
+                arm,
+                data,
+                raw[k],
+                targets[k],
+                int(codes[k]),
+                info[k],
+                Q[k],
+                R[k],
+                float(psi_t[k]),
+                None if starts0 is None else starts0[k].copy(),
+                tol_f,
+                max_iter_i,
+                seeds_i,
+                restarts_b,
+                f"Ts[{k}]",
+            )
+    targets = np.array([r.target for r in results if r is not None]).reshape(n, 4, 4)
+    done = [r for r in results if r is not None]
+    assert len(done) == n
+    return IKBatchResult(
+        q=np.array([r.q if r.q is not None else np.full(7, np.nan) for r in done]).reshape(n, 7),
+        success=np.array([r.success for r in done], dtype=bool),
+        iterations=np.array([r.iterations for r in done], dtype=np.int64),
+        position_residual=np.array([r.position_residual for r in done]),
+        orientation_residual=np.array([r.orientation_residual for r in done]),
+        psi_residual=np.array([r.psi_residual for r in done]),
+        reasons=tuple(r.reason for r in done),
+        tol=tol_f,
+        targets=targets,
+        psis=psi_t,
+        seeds_tried=np.array([r.seeds_tried for r in done], dtype=np.int64),
+    )
