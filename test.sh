@@ -9,5 +9,7 @@ if [ "${#need[@]}" -gt 0 ] && [ "$(id -u)" = 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
 fi
 KEXTRAS="${KEXTRAS:-test,validate,panda}" source scripts/env.sh
-ruff check src tests
+ruff check src tests benchmarks scripts viz
+ruff format --check src tests benchmarks scripts viz
+mypy  # the configuration is in pyproject.toml ([tool.mypy])
 python -m pytest "$@"

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._checks import joint_vector
-from ..ik import RIGID_TOL, rigid_transform
+from ..ik.task import RIGID_TOL, rigid_transform
 from . import law as _law
 from .controller import INFO_FIELDS, ConfigurationController, check_gain_period
 from .trajectories import so3_log

@@ -245,7 +245,7 @@ def _rows(
     tol: float,
     max_iter: int,
     pool: bool,
-) -> tuple[Array, Array, Array, Array, Array]:
+) -> tuple[Array, NDArray[np.int64], Array, Array, Array]:
     """The compiled solve of every row of Ts (N, 4, 4) float64: (targets, codes, info, q, res)."""
     from .compiled import solve_rows
 
