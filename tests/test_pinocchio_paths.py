@@ -92,7 +92,7 @@ def test_margins_are_p_and_w_cross_vertical(random_q, vertical, zero_offset):
         assert np.all(np.abs(m["vertical_margin"] - vertical_margin) <= 5e-15 + 1e-15 / w_norm), name
         assert np.abs(m["w_norm"] - w_norm).max() <= 2e-15, name
         tol = arm.tolerances
-        expected = (p_norm > tol.collinear) & (w_norm > tol.collinear) & (vertical_margin > tol.vertical)
+        expected = (p_norm > tol.collinear) & (w_norm > tol.shoulder_wrist) & (vertical_margin > tol.vertical)
         assert np.array_equal(m["defined"], expected) and expected.sum() >= 990, name
         one = arm.margins(random_q[5])
         assert abs(one["p_norm"] - p_norm[5]) <= 2e-15 and abs(one["w_norm"] - w_norm[5]) <= 2e-15
@@ -157,7 +157,7 @@ def test_from_urdf_tolerances_are_used(random_q):
     tol = ElbowTolerances(collinear=float(np.quantile(p_norm, 0.2)), vertical=float(np.quantile(vertical_margin, 0.3)))
     arm = SEWArm.from_urdf(URDF, tolerances=tol, **FRAMES)
     assert arm.tolerances is tol
-    expected = (p_norm > tol.collinear) & (w_norm > tol.collinear) & (vertical_margin > tol.vertical)
+    expected = (p_norm > tol.collinear) & (w_norm > tol.shoulder_wrist) & (vertical_margin > tol.vertical)
     assert 0.4 < expected.mean() < 0.7  # the options do cut
     assert np.array_equal(arm.margins(random_q)["defined"], expected)
     assert np.array_equal(np.isnan(arm.elbow_angle(random_q)), ~expected)

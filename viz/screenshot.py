@@ -16,8 +16,13 @@ SHOTS = {
     "psi_undefined.png": ["--zero-offset", "--q", "0,0,0,0,0,0,0"],  # S, E, W on the vertical line
     # the Panda (extra 'panda') with its wrist straight above the shoulder, where only the
     # stereographic angle is defined; q from arm.ik for that hand pose at ψ = 1 rad (6 decimals)
-    "panda_stereographic.png": ["--panda", "--sew", "stereographic", "--q",
-                                "1.014269,-1.101643,0.042318,-1.750183,-0.49757,0.994935,0.690996"],
+    "panda_stereographic.png": [
+        "--panda",
+        "--sew",
+        "stereographic",
+        "--q",
+        "1.014269,-1.101643,0.042318,-1.750183,-0.49757,0.994935,0.690996",
+    ],
 }
 
 if __name__ == "__main__":
