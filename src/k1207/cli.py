@@ -131,8 +131,9 @@ def _wrap_psi(psi: float, args: argparse.Namespace) -> float:
     """ψ in radians wrapped to (−π, π], with a note when it was outside [−π, π]."""
     if -math.pi <= psi <= math.pi:
         return psi
-    wrapped = math.remainder(psi, 2 * math.pi)
-    wrapped = math.pi if wrapped <= -math.pi else wrapped
+    from .angles import reduce_angle
+
+    wrapped = reduce_angle(psi)
     _warn(args, "note", f"ψ = {psi:g} rad is outside [−π, π]: wrapped to {wrapped:+.9f} rad")
     return wrapped
 

@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 
 from . import dh
 from . import elbow as _elbow
+from .angles import wrap_angles
 from .consumers import (
     BackendUnavailable,
     NotProvided,
@@ -198,8 +199,8 @@ class ValidationReport:
 
 
 def _wrapped(x: Array) -> Array:
-    """Angles to (−π, π]."""
-    return np.arctan2(np.sin(x), np.cos(x))
+    """Angles to (−π, π] (k1207.angles)."""
+    return wrap_angles(x)
 
 
 def _max_abs(a: Array, b: Array, angle: bool = False) -> float:

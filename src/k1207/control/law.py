@@ -45,6 +45,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..angles import wrap_angle
 from ..kernels import BAD_Q as K_BAD_Q
 from ..kernels import task_jacobian
 
@@ -163,15 +164,6 @@ def rigid_ok(T):
 
 
 @_inline
-def _wrap(a):
-    """a wrapped into (−π, π]."""
-    w = a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))  # [−π, π)
-    if w <= -np.pi:
-        w += 2.0 * np.pi
-    return w
-
-
-@_inline
 def task_error(T, psi, Td, psi_d, M, e):
     """e = [log(R_d Rᵀ); p_d − p; wrap(ψ_d − ψ)] into e (7,), the definition of :func:`k1207.ik.task_error`.
 
@@ -183,7 +175,7 @@ def task_error(T, psi, Td, psi_d, M, e):
     log3(M, e)
     for i in range(3):
         e[3 + i] = Td[i, 3] - T[i, 3]
-    e[6] = _wrap(psi_d - psi)
+    e[6] = wrap_angle(psi_d - psi)
 
 
 @_inline
@@ -323,7 +315,7 @@ def control_law(q, T, psi, JA, Td, psi_d, twist_d, psidot_d, dt, prm, state, W, 
     for i in range(7):
         pred += state[S_J + i] * (q[i] - state[S_Q + i])
     if defined and state[S_PSI] == state[S_PSI] and abs(pred) > _PRED_MIN:
-        ratio = _wrap(psi - state[S_PSI]) / pred
+        ratio = wrap_angle(psi - state[S_PSI]) / pred
         if ratio < 0.25:
             mu = max(4.0 * mu, _MU_MIN)
         elif ratio > 0.75:

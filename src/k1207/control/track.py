@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._checks import joint_vector
+from ..angles import wrap_angles
 from ..ik.task import RIGID_TOL, rigid_transform
 from . import law as _law
 from .controller import INFO_FIELDS, ConfigurationController, check_gain_period
@@ -125,7 +126,7 @@ def _feedforward(t: Array, T: Array, psi: Array) -> tuple[Array, Array]:
     dt = np.diff(t)
     omega = so3_log(T[1:, :3, :3] @ np.swapaxes(T[:-1, :3, :3], 1, 2)) / dt[:, None]
     v = np.diff(T[:, :3, 3], axis=0) / dt[:, None]
-    dpsi = np.remainder(np.diff(psi) + np.pi, 2 * np.pi) - np.pi
+    dpsi = wrap_angles(np.diff(psi))
     twist = np.vstack((np.hstack((omega, v)), np.zeros((1, 6))))
     twist[-1] = twist[-2]
     psidot = np.append(dpsi / dt, dpsi[-1] / dt[-1])

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from ..angles import wrap_angle
 from ..kernels import OK, task_jacobian
 
 __all__ = [
@@ -244,21 +245,6 @@ def _jlog3_rows(r, theta, J):  # type: ignore[no-untyped-def]
         J[2, j] = m20 * a + m21 * b + m22 * c
 
 
-@_inline
-def _wrap(a):  # type: ignore[no-untyped-def]
-    """a into (−π, π] for |a| ≤ 3π (differences of two angles in (−π, π] and a wrapped target)."""
-    two_pi = 2.0 * np.pi
-    if a > np.pi:
-        a -= two_pi
-    elif a <= -np.pi:
-        a += two_pi
-    if a > np.pi:
-        a -= two_pi
-    elif a <= -np.pi:
-        a += two_pi
-    return a
-
-
 @_plain
 def _evaluate(chain, sew, q, Tt, psi_t, T, JA, M, e, rv):  # type: ignore[no-untyped-def]
     """e at q and, in JA, the error Jacobian J_e (−de/dq); returns (ok, ‖e‖², ori, pos, |dψ|)."""
@@ -271,7 +257,7 @@ def _evaluate(chain, sew, q, Tt, psi_t, T, JA, M, e, rv):  # type: ignore[no-unt
     theta = _log3(M, rv)
     e[0], e[1], e[2] = rv[0], rv[1], rv[2]
     e[3], e[4], e[5] = Tt[0, 3] - T[0, 3], Tt[1, 3] - T[1, 3], Tt[2, 3] - T[2, 3]
-    e[6] = _wrap(psi_t - psi)
+    e[6] = wrap_angle(psi_t - psi)
     _jlog3_rows(rv, theta, JA)
     f = 0.0
     for i in range(7):
@@ -462,7 +448,7 @@ def nearest(feat, Tt, psi_t, w_pos, w_psi, out):  # type: ignore[no-untyped-def]
             for j in range(3):
                 b = feat[n, 3 + 3 * i + j] - Tt[i, j]
                 s += 0.125 * b * b
-        a = _wrap(feat[n, 12] - psi_t)
+        a = wrap_angle(feat[n, 12] - psi_t)
         s += w_psi * a * a
         if not s < d[K - 1]:
             continue

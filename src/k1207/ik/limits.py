@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ..angles import wrap_angles
+
 if TYPE_CHECKING:
     from ..arm import SEWArm
 
@@ -47,9 +49,9 @@ class JointLimits:
         return q
 
     def difference(self, a: Array, b: Array) -> Array:
-        """a − b, (…, 7), with the wrapped joints' differences taken into [−π, π)."""
+        """a − b, (…, 7), with the wrapped joints' differences taken into (−π, π]."""
         d = a - b
-        d[..., self.wrap] = np.remainder(d[..., self.wrap] + np.pi, 2 * np.pi) - np.pi
+        d[..., self.wrap] = wrap_angles(d[..., self.wrap])
         return d
 
     def seeds(self, count: int) -> Array:
