@@ -1,14 +1,19 @@
-"""Continuation along the self-motion manifold of a pose: :func:`self_motion` and the IK walk.
+"""Continuation along the self-motion of a pose: one predictor–corrector path, folds bisected.
 
-Both follow the null space of J^ee: :func:`self_motion` to prescribed ψ values (predictor along the
-null vector, corrector Newton on J^A), :func:`walk` by arc length whatever ψ does (corrector on
-the pose alone), used by the IK solver to find ψ on a component.
+Everything here walks the same path (:class:`Path`): the null space of J^ee at a fixed pose, by
+pseudo-arc-length (predictor along the unit null vector, kept continuous; corrector Newton on the
+pose with the arc-length constraint as a seventh row). ψ is a smooth function along that path;
+its folds (extrema: J^ψ n changes sign, det J^A = 0 with J^ee of full rank) are bracketed by the
+sign of J^ψ n at the ends of every step and bisected, never stepped over. Two clients:
+
+* :func:`walk` / :func:`scan` — the IK solver's arc-length walk of a whole component to ψ_t;
+* :func:`self_motion` — rows at prescribed ψ, stopping at folds (default) or through them.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,6 +27,7 @@ from .task import (
     RANK_TOL,
     converged,
     error_jacobian,
+    flag,
     null_direction,
     positive_real,
     residuals,
@@ -34,10 +40,15 @@ if TYPE_CHECKING:
     from ..arm import ArmState, SEWArm
 
 __all__ = [
+    "FOLD_TOL",
     "MAX_STEP_BOUND",
+    "PATH_TOL",
     "SCAN_MAX_STEPS",
     "SCAN_STEP",
     "SCAN_TOL",
+    "Path",
+    "PathPoint",
+    "PathStop",
     "Scan",
     "branch_flips",
     "correct",
@@ -49,28 +60,262 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-SCAN_STEP = 0.4  # rad: joint step of the arc-length walk along a self-motion component
-SCAN_TOL = 1e-8  # pose residual (m, rad) of the walk's corrector; the final polish reaches tol
+SCAN_STEP = 0.4  # rad: largest joint step of the IK walk along a self-motion component
+SCAN_TOL = 1e-8  # pose residual (m, rad) of :func:`pose_correct`
+PATH_TOL = 1e-13  # pose residual (m, rad) of every point of a :class:`Path` (Newton reaches ~1e-15)
+FOLD_TOL = 1e-10  # rad: a bisected fold's ψ is within this of the true extremum (bound, see _bisect_fold)
 MAX_STEP_BOUND = 1.0  # rad: largest ``max_step`` of :func:`self_motion` (beyond it a predictor step can land
 # on another branch of the self-motion, whose corrector then converges there: 3 rad was seen to jump)
 SCAN_MAX_STEPS = 1000  # steps of one walk before it gives up
+TURN_COS = 0.8  # a step is refused when the null direction turns by more than acos(0.8) ≈ 37° over it
+H_MIN = 1e-7  # rad: steps are halved down to this (relative to the largest step) before the path gives up
+
+
+def _wrap_all(d: Array) -> Array:
+    """Joint differences taken into [−π, π) (closure of a loop: every joint of a 7R arm is revolute)."""
+    return np.remainder(d + np.pi, 2 * np.pi) - np.pi
+
+
+@dataclass
+class PathPoint:
+    """A point of the self-motion path: q on the pose (≤ PATH_TOL), its ψ (unwrapped along the path),
+    the unit null vector n of J^ee oriented along the direction of travel, and gain = J^ψ n = dψ/ds."""
+
+    q: Array
+    st: ArmState = field(repr=False)
+    psi: float
+    n: Array
+    gain: float
+
+
+class PathStop(Exception):
+    """The path cannot go on (kinematic singularity, ψ undefined, joint limit, failed corrector)."""
+
+    def __init__(self, reason: str, at: PathPoint) -> None:
+        self.reason, self.at = reason, at
+        super().__init__(reason)
+
+
+class Path:
+    """Predictor–corrector continuation along the self-motion of ``target`` (shared by every client).
+
+    :meth:`step` advances by pseudo-arc-length σ ≤ ``h_max`` along the current unit tangent n
+    (the null vector of J^ee, its sign kept continuous: n_new·n > 0). The corrector solves the
+    bordered system [J^ee; nᵀ] dq = [e_pose; σ − nᵀ(q − q_a)] (7×7, regular wherever J^ee has
+    full rank, also at folds of ψ) to PATH_TOL. A step is halved when the corrector fails, moves
+    more than half a step, n turns by more than acos(TURN_COS), a clamped joint limit is crossed,
+    or the cubic Hermite interpolant of ψ on the step turns twice inside it (two folds that the
+    end signs cannot see). A sign change of dψ/dσ between the ends brackets a fold, which
+    :meth:`step` bisects and returns.
+    """
+
+    def __init__(self, arm: SEWArm, q: Array, target: Array, limits: JointLimits, h_max: float, orient: Array | None):
+        self.arm, self.target, self.limits, self.h_max = arm, target, limits, h_max
+        st = arm.state(q)
+        n, rank = null_direction(st.jacobian0)
+        if rank <= RANK_TOL or not state_valid(st):
+            raise PathStop("kinematic singularity (J^ee rank-deficient) or psi undefined at the start", None)  # type: ignore[arg-type]
+        if orient is not None and n @ orient < 0:
+            n = -n
+        self.point = PathPoint(q, st, float(st.elbow.psi), n, float(st.elbow_jacobian @ n))
+        self.h = h_max
+        self.travelled = 0.0
+        self.failure = ""  # why the last :meth:`at` failed ("" if it did not or for no named reason)
+
+    def reverse(self) -> None:
+        """Travel the other way from the current point."""
+        p = self.point
+        self.point = PathPoint(p.q, p.st, p.psi, -p.n, -p.gain)
+
+    def at(self, base: PathPoint, sigma: float) -> PathPoint | None:
+        """The path point at pseudo-arc-length σ from ``base`` (None if the corrector fails)."""
+        q = base.q + sigma * base.n
+        self.failure = ""
+        for _ in range(10):
+            st = self.arm.state(q)
+            if not state_valid(st):
+                self.failure = "continuation failed (psi undefined on the way)"
+                return None
+            e = task_error(st, self.target, 0.0)
+            if not np.all(np.isfinite(e[:6])):
+                return None
+            if max(residuals(e)[:2]) <= PATH_TOL:
+                n, rank = null_direction(st.jacobian0)
+                if rank <= RANK_TOL:
+                    self.failure = "kinematic singularity"
+                    return None
+                n = n if n @ base.n >= 0 else -n
+                psi = base.psi + wrap(float(st.elbow.psi) - base.psi)
+                return PathPoint(q, st, psi, n, float(st.elbow_jacobian @ n))
+            A = np.vstack((error_jacobian(st, self.target)[:6], base.n))
+            rhs = np.append(e[:6], sigma - base.n @ (q - base.q))
+            try:
+                q = q + np.linalg.solve(A, rhs)
+            except np.linalg.LinAlgError:
+                return None
+        return None
+
+    @staticmethod
+    def slope(base: PathPoint, p: PathPoint) -> float:
+        """dψ/dσ at p, σ the arc length projected on base.n (the parameter of a step from base)."""
+        return p.gain / float(p.n @ base.n)
+
+    def step(self) -> tuple[PathPoint, PathPoint, float, tuple[PathPoint, float] | None]:
+        """One accepted step: (a, b, σ_b, fold) with fold = (point, σ) of a bisected fold inside, or None."""
+        a = self.point
+        h_min = H_MIN * self.h_max
+        reason = ""
+        while True:
+            h = self.h
+            b = self.at(a, h)
+            ok = (
+                b is not None
+                and np.linalg.norm(b.q - (a.q + h * a.n)) <= 0.5 * h
+                and float(b.n @ a.n) >= TURN_COS
+                and not _hidden_turns(a.psi, a.gain, b.psi, self.slope(a, b), h)
+            )
+            reason = self.failure or "continuation failed (psi undefined, a singular point or a corrector failure)"
+            if (
+                ok
+                and b is not None
+                and np.any(self.limits.clamp & ((b.q < self.limits.lower) | (b.q > self.limits.upper)))
+            ):
+                ok, reason = False, "joint limit"  # close in on the limit: the path ends within h_min of it
+            if ok and b is not None:
+                break
+            self.h = h / 2
+            if self.h < h_min:
+                raise PathStop(reason, a)
+        fold = None
+        g_b = self.slope(a, b)
+        if a.gain * g_b < 0:
+            fold = self._bisect_fold(a, b, h)
+        self.point = b
+        self.travelled += float(np.linalg.norm(b.q - a.q))
+        self.h = min(1.5 * h, self.h_max)
+        return a, b, h, fold
+
+    def _bisect_fold(self, a: PathPoint, b: PathPoint, h: float) -> tuple[PathPoint, float] | None:
+        """Bisect dψ/dσ on (0, h) to the extremum of ψ.
+
+        Stops when (σ_hi − σ_lo)·max|dψ/dσ| at the ends ≤ FOLD_TOL: near a simple fold dψ/dσ is
+        monotone, so ψ varies by at most that over the bracket and the extremal end's ψ is the
+        fold value within FOLD_TOL.
+        """
+        lo, hi, p_lo, p_hi = 0.0, h, a, b
+        g_lo, g_hi = a.gain, self.slope(a, b)
+        for _ in range(200):
+            if (hi - lo) * max(abs(g_lo), abs(g_hi)) <= FOLD_TOL or hi - lo <= 1e-15:
+                break
+            mid = 0.5 * (lo + hi)
+            p = self.at(a, mid)
+            if p is None:
+                return None
+            g = self.slope(a, p)
+            if g * g_lo > 0:
+                lo, p_lo, g_lo = mid, p, g
+            else:
+                hi, p_hi, g_hi = mid, p, g
+        rising = a.gain > 0  # ψ rises up to the fold: the fold is a maximum
+        if (p_lo.psi >= p_hi.psi) == rising:
+            return p_lo, lo
+        return p_hi, hi
+
+    def locate(
+        self, a: PathPoint, lo: float, p_lo: PathPoint, hi: float, p_hi: PathPoint, goal: float, tol: float
+    ) -> PathPoint | None:
+        """The path point between σ = lo and hi (ψ monotone there) with ψ = goal (unwrapped) within tol.
+
+        Illinois regula falsi on σ, bisection when it stalls.
+        """
+        f_lo, f_hi = p_lo.psi - goal, p_hi.psi - goal
+        for p, f in ((p_lo, f_lo), (p_hi, f_hi)):
+            if abs(f) <= tol:
+                return p
+        side = 0
+        for k in range(200):
+            if k % 4 == 3 or f_hi == f_lo:
+                mid = 0.5 * (lo + hi)
+            else:
+                mid = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+                if not lo < mid < hi:
+                    mid = 0.5 * (lo + hi)
+            p = self.at(a, mid)
+            if p is None:
+                return None
+            f = p.psi - goal
+            if abs(f) <= tol or hi - lo <= 1e-16:
+                return p
+            if f * f_lo > 0:
+                lo, f_lo = mid, f
+                if side == -1:
+                    f_hi /= 2
+                side = -1
+            else:
+                hi, f_hi = mid, f
+                if side == 1:
+                    f_lo /= 2
+                side = 1
+        return None
+
+
+def _hidden_turns(psi_a: float, g_a: float, psi_b: float, g_b: float, h: float) -> bool:
+    """True when the cubic Hermite interpolant of ψ on (0, h) (values and slopes at both ends) has
+    two turning points inside while the end slopes agree in sign: a pair of folds the step hides."""
+    if g_a * g_b < 0 or h <= 1e-4:
+        return False
+    d, m0, m1 = psi_b - psi_a, g_a * h, g_b * h
+    c2, c1, c0 = -6 * d + 3 * m0 + 3 * m1, 6 * d - 4 * m0 - 2 * m1, m0  # dH/dt = c2 t² + c1 t + c0, t ∈ (0, 1)
+    if c2 == 0:
+        return False
+    disc = c1 * c1 - 4 * c2 * c0
+    if disc <= 0:
+        return False
+    r = np.array([(-c1 - math.sqrt(disc)) / (2 * c2), (-c1 + math.sqrt(disc)) / (2 * c2)])
+    return bool(np.all((r > 0) & (r < 1)))
+
+
+def _segments(
+    a: PathPoint, b: PathPoint, h: float, fold: tuple[PathPoint, float] | None
+) -> list[tuple[float, PathPoint, float, PathPoint]]:
+    """The pieces (σ_lo, p_lo, σ_hi, p_hi) of a step on which ψ is monotone."""
+    if fold is None:
+        return [(0.0, a, h, b)]
+    f, s = fold
+    return [(0.0, a, s, f), (s, f, h, b)]
+
+
+def _crossing(psi_from: float, psi_to: float, goal: float) -> float | None:
+    """The first ψ ≡ goal (mod 2π) met going from psi_from to psi_to (unwrapped), excluding psi_from."""
+    if psi_to == psi_from:
+        return None
+    if psi_to > psi_from:
+        c = goal + 2 * np.pi * math.floor((psi_from - goal) / (2 * np.pi) + 1.0)
+        if c - 2 * np.pi > psi_from:
+            c -= 2 * np.pi
+        return c if c <= psi_to else None
+    c = goal + 2 * np.pi * math.ceil((psi_from - goal) / (2 * np.pi) - 1.0)
+    if c + 2 * np.pi < psi_from:
+        c += 2 * np.pi
+    return c if c >= psi_to else None
 
 
 @dataclass
 class Scan:
     """What an arc-length walk along one self-motion component of the target pose found."""
 
-    samples: Array  # (k, 7) configurations on the component, ≤ SCAN_STEP apart along it
-    psi_lo: float  # range of ψ visited, unwrapped from the start's ψ [rad]
+    samples: Array  # (k, 7) configurations on the component, ≤ SCAN_STEP apart along it, folds included
+    psi_lo: float  # range of ψ visited, unwrapped from the start's ψ [rad]; folds bisected, so exact to FOLD_TOL
     psi_hi: float
     complete: bool  # both ends accounted for: the walk closed the loop, or stopped at clamped joint limits
     stops: tuple[str, ...]
     hit: Array | None  # a configuration near (target, ψ_t) found on the way, to be polished
+    folds: tuple[float, ...] = ()  # ψ at the folds passed (unwrapped like psi_lo, psi_hi)
 
     def describe(self) -> str:
         if self.psi_hi - self.psi_lo >= 2 * np.pi:
             return "all psi"
-        return f"[{wrap(self.psi_lo):.6f}, {wrap(self.psi_lo) + self.psi_hi - self.psi_lo:.6f}] rad (mod 2π)"
+        return f"[{wrap(self.psi_lo):.9f}, {wrap(self.psi_lo) + self.psi_hi - self.psi_lo:.9f}] rad (mod 2π)"
 
 
 def pose_correct(arm: SEWArm, q: Array, target: Array) -> tuple[Array, ArmState, bool]:
@@ -86,55 +331,48 @@ def pose_correct(arm: SEWArm, q: Array, target: Array) -> tuple[Array, ArmState,
 
 def walk(
     arm: SEWArm, q0: Array, target: Array, psi_t: float, limits: JointLimits, sign: float
-) -> tuple[list[Array], list[float], str, Array | None]:
-    """Arc-length continuation from q0 along ``sign`` × the null vector of J^ee, whatever ψ does.
+) -> tuple[list[Array], list[float], str, Array | None, list[float]]:
+    """Arc-length continuation (:class:`Path`) from q0 along ``sign`` × the null vector of J^ee.
 
-    Predictor along the unit null vector (kept continuous), corrector :func:`pose_correct`; the
-    step halves when the corrector fails, moves more than half a step, the null direction turns,
-    ψ is undefined or a clamped joint limit is crossed (so a walk ends within 1e-6 rad of a
-    limit). Folds of ψ (algorithmic singularities) are passed. Stops when the walk comes back to
-    q0 (wrapped joints taken mod 2π), crosses ψ_t (returning the interpolated q),
-    or at a clamped joint limit, a kinematic singularity, a failed corrector or SCAN_MAX_STEPS.
-    Returns (samples, unwrapped ψ of each, why it stopped, hit or None).
+    q0 must be on the pose (to SCAN_TOL; it is first corrected onto the path). Stops when the
+    walk comes round past q0 (joints mod 2π), meets ψ_t (mod 2π; returning that point of the
+    path, within 1e-10 rad of ψ_t), or at a clamped joint limit (within 1e-6·SCAN_STEP of it), a
+    kinematic singularity, a failed corrector or SCAN_MAX_STEPS. Folds of ψ are bisected and
+    passed: ψ_t between the last sample and a fold is found. Returns (samples, unwrapped ψ of
+    each, why it stopped, hit or None, ψ of the folds passed); folds are among the samples.
     """
-    st = arm.state(q0)
-    q, psi = q0, float(st.elbow.psi)
-    samples, psis = [q0], [psi]
-    t = sign * null_direction(st.jacobian0)[0]
-    h, travelled = SCAN_STEP, 0.0
+    st0 = arm.state(q0)
+    orient = sign * null_direction(st0.jacobian0)[0]
+    try:
+        path = Path(arm, q0, target, limits, SCAN_STEP, orient)
+        start = path.at(path.point, 0.0)  # onto the path to PATH_TOL
+        if start is None:
+            raise PathStop("continuation failed (corrector at the start)", path.point)
+        path.point = start
+    except PathStop as stop:
+        return [q0], [float(st0.elbow.psi)], stop.reason, None, []
+    samples, psis, folds = [start.q], [start.psi], []
     for _ in range(SCAN_MAX_STEPS):
-        n, rank = null_direction(st.jacobian0)
-        if rank <= RANK_TOL:
-            return samples, psis, "kinematic singularity", None
-        n = n if n @ t >= 0 else -n
-        q_pred = q + h * n
-        q_new, st_new, ok = pose_correct(arm, q_pred, target)
-        ok = ok and np.linalg.norm(q_new - q_pred) <= 0.5 * h and abs(null_direction(st_new.jacobian0)[0] @ n) > 0.5
-        if not ok:
-            h /= 2
-            if h < 1e-6:
-                return samples, psis, "continuation failed (psi undefined or a singular point)", None
-            continue
-        if np.any(limits.clamp & ((q_new < limits.lower) | (q_new > limits.upper))):
-            h /= 2  # close in on the limit: the ψ range visited ends within 1e-6 rad of it
-            if h < 1e-6:
-                return samples, psis, "joint limit", None
-            continue
-        psi_new = psi + wrap(float(st_new.elbow.psi) - psi)
-        lo, hi = min(psi, psi_new), max(psi, psi_new)
-        crossing = psi_t + 2 * np.pi * math.ceil((lo - psi_t) / (2 * np.pi))
-        if crossing <= hi:  # ψ_t (mod 2π) lies on this step: interpolate
-            frac = (crossing - psi) / (psi_new - psi) if psi_new != psi else 0.0
-            return samples, psis, "psi reached", q + frac * (q_new - q)
-        travelled += float(np.linalg.norm(q_new - q))
-        d = limits.difference(q0, q_new)
-        q, st, psi, t = q_new, st_new, psi_new, n
-        samples.append(q)
-        psis.append(psi)
-        if travelled > 3 * SCAN_STEP and np.linalg.norm(d) < SCAN_STEP:
-            return samples, psis, "closed", None
-        h = min(1.5 * h, SCAN_STEP)
-    return samples, psis, f"no closure in {SCAN_MAX_STEPS} steps", None
+        try:
+            a, b, h, fold = path.step()
+        except PathStop as stop:
+            return samples, psis, stop.reason, None, folds
+        for lo, p_lo, hi, p_hi in _segments(a, b, h, fold):
+            c = _crossing(p_lo.psi, p_hi.psi, psi_t)
+            if c is not None:
+                hit = path.locate(a, lo, p_lo, hi, p_hi, c, 1e-10)
+                if hit is not None:
+                    return samples, psis, "psi reached", hit.q, folds
+        if fold is not None:
+            samples.append(fold[0].q)
+            psis.append(fold[0].psi)
+            folds.append(fold[0].psi)
+        samples.append(b.q)
+        psis.append(b.psi)
+        behind = _wrap_all(start.q - b.q)
+        if path.travelled > 3 * SCAN_STEP and np.linalg.norm(behind) < SCAN_STEP and behind @ b.n <= 0:
+            return samples, psis, "closed", None, folds  # the step ended past q0: the loop is covered
+    return samples, psis, f"no closure in {SCAN_MAX_STEPS} steps", None, folds
 
 
 def scan(arm: SEWArm, q0: Array, target: Array, psi_t: float, limits: JointLimits) -> Scan:
@@ -142,16 +380,20 @@ def scan(arm: SEWArm, q0: Array, target: Array, psi_t: float, limits: JointLimit
     st = arm.state(q0)
     n = null_direction(st.jacobian0)[0]
     first = math.copysign(1.0, float(st.elbow_jacobian @ n) * wrap(psi_t - float(st.elbow.psi)))
-    samples, psis, stops = [], [], []
+    samples: list[Array] = []
+    psis: list[float] = []
+    folds: list[float] = []
+    stops: list[str] = []
     for sign in (first, -first):
-        s, p, why, hit = walk(arm, q0, target, psi_t, limits, sign)
+        s, p, why, hit, f = walk(arm, q0, target, psi_t, limits, sign)
         samples += s
         psis += p
+        folds += f
         stops.append(why)
         if hit is not None or why == "closed":
             break
     complete = stops[0] == "closed" or stops == ["joint limit", "joint limit"]
-    return Scan(np.array(samples), min(psis), max(psis), complete, tuple(stops), hit)
+    return Scan(np.array(samples), min(psis), max(psis), complete, tuple(stops), hit, tuple(folds))
 
 
 def branch_flips(q: Array) -> Array:
@@ -193,22 +435,37 @@ def self_motion(
     psis: ArrayLike,
     max_step: float = 0.05,
     tol: float = 1e-12,
+    through_folds: bool = False,
 ) -> Array:
-    """Follow the self-motion manifold of 0T_ee(q) by continuation to each ψ in ``psis``, in order.
+    """Follow the self-motion of 0T_ee(q) by continuation to each ψ in ``psis``, in order.
 
-    Each target is reached from the previous one (the first from q) the short way round,
-    |Δψ| ≤ π, in steps of at most ``max_step`` rad in joint space: predictor along the null space
-    of J^ee, corrector Newton on J^A. Returns (len(psis), 7) continuous joint angles (not wrapped
-    into the limits), every row with the same 0T_ee as q and the requested ψ within ``tol``
-    (position m, orientation rad, ψ rad).
+    The path is :class:`Path` (pseudo-arc-length along the null space of J^ee, joint steps of at
+    most ``max_step`` rad); every fold of ψ on it (an extremum of ψ, J^ψ n = 0, det J^A = 0 with
+    J^ee of full rank) is bracketed and bisected to FOLD_TOL, never stepped over. Each row is the
+    path point where ψ meets the target (regula falsi on the arc length), polished by Newton on
+    J^A if needed: same 0T_ee as q and the requested ψ within ``tol`` (position m, orientation
+    rad, ψ rad). Returns (len(psis), 7) continuous joint angles (not wrapped into the limits).
+
+    Sequence semantics. A target within ``tol`` of the current ψ (mod 2π) is the current point.
+
+    * ``through_folds=False`` (default): each target is reached from the previous row (the first
+      from q) the short way round, |Δψ| ≤ π, moving along the path in the direction in which ψ
+      moves towards it; a fold met before the target raises.
+    * ``through_folds=True``: the direction of travel along the loop is fixed once, by the first
+      target (the direction in which ψ moves towards it the short way round), and never reversed.
+      Each target is the next point along the loop, in that direction, at which ψ ≡ target (mod
+      2π): the path goes through folds (ψ turns back and the walk goes on), so a sweep continues
+      although ψ turns back, and a target may be met only after ψ has turned twice. A target that
+      ψ does not take on the whole loop raises.
+
     ``max_step`` must lie in (0, :data:`MAX_STEP_BOUND`] = (0, 1] rad and ``tol`` be positive, both
     finite real numbers (``ValueError`` otherwise): a larger step can jump to another branch.
 
     Raises :class:`k1207.SelfMotionDiscontinuity` (rows reached so far attached) instead of
-    jumping branches: at a turning point of ψ along the manifold (an algorithmic singularity,
-    J^ψ n → 0), a kinematic singularity (J^ee loses rank), ψ undefined on the way, a clamped joint
-    limit crossed, or a corrector that fails even at tiny steps. ``ElbowAngleUndefined`` when ψ(q)
-    itself is undefined.
+    jumping branches: at a fold of ψ (default mode; ``psi_reached`` is then the bisected fold
+    value), a kinematic singularity (J^ee loses rank), ψ undefined on the way, a clamped joint
+    limit met, a corrector that fails even at tiny steps, or (``through_folds``) a target ψ not
+    taken on the loop. ``ElbowAngleUndefined`` when ψ(q) itself is undefined.
     """
     q = joint_vector(q, 7)
     raw = np.asarray(psis)
@@ -221,60 +478,105 @@ def self_motion(
         raise ValueError("psis must be finite elbow angles in radians")
     max_step = positive_real(max_step, "max_step", "largest joint step in radians", upper=MAX_STEP_BOUND)
     tol = positive_real(tol, "tol", "residual per task row, metres and radians")
+    through_folds = flag(through_folds, "through_folds", "whether to follow the loop through folds of psi")
     limits = JointLimits.of(arm)
     target = arm.fk(q)
-    psi_cur = arm.elbow_angle(q)  # raises ElbowAngleUndefined when ψ(q) is undefined
+    psi_start = arm.elbow_angle(q)  # raises ElbowAngleUndefined when ψ(q) is undefined
     rows: list[Array] = []
-    tangent: Array | None = None  # unit joint-space direction of the last step
-    heading = 1.0  # sign of dψ along the path so far
-    h_min = 1e-7 * max_step
+    path: Path | None = None
+    cur_q, cur_psi = q, float(psi_start)
+    max_steps = int(SCAN_MAX_STEPS * max(1.0, SCAN_STEP / max_step))
 
-    def stop(reason: str) -> SelfMotionDiscontinuity:
-        return SelfMotionDiscontinuity(reason, psi_reached=psi_cur, q_reached=q.copy(), rows=np.array(rows))
+    def stop(reason: str, psi_at: float, q_at: Array) -> SelfMotionDiscontinuity:
+        return SelfMotionDiscontinuity(reason, psi_reached=wrap(psi_at), q_reached=q_at.copy(), rows=np.array(rows))
+
+    def path_stop(exc: PathStop, goal: float) -> SelfMotionDiscontinuity:
+        at = exc.at
+        where = f"psi = {wrap(at.psi):.9f} rad" if at is not None else f"psi = {cur_psi:.9f} rad"
+        what = {
+            "joint limit": f"a joint limit is crossed at {where}",
+            "kinematic singularity": f"kinematic singularity at {where} (J^ee rank-deficient)",
+        }.get(exc.reason, f"{exc.reason} near {where} even with joint steps of {H_MIN * max_step:.1e} rad")
+        return stop(
+            f"{what}; psi = {goal:.6f} rad not reached",
+            at.psi if at is not None else cur_psi,
+            at.q if at is not None else cur_q,
+        )
 
     for psi_goal in psis_arr:
-        remaining = wrap(float(psi_goal) - psi_cur)
-        h = max_step
-        if tangent is not None and remaining != 0.0 and math.copysign(1.0, remaining) != heading:
-            tangent = -tangent  # ψ reverses on purpose: walk the manifold backwards
-        heading = math.copysign(1.0, remaining) if remaining != 0.0 else heading
-        while remaining != 0.0:
-            st = arm.state(q)
-            n, rank = null_direction(st.jacobian0)
-            if rank <= RANK_TOL:
-                raise stop(f"kinematic singularity at psi = {psi_cur:.6f} rad (J^ee rank-deficient)")
-            if tangent is not None and n @ tangent < 0:
-                n = -n  # keep the orientation of the path in joint space continuous
-            gain = float(st.elbow_jacobian @ n)  # dψ/ds along the unit null direction
-            direction = math.copysign(1.0, remaining)
-            if abs(gain) <= GAIN_TOL:
+        goal = float(psi_goal)
+        remaining = wrap(goal - wrap(cur_psi))
+        if abs(remaining) <= tol:
+            rows.append(cur_q.copy())
+            continue
+        direction = math.copysign(1.0, remaining)
+        if path is None:
+            try:
+                path = Path(arm, cur_q, target, limits, max_step, None)
+            except PathStop:
                 raise stop(
-                    f"psi has a turning point on the self-motion manifold at psi = {psi_cur:.9f} rad "
-                    f"(algorithmic singularity, |J^psi n| = {abs(gain):.2e}); "
-                    f"psi = {float(psi_goal):.6f} rad is not reachable on this branch by continuation"
-                )
-            if tangent is not None and gain * direction < 0 and n @ tangent > 0:
+                    f"kinematic singularity at psi = {cur_psi:.6f} rad (J^ee rank-deficient)", cur_psi, cur_q
+                ) from None
+            if path.point.gain * direction < 0:
+                path.reverse()
+            fixed = through_folds
+        elif not fixed and path.point.gain * direction < 0:
+            path.reverse()  # ψ reverses on purpose: walk the path backwards
+        if not through_folds and abs(path.point.gain) <= GAIN_TOL:
+            raise stop(
+                f"psi has a turning point on the self-motion manifold at psi = {cur_psi:.9f} rad "
+                f"(algorithmic singularity, |J^psi n| = {abs(path.point.gain):.2e}); "
+                f"psi = {goal:.6f} rad is not reachable on this branch by continuation",
+                cur_psi,
+                cur_q,
+            )
+        goal_unwrapped = path.point.psi + remaining  # the short way round (default mode)
+        search_start, travelled0 = path.point.q, path.travelled
+        found: PathPoint | None = None
+        for _ in range(max_steps):
+            try:
+                a, b, h, fold = path.step()
+            except PathStop as exc:
+                raise path_stop(exc, goal) from None
+            for lo, p_lo, hi, p_hi in _segments(a, b, h, fold):
+                if through_folds:
+                    c = _crossing(p_lo.psi, p_hi.psi, goal)
+                else:
+                    c = goal_unwrapped if min(p_lo.psi, p_hi.psi) <= goal_unwrapped <= max(p_lo.psi, p_hi.psi) else None
+                if c is not None:
+                    found = path.locate(a, lo, p_lo, hi, p_hi, c, tol)
+                    if found is None:
+                        raise stop(f"continuation failed locating psi = {goal:.6f} rad", a.psi, a.q)
+                    break
+                if not through_folds and p_hi is not b:  # a fold before the target: stop there
+                    raise stop(
+                        f"psi has a turning point on the self-motion manifold at psi = {wrap(p_hi.psi):.9f} rad "
+                        f"(a fold of psi, algorithmic singularity, bisected); psi = {goal:.6f} rad is not reachable "
+                        "on this branch by continuation",
+                        p_hi.psi,
+                        p_hi.q,
+                    )
+            if found is not None:
+                break
+            if not through_folds and fold is None and a.gain * path.slope(a, b) < 0:
+                raise stop(f"psi turned back near psi = {wrap(a.psi):.9f} rad (fold not bisected)", a.psi, a.q)
+            behind = _wrap_all(search_start - b.q)
+            if path.travelled - travelled0 > 3 * max_step and np.linalg.norm(behind) < max_step and behind @ b.n <= 0:
                 raise stop(
-                    f"psi turned back along the manifold near psi = {psi_cur:.9f} rad (algorithmic singularity "
-                    f"crossed); psi = {float(psi_goal):.6f} rad is not reachable on this branch by continuation"
+                    f"psi = {goal:.6f} rad is not taken on this self-motion loop (walked round the whole loop "
+                    f"through its folds from psi = {wrap(cur_psi):.6f} rad)",
+                    b.psi,
+                    b.q,
                 )
-            t = n * math.copysign(1.0, gain * direction)  # unit tangent along which ψ moves towards the goal
-            dpsi = direction * min(abs(remaining), h * abs(gain))
-            q_pred = q + t * (abs(dpsi) / abs(gain))
-            psi_next = wrap(psi_cur + dpsi)
-            q_new, ok = correct(arm, q_pred, target, psi_next, tol)
-            if ok:
-                n_new, _ = null_direction(arm.state(q_new).jacobian0)
-                ok = np.linalg.norm(q_new - q_pred) <= 0.5 * h and abs(n_new @ t) > 0.5
-            if not ok:
-                h /= 2
-                if h < h_min:
-                    raise stop(f"continuation failed near psi = {psi_cur:.9f} rad even with joint steps of {h:.1e} rad")
-                continue
-            if np.any(limits.clamp & ((q_new < limits.lower) | (q_new > limits.upper))):
-                raise stop(f"a joint limit is crossed at psi = {psi_next:.6f} rad")
-            q, psi_cur, tangent = q_new, psi_next, t
-            remaining = 0.0 if abs(dpsi) == abs(remaining) else remaining - dpsi
-            h = min(1.5 * h, max_step)
-        rows.append(q.copy())
+        if found is None:
+            raise stop(f"psi = {goal:.6f} rad not reached in {max_steps} steps", path.point.psi, path.point.q)
+        row = found.q
+        if not converged(task_error(found.st, target, goal), tol):
+            polished, ok = correct(arm, found.q, target, goal, tol)
+            if not ok or np.linalg.norm(polished - found.q) > 1e-6:
+                raise stop(f"the corrector could not reach psi = {goal:.6f} rad to tol = {tol:g}", found.psi, found.q)
+            row = polished
+        path.point = found
+        cur_q, cur_psi = row, found.psi
+        rows.append(row.copy())
     return np.array(rows).reshape(len(psis_arr), 7)
