@@ -67,7 +67,8 @@ FOLD_TOL = 1e-10  # rad: a bisected fold's ψ is within this of the true extremu
 MAX_STEP_BOUND = 1.0  # rad: largest ``max_step`` of :func:`self_motion` (beyond it a predictor step can land
 # on another branch of the self-motion, whose corrector then converges there: 3 rad was seen to jump)
 SCAN_MAX_STEPS = 1000  # steps of one walk before it gives up
-TURN_COS = 0.8  # a step is refused when the null direction turns by more than acos(0.8) ≈ 37° over it
+TURN_COS = 0.95  # a step is refused when the null direction turns by more than acos(0.95) ≈ 18° over it
+# (with 0.8 and a corrector allowed half a step, a walk was seen to switch to a neighbouring component)
 H_MIN = 1e-7  # rad: steps are halved down to this (relative to the largest step) before the path gives up
 
 
@@ -103,7 +104,7 @@ class Path:
     (the null vector of J^ee, its sign kept continuous: n_new·n > 0). The corrector solves the
     bordered system [J^ee; nᵀ] dq = [e_pose; σ − nᵀ(q − q_a)] (7×7, regular wherever J^ee has
     full rank, also at folds of ψ) to PATH_TOL. A step is halved when the corrector fails, moves
-    more than half a step, n turns by more than acos(TURN_COS), a clamped joint limit is crossed,
+    more than a quarter step, n turns by more than acos(TURN_COS), a clamped joint limit is crossed,
     or the cubic Hermite interpolant of ψ on the step turns twice inside it (two folds that the
     end signs cannot see). A sign change of dψ/dσ between the ends brackets a fold, which
     :meth:`step` bisects and returns.
@@ -170,7 +171,7 @@ class Path:
             b = self.at(a, h)
             ok = (
                 b is not None
-                and np.linalg.norm(b.q - (a.q + h * a.n)) <= 0.5 * h
+                and np.linalg.norm(b.q - (a.q + h * a.n)) <= 0.25 * h
                 and float(b.n @ a.n) >= TURN_COS
                 and not _hidden_turns(a.psi, a.gain, b.psi, self.slope(a, b), h)
             )
@@ -300,6 +301,22 @@ def _crossing(psi_from: float, psi_to: float, goal: float) -> float | None:
     return c if c >= psi_to else None
 
 
+def _passes(path: Path, a: PathPoint, h: float, q0: Array, n0: Array) -> bool:
+    """True when the step of length h from a goes through q0 (joints mod 2π) in the direction n0
+    it left q0 in: the loop has closed.
+
+    Checked exactly, not by proximity: the path point at the projection σ of q0 on the step must be
+    q0 to 1e-6 rad (a neighbouring component passing close by does not count), travelling along n0
+    (arriving against n0 would be the path retracing itself).
+    """
+    d = _wrap_all(q0 - a.q)
+    sigma = float(d @ a.n)
+    if not (0.0 <= sigma <= h and np.linalg.norm(d) <= 2 * h):
+        return False
+    p = path.at(a, sigma)
+    return p is not None and float(np.linalg.norm(_wrap_all(p.q - q0))) <= 1e-6 and float(p.n @ n0) > 0
+
+
 @dataclass
 class Scan:
     """What an arc-length walk along one self-motion component of the target pose found."""
@@ -369,9 +386,8 @@ def walk(
             folds.append(fold[0].psi)
         samples.append(b.q)
         psis.append(b.psi)
-        behind = _wrap_all(start.q - b.q)
-        if path.travelled > 3 * SCAN_STEP and np.linalg.norm(behind) < SCAN_STEP and behind @ b.n <= 0:
-            return samples, psis, "closed", None, folds  # the step ended past q0: the loop is covered
+        if path.travelled > 2 * SCAN_STEP and _passes(path, a, h, start.q, start.n):
+            return samples, psis, "closed", None, folds  # this step went through q0: the loop is covered
     return samples, psis, f"no closure in {SCAN_MAX_STEPS} steps", None, folds
 
 
@@ -531,7 +547,7 @@ def self_motion(
                 cur_q,
             )
         goal_unwrapped = path.point.psi + remaining  # the short way round (default mode)
-        search_start, travelled0 = path.point.q, path.travelled
+        search_start, search_n, travelled0 = path.point.q, path.point.n, path.travelled
         found: PathPoint | None = None
         for _ in range(max_steps):
             try:
@@ -560,8 +576,7 @@ def self_motion(
                 break
             if not through_folds and fold is None and a.gain * path.slope(a, b) < 0:
                 raise stop(f"psi turned back near psi = {wrap(a.psi):.9f} rad (fold not bisected)", a.psi, a.q)
-            behind = _wrap_all(search_start - b.q)
-            if path.travelled - travelled0 > 3 * max_step and np.linalg.norm(behind) < max_step and behind @ b.n <= 0:
+            if path.travelled - travelled0 > 2 * max_step and _passes(path, a, h, search_start, search_n):
                 raise stop(
                     f"psi = {goal:.6f} rad is not taken on this self-motion loop (walked round the whole loop "
                     f"through its folds from psi = {wrap(cur_psi):.6f} rad)",
