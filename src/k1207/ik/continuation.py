@@ -276,6 +276,27 @@ def _hidden_turns(psi_a: float, g_a: float, psi_b: float, g_b: float, h: float) 
     return bool(np.all((r > 0) & (r < 1)))
 
 
+def _polish_row(arm: SEWArm, p: PathPoint, target: Array, psi: float) -> Array:
+    """Newton steps on J^A from a located path point, each kept only while it lowers the error
+    (to rounding level: a row then no longer depends on where the step pattern put the bracket)."""
+    q, e = p.q, task_error(p.st, target, psi)
+    for _ in range(3):
+        try:
+            q_try = q + np.linalg.solve(error_jacobian(arm.state(q), target), e)
+        except np.linalg.LinAlgError:
+            break
+        if float(np.linalg.norm(q_try - q)) > 1e-6:
+            break  # near a fold J^A is nearly singular: do not let Newton leave the path point
+        st = arm.state(q_try)
+        if not state_valid(st):
+            break
+        e_try = task_error(st, target, psi)
+        if not float(e_try @ e_try) < float(e @ e):
+            break
+        q, e = q_try, e_try
+    return q
+
+
 def _segments(
     a: PathPoint, b: PathPoint, h: float, fold: tuple[PathPoint, float] | None
 ) -> list[tuple[float, PathPoint, float, PathPoint]]:
@@ -585,9 +606,9 @@ def self_motion(
                 )
         if found is None:
             raise stop(f"psi = {goal:.6f} rad not reached in {max_steps} steps", path.point.psi, path.point.q)
-        row = found.q
-        if not converged(task_error(found.st, target, goal), tol):
-            polished, ok = correct(arm, found.q, target, goal, tol)
+        row = _polish_row(arm, found, target, goal)
+        if not converged(task_error(arm.state(row), target, goal), tol):
+            polished, ok = correct(arm, row, target, goal, tol)
             if not ok or np.linalg.norm(polished - found.q) > 1e-6:
                 raise stop(f"the corrector could not reach psi = {goal:.6f} rad to tol = {tol:g}", found.psi, found.q)
             row = polished
