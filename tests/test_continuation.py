@@ -72,20 +72,22 @@ def test_the_folds_are_extrema_of_psi_found_by_bisection(offset_arm, fold_case):
     for fold in folds:
         psi_ref = _reference(fold.q, False)[1]
         assert _wrapped(psi_ref - fold.psi) <= 1e-13  # measured ~1e-15
-        # dψ/ds = 0 there (measured ≤ 1e-6: the bisection stops at bracket·|dψ/ds| ≤ 1e-10), J^ee regular
-        assert abs(_psi_rate(fold.q)) <= 1e-5
+        # dψ/ds = 0 there (measured ≤ 6.7e-7: bisection stops at bracket·|dψ/ds| ≤ 1e-10), J^ee regular
+        assert abs(_psi_rate(fold.q)) <= 5e-6
         J = reference_jacobian(fold.q, 7, 0, False)
         manip = np.sqrt(np.linalg.det(J @ J.T))
         assert np.linalg.svd(J, compute_uv=False)[-1] > 1e-3
-        # det J^A = ±(J^ψ n)·√det(J Jᵀ): small relative to the manipulability (J^ψ by central differences)
+        # det J^A = ±(J^ψ n)·√det(J Jᵀ): small relative to the manipulability (J^ψ by central differences;
+        # measured ratio ≤ 6.7e-7)
         grad = np.array(
             [
                 (_reference(fold.q + 1e-6 * e, False)[1] - _reference(fold.q - 1e-6 * e, False)[1]) / 2e-6
                 for e in np.eye(7)
             ]
         )
-        assert abs(np.linalg.det(np.vstack((J, grad)))) <= 1e-5 * manip
-        # the bisected value is the extremum of ψ along the path to 1e-9 (dense grid, 1e-5 apart, around it)
+        assert abs(np.linalg.det(np.vstack((J, grad)))) <= 5e-6 * manip
+        # the bisected value is the extremum of ψ along the path to 1e-9 (the required accuracy; measured
+        # ≤ 4e-12 against a dense grid of reference ψ, 1e-5 apart, around it)
         lo, hi = _grid_extremum(offset_arm, fold)
         extreme = lo if abs(lo - fold.psi) < abs(hi - fold.psi) else hi
         assert abs(extreme - fold.psi) <= 1e-9
@@ -108,7 +110,8 @@ def _check_rows(arm, q, rows, psis, tol=1e-12):
     T = _reference(q, False)[0]
     for row, psi in zip(rows, psis, strict=True):
         T_r, psi_r = _reference(row, False)
-        # pose kept to 1e-12 (measured ≤ 2e-15) and ψ to tol, recomputed by the reference iteration
+        # pose kept to 1e-12 (the requirement; measured ≤ 6e-16) and ψ to tol (measured ≤ 9e-16),
+        # recomputed by the reference iteration
         assert np.linalg.norm(T_r[:3, 3] - T[:3, 3]) <= 1e-12
         assert _angle_between(T_r[:3, :3], T[:3, :3]) <= 1e-12
         assert _wrapped(psi_r - psi) <= tol + ROUNDING
@@ -130,7 +133,7 @@ def test_through_folds_follows_the_loop_past_both_folds(offset_arm, fold_case):
     d = lambda a, b: np.linalg.norm(np.angle(np.exp(1j * (a - b))))  # noqa: E731
     assert min(d(rows[0], rows[1]), d(rows[1], rows[2]), d(rows[0], rows[2])) > 0.05
     # ψ winds once round this loop: the last target ψ0 is met again only back at q (mod 2π)
-    assert d(rows[-1], q) <= 1e-9
+    assert d(rows[-1], q) <= 1e-13  # measured 4e-15 (both polished to rounding)
     # along the direction of travel, ψ rises between the first two crossings (through the minimum)
     n = _null(rows[0])
     step = rows[0] + 1e-4 * n if (rows[1] - rows[0]) @ n > 0 else rows[0] - 1e-4 * n
@@ -143,7 +146,7 @@ def limited_fold():
     arm = K1207()
     q = np.random.default_rng(16).uniform(-np.pi, np.pi, (40, 7))[10]
     fold = _loop_folds(arm, q)[0]
-    assert abs(_psi_rate(fold.q)) < 1e-5  # measured 6.0e-7, equal to |J^psi n| there
+    assert abs(_psi_rate(fold.q)) < 5e-6  # measured 6.0e-7, equal to |J^psi n| there
     lo = _grid_extremum(arm, fold)[0]
     assert abs(lo - fold.psi) <= 1e-9  # a minimum of ψ
     return _limited_arm(fold.q, 0.3), fold
