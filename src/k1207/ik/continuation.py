@@ -241,12 +241,12 @@ class Path:
                 mid = hi - f_hi * (hi - lo) / (f_hi - f_lo)
                 if not lo < mid < hi:
                     mid = 0.5 * (lo + hi)
-            p = self.at(a, mid)
-            if p is None:
+            m = self.at(a, mid)
+            if m is None:
                 return None
-            f = p.psi - goal
+            f = m.psi - goal
             if abs(f) <= tol or hi - lo <= 1e-16:
-                return p
+                return m
             if f * f_lo > 0:
                 lo, f_lo = mid, f
                 if side == -1:
@@ -389,7 +389,8 @@ def walk(
         path.point = start
     except PathStop as stop:
         return [q0], [float(st0.elbow.psi)], stop.reason, None, []
-    samples, psis, folds = [start.q], [start.psi], []
+    samples, psis = [start.q], [start.psi]
+    folds: list[float] = []
     for _ in range(SCAN_MAX_STEPS):
         try:
             a, b, h, fold = path.step()
