@@ -37,7 +37,7 @@ from .._checks import joint_vector
 from .limits import JointLimits
 from .reach import FAST_DIRECTIONS, FAST_GRID, wrist_interval
 from .solve import N_SEEDS, IKResult, solve_ik
-from .task import RIGID_TOL, flag, positive_int, positive_real, psi_value, rigid_transform
+from .task import RIGID_TOL, flag, positive_int, positive_real, psi_value, rigid_transform, uncertified_psi
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -322,7 +322,11 @@ def _row_result(
         return _failure(target, psi, tol, _reason(data, code, info))
     r = _result(target, psi, tol, q, res)
     if r.success:
-        return r
+        why = uncertified_psi(arm, r.q, tol)  # type: ignore[arg-type]
+        if not why:
+            return r
+        return IKResult(r.q, False, r.iterations, r.position_residual, r.orientation_residual, r.psi_residual, why,
+                        tol, target, psi, r.seeds_tried)  # fmt: skip
     if res[5] < 0:  # no start could be evaluated
         r = IKResult(None, False, r.iterations, math.inf, math.inf, math.inf, r.reason, tol, target, psi, r.seeds_tried)
     return _python(arm, target, psi, q0, tol, max_iter, seeds, restarts, r)

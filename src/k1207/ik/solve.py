@@ -26,6 +26,7 @@ from .task import (
     rigid_transform,
     state_valid,
     task_error,
+    uncertified_psi,
 )
 
 if TYPE_CHECKING:
@@ -256,6 +257,10 @@ def solve_ik(
         e = run.e if run is not None else np.full(7, np.inf)
         res = tuple(r if math.isfinite(r) else math.inf for r in residuals(e))
         ok = run is not None and run.q is not None and max(res) <= tol
+        if ok:
+            assert run is not None and run.q is not None
+            why = uncertified_psi(arm, run.q, tol)
+            ok, reason = not why, why or reason
         return IKResult(
             q=None if run is None else run.q,
             success=bool(ok),

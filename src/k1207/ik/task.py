@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 __all__ = [
     "GAIN_TOL",
     "RANK_TOL",
+    "PSI_ROUNDING",
     "RIGID_TOL",
     "augmented",
     "converged",
@@ -43,6 +44,7 @@ __all__ = [
     "rigid_transform",
     "state_valid",
     "task_error",
+    "uncertified_psi",
     "wrap",
 ]
 
@@ -159,6 +161,26 @@ def error_jacobian(st: ArmState, target: Array) -> Array:
     M = target[:3, :3] @ st.end_effector[:3, :3].T
     J[:3] = pin.Jlog3(M) @ J[:3]
     return J
+
+
+PSI_ROUNDING = 2e-16  # m: ψ's rounding error is about this over ‖p‖ (measured 1.1e-16 m; sew.base)
+
+
+def uncertified_psi(arm: SEWArm, q: Array, tol: float) -> str:
+    """Why ψ at q cannot be certified to ``tol``, or "" when it can.
+
+    Rounding alone moves ψ by about 1e-16 m / ‖p‖: near S, E, W collinear a ψ residual ≤ tol is
+    then not a statement about the true ψ, and success must not be claimed on it.
+    """
+    p_norm = float(arm.margins(q)["p_norm"])
+    accuracy = PSI_ROUNDING / p_norm if p_norm > 0 else math.inf
+    if accuracy <= tol:
+        return ""
+    return (
+        f"psi cannot be certified to tol = {tol:g} at the solution found: S, E, W are nearly collinear "
+        f"(|p| = {p_norm:.3e} m), where psi itself is computed only to about {accuracy:.1e} rad; "
+        "ask for a larger tol"
+    )
 
 
 def margins_of(arm: SEWArm, g: Any) -> dict[str, float]:
