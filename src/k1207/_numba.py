@@ -66,7 +66,7 @@ def _compile_in_memory_warning(exc: Exception) -> None:
         _warned = True
         warnings.warn(
             f"k1207: numba cannot cache the compiled kernels ({exc}); they are compiled in memory on "
-            "each start (about 15 s). Set NUMBA_CACHE_DIR to a writable directory to keep them.",
+            "each start (about a minute). Set NUMBA_CACHE_DIR to a writable directory to keep them.",
             RuntimeWarning,
             stacklevel=3,
         )

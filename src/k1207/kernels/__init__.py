@@ -79,7 +79,7 @@ def _signatures() -> dict[Any, list[str]]:
 
 _lock = threading.Lock()
 _loaded = False
-FIRST_COMPILE_SECONDS = 20  # measured cold compile of every kernel on a 2-core machine (docs/performance.md)
+FIRST_COMPILE_SECONDS = 50  # measured: `k1207 fk` from a fresh clone took 48 s of CPU (docs/performance.md)
 
 
 def _cached(kernel: Any) -> bool:
