@@ -282,7 +282,9 @@ def add_arm_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--end-effector", metavar="LINK", help="end-effector link (with --urdf; --panda: to override)")
     g.add_argument("--lock", metavar="JOINT", action="append", default=[], help="joint to lock (repeatable, --urdf)")
     g.add_argument("--package-dir", metavar="DIR", action="append", default=[], help="package:// root (--urdf)")
-    g.add_argument("--sew", choices=("conventional", "stereographic"), default="conventional", help="the SEW angle ψ")
+    from .sew import CONVENTIONS
+
+    g.add_argument("--sew", choices=tuple(CONVENTIONS), default="conventional", help="the SEW angle ψ (k1207.sew)")
 
 
 def _check_urdf_file(path: str) -> None:
