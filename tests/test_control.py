@@ -91,7 +91,7 @@ def test_log3_matches_pinocchio() -> None:
     """
     R = _rotations(1000, 3)
     ours = np.empty((len(R), 3))
-    _law._log3_array(np.ascontiguousarray(R), ours)
+    _law.log3_array(np.ascontiguousarray(R), ours)
     ref = np.array([pin.log3(r) for r in R])
     theta = np.linalg.norm(ref, axis=1)
     near_pi = theta > np.pi - 1e-6

@@ -39,6 +39,7 @@ __all__ = [
     "parse_pose",
     "parse_q",
     "register_subcommand",
+    "subcommand",
 ]
 
 SAMPLE_Q = (0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2)  # rad: a generic K-1207 configuration, ψ well defined
@@ -667,7 +668,7 @@ examples:
 Run k1207 <command> --help for the options of one command."""
 
 
-def _subcommand(sub: argparse._SubParsersAction, name: str, summary: str, details: str = "") -> argparse.ArgumentParser:
+def subcommand(sub: argparse._SubParsersAction, name: str, summary: str, details: str = "") -> argparse.ArgumentParser:
     """A subcommand whose --help starts with ``summary`` (and ``details``), as ``k1207 --help`` lists it.
 
     Its errors (argparse's and :class:`CLIError`) print its own usage; ``args._prog`` names it in
@@ -679,7 +680,7 @@ def _subcommand(sub: argparse._SubParsersAction, name: str, summary: str, detail
     return p
 
 
-# more subcommands: each function gets the subparsers action and adds its parser with _subcommand
+# more subcommands: each function gets the subparsers action and adds its parser with subcommand
 _REGISTERED: list[Callable[[argparse._SubParsersAction], object]] = []
 
 
@@ -698,16 +699,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"k1207 {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="<command>")
 
-    p = _subcommand(
-        sub, "urdf", "print or write the URDF generated from Table 1", "Link frame link_i is D-H frame F_i."
-    )
+    p = subcommand(sub, "urdf", "print or write the URDF generated from Table 1", "Link frame link_i is D-H frame F_i.")
     p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm (a1 … a6 = 0)")
     p.add_argument(
         "-o", "--output", metavar="FILE", help="write to FILE instead of standard output (its directory must exist)"
     )
     p.set_defaults(func=_cmd_urdf)
 
-    p = _subcommand(
+    p = subcommand(
         sub,
         "fk",
         "print 0T7, ^0J7, ψ, J^ψ, J^A and the margins at a configuration",
@@ -720,7 +719,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_fk)
 
-    p = _subcommand(
+    p = subcommand(
         sub,
         "ik",
         "joint angles for an end-effector pose 0T7 and an elbow angle psi",
@@ -749,7 +748,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_ik)
 
-    p = _subcommand(
+    p = subcommand(
         sub,
         "self-motion",
         "sweep psi over the self-motion manifold of 0T7(q); optional plot",
@@ -769,7 +768,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="JSON instead of a table (unreached samples are null)")
     add_arm_arguments(p)
     p.set_defaults(func=_cmd_self_motion)
-    p = _subcommand(
+    p = subcommand(
         sub,
         "view",
         "meshcat viewer: the arm, S, E, W, plane SEW, the vertical plane and ψ",
@@ -804,7 +803,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_view, extras=("viewer",))
 
-    p = _subcommand(
+    p = subcommand(
         sub,
         "screenshot",
         "render the viewer page to PNG with headless Chromium",
@@ -817,7 +816,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", action="store_true", help="show meshcat's ground grid (at the base plane z = 0)")
     p.set_defaults(func=_cmd_screenshot, extras=("viewer",))
 
-    p = _subcommand(
+    p = subcommand(
         sub,
         "validate",
         "compare Pinocchio with every other implementation at random configurations",

@@ -41,9 +41,9 @@ def parse_psi_profile(text: str, psi0: float, duration: float, degrees: bool = F
 
 def add_track_command(sub: Any) -> argparse.ArgumentParser:
     """Add ``track`` to the subparsers of ``k1207``."""
-    from .cli import _subcommand, add_arm_arguments
+    from .cli import add_arm_arguments, subcommand
 
-    p = _subcommand(
+    p = subcommand(
         sub,
         "track",
         "configuration control: the end effector on a circle or a line while psi follows a profile",

@@ -16,6 +16,7 @@ from ._checks import index_in_range, joint_vector
 __all__ = [
     "INCH",
     "TABLE1_INCHES",
+    "twist_cos_sin",
     "DHRow",
     "dh_table",
     "interlink_transform",
@@ -76,7 +77,7 @@ def dh_table(zero_offset: bool = False) -> NDArray[np.float64]:
     )
 
 
-def _cos_sin(alpha: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def twist_cos_sin(alpha: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """cos and sin of twist angles, exact for multiples of 90° (every α of Table 1)."""
     quarter = alpha / (np.pi / 2)
     exact = np.isclose(quarter, np.round(quarter), atol=1e-12)
@@ -93,7 +94,7 @@ def interlink_transform(alpha: float, a: float, d: float, theta: ArrayLike) -> N
     ^{i-1}T_i = Rot_x(α_{i-1}) · Trans_x(a_{i-1}) · Rot_z(θ_i) · Trans_z(d_i).
     """
     theta = np.asarray(theta, dtype=np.float64)
-    ca, sa = (float(x) for x in _cos_sin(np.array(alpha)))
+    ca, sa = (float(x) for x in twist_cos_sin(np.array(alpha)))
     ct, st = np.cos(theta), np.sin(theta)
     T = np.zeros(theta.shape + (4, 4))
     T[..., 0, 0] = ct

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .dh import _cos_sin, dh_table
+from .dh import dh_table, twist_cos_sin
 
 __all__ = ["DENSITY", "JOINT_LIMIT", "urdf_text", "write_urdf"]
 
@@ -77,7 +77,7 @@ def _link_geometry(i: int, table: NDArray[np.float64]) -> list[_Cylinder]:
     if a != 0.0:
         parts.append(_Cylinder((a / 2, 0.0, 0.0), (0.0, np.pi / 2, 0.0), LINK_RADIUS, abs(a), "link"))
     if d != 0.0:
-        ca, sa = (float(x) for x in _cos_sin(np.array(alpha)))
+        ca, sa = (float(x) for x in twist_cos_sin(np.array(alpha)))
         centre = (a, -sa * d / 2, ca * d / 2)  # from (a_i, 0, 0) along z_{i+1} to O_{i+1}
         parts.append(_Cylinder(centre, (float(alpha), 0.0, 0.0), LINK_RADIUS, abs(d), "link"))
     return parts
@@ -144,7 +144,7 @@ def _urdf_text(zero_offset: bool) -> str:
         for part in parts:
             _add_visual(link, part)
     for i, (alpha, a, d) in enumerate(table, start=1):
-        ca, sa = (float(x) for x in _cos_sin(np.array(alpha)))
+        ca, sa = (float(x) for x in twist_cos_sin(np.array(alpha)))
         joint = ET.SubElement(robot, "joint", name=f"joint_{i}", type="revolute")
         # Rot_x(α) Trans_x(a) Rot_z(θ) Trans_z(d) = Trans(a, -sα d, cα d) Rot_x(α) Rot_z(θ)
         ET.SubElement(joint, "origin", xyz=_fmt((a, -sa * d + 0.0, ca * d)), rpy=_fmt((alpha, 0.0, 0.0)))

@@ -50,6 +50,7 @@ from ..kernels import BAD_Q as K_BAD_Q
 from ..kernels import task_jacobian
 
 __all__ = [
+    "log3_array",
     "BAD_INPUT",
     "BAD_Q",
     "BAD_TARGET",
@@ -446,7 +447,7 @@ def pack(gain, q_min, q_max, v_max, epsilon, lambda_max):
 
 
 @_jit
-def _log3_array(R, out):
+def log3_array(R, out):
     """log3 of every R (N, 3, 3) into out (N, 3); for the tests."""
     for n in range(R.shape[0]):
         log3(R[n], out[n])

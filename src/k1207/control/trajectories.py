@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..ik import rigid_transform
-from .law import _log3_array
+from .law import log3_array
 
 __all__ = [
     "PROFILES",
@@ -55,7 +55,7 @@ def so3_log(R: ArrayLike) -> Array:
     R = np.asarray(R, dtype=np.float64)
     flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
     out = np.empty((len(flat), 3))
-    _log3_array(flat, out)
+    log3_array(flat, out)
     return out.reshape(R.shape[:-2] + (3,))
 
 
