@@ -45,6 +45,16 @@ REGENERATE_URDF = (
 )
 
 
+# per-mutation test selections (files that exercise the mutated code; -x stops at the first failure)
+T_SEW = ("tests/test_sew.py", "tests/test_elbow.py", "tests/test_paper_equations.py")
+T_KERNEL = ("tests/test_kernels.py", "tests/test_paper_equations.py", "tests/test_arms.py")
+T_TABLE1 = ("tests/test_fk_by_hand.py", "tests/test_dh.py", "tests/test_urdf.py")
+T_PSI_RANGE = ("tests/test_psi_range.py", "tests/test_sew.py")
+T_IK = ("tests/test_ik_success.py", "tests/test_ik.py", "tests/test_ik_compiled.py")
+T_SELF_MOTION = ("tests/test_self_motion_accuracy.py", "tests/test_ik.py")
+T_PINOCCHIO = ("tests/test_pinocchio_paths.py", "tests/test_evaluators.py")
+
+
 @dataclass(frozen=True)
 class Mutation:
     name: str
@@ -52,31 +62,47 @@ class Mutation:
     old: str
     new: str
     description: str
+    tests: tuple[str, ...]  # the default pytest selection for this mutation (--tests overrides, --full: the suite)
     regenerate_urdf: bool = False  # the geometry changed: rewrite urdf/*.urdf in the copy
 
 
 MUTATIONS: tuple[Mutation, ...] = (
     # -- sign flips ---------------------------------------------------------------------------------
     Mutation(
-        "jpsi-eq20-sign-numpy",
-        "src/k1207/elbow.py",
-        "w_row = reference_row - wxp * (_dot(g.w_hat, g.e) / w_norm)[..., None]",
-        "w_row = reference_row + wxp * (_dot(g.w_hat, g.e) / w_norm)[..., None]",
-        "J^psi eq. 20: sign of the (w^T e/|w|) term flipped (numpy / Pinocchio path)",
+        "jpsi-eq20-sign",
+        "src/k1207/sew/_formula.py",
+        "_put(G, G_ROW_W, r0 - a0 * g, r1 - a1 * g, r2 - a2 * g)",
+        "_put(G, G_ROW_W, r0 + a0 * g, r1 + a1 * g, r2 + a2 * g)",
+        "J^psi eq. 20: sign of the (w^T e/|w|) term flipped (the one formula of every path)",
+        T_SEW,
     ),
     Mutation(
-        "jpsi-eq20-sign-kernel",
-        "src/k1207/fast.py",
-        "G[3], G[4], G[5] = bx * f - ax * g, by * f - ay * g, bz * f - az * g",
-        "G[3], G[4], G[5] = bx * f + ax * g, by * f + ay * g, bz * f + az * g",
-        "J^psi eq. 20: the same sign flipped in the compiled kernel",
+        "jpsi-eq20-reference-row-sign",
+        "src/k1207/sew/conventional.py",
+        "return l0, l1, l2, V0, V1, V2, margin, f * r0, f * r1, f * r2",
+        "return l0, l1, l2, V0, V1, V2, margin, -f * r0, -f * r1, -f * r2",
+        "J^psi eq. 20: sign of the conventional (V^T w/|l|)(w_hat x l_hat) row flipped",
+        T_SEW,
+    ),
+    Mutation(
+        "stereographic-row-sign",
+        "src/k1207/sew/stereographic.py",
+        "        (along_x * u0 + along_y * y0) / scale,\n"
+        "        (along_x * u1 + along_y * y1) / scale,\n"
+        "        (along_x * u2 + along_y * y2) / scale,",
+        "        (along_x * u0 - along_y * y0) / scale,\n"
+        "        (along_x * u1 - along_y * y1) / scale,\n"
+        "        (along_x * u2 - along_y * y2) / scale,",
+        "stereographic J^psi row for w-dot: sign of the (w^T e_r)(w_hat x x_hat) term flipped",
+        ("tests/test_sew.py", "tests/test_arms.py"),
     ),
     Mutation(
         "jacobian-cross-kernel",
-        "src/k1207/fast.py",
-        "vx, vy, vz = zy * pz - zz * py, zz * px - zx * pz, zx * py - zy * px",
-        "vx, vy, vz = zz * py - zy * pz, zz * px - zx * pz, zx * py - zy * px",
-        "eq. 7: first component of z_i x (O_a - O_i) negated in the kernel Jacobian",
+        "src/k1207/kernels/_chain.py",
+        "vx, vy, vz = cross(zx, zy, zz, px - F[i, 3, 0], py - F[i, 3, 1], pz - F[i, 3, 2])",
+        "vx, vy, vz = cross(px - F[i, 3, 0], py - F[i, 3, 1], pz - F[i, 3, 2], zx, zy, zz)",
+        "eq. 7: kernel Jacobian's cross product reversed ((O_a - O_i) x z_i)",
+        T_KERNEL,
     ),
     Mutation(
         "jacobian-cross-reference",
@@ -84,27 +110,23 @@ MUTATIONS: tuple[Mutation, ...] = (
         "J = np.concatenate((z, np.cross(z, lever)), axis=-1)",
         "J = np.concatenate((z, np.cross(lever, z)), axis=-1)",
         "eq. 7: reference Jacobian's cross product reversed (lever x z)",
+        ("tests/test_dh.py", "tests/test_paper_equations.py", "tests/test_kernels.py"),
     ),
     Mutation(
-        "eq6-atan2-sign-kernel",
-        "src/k1207/fast.py",
-        "psi = np.arctan2(hx * cx + hy * cy + hz * cz, Vx * px + Vy * py + Vz * pz)",
-        "psi = np.arctan2(-(hx * cx + hy * cy + hz * cz), Vx * px + Vy * py + Vz * pz)",
-        "eq. 6: sine argument of atan2 negated in the kernel",
-    ),
-    Mutation(
-        "eq6-atan2-sign-numpy",
-        "src/k1207/elbow.py",
-        "psi = np.arctan2(_dot(w_hat, _cross(np.broadcast_to(vertical, p.shape), p)), _dot(vertical, p))",
-        "psi = np.arctan2(_dot(w_hat, _cross(p, np.broadcast_to(vertical, p.shape))), _dot(vertical, p))",
-        "eq. 6: V x p reversed to p x V in the numpy path",
+        "eq6-atan2-sign",
+        "src/k1207/sew/_formula.py",
+        "psi = np.arctan2(dot(h0, h1, h2, c0, c1, c2), dot(u0, u1, u2, p0, p1, p2))",
+        "psi = np.arctan2(-dot(h0, h1, h2, c0, c1, c2), dot(u0, u1, u2, p0, p1, p2))",
+        "eq. 6: sine argument of atan2 negated (the one formula of every path)",
+        T_SEW,
     ),
     Mutation(
         "eq8-point-shift-sign",
-        "src/k1207/arm.py",
-        "J[..., 3:, :] -= _skew(offset) @ J[..., :3, :]",
-        "J[..., 3:, :] += _skew(offset) @ J[..., :3, :]",
+        "src/k1207/spatial.py",
+        "out[..., 3:, :] += np.cross(omega, offset[..., :, None], axisa=-2, axisb=-2, axisc=-2)",
+        "out[..., 3:, :] -= np.cross(omega, offset[..., :, None], axisa=-2, axisb=-2, axisc=-2)",
         "eq. 8: velocity-point shift of the Pinocchio-path Jacobian with the wrong sign",
+        T_PINOCCHIO,
     ),
     # -- Table 1 ------------------------------------------------------------------------------------
     Mutation(
@@ -113,6 +135,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         '_A_INCHES = {"a1": 4.850, "a2": -4.250,',
         '_A_INCHES = {"a1": -4.250, "a2": 4.850,',
         "Table 1: values of a1 and a2 swapped (urdf/ regenerated)",
+        T_TABLE1,
         regenerate_urdf=True,
     ),
     Mutation(
@@ -121,6 +144,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         'DHRow(4, -90.0, "a3", None),\n    DHRow(5, +90.0, "a4", "d5"),',
         'DHRow(4, +90.0, "a3", None),\n    DHRow(5, -90.0, "a4", "d5"),',
         "Table 1: twists of rows 4 and 5 swapped (urdf/ regenerated)",
+        T_TABLE1,
         regenerate_urdf=True,
     ),
     Mutation(
@@ -129,6 +153,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         '"a5": -1.937, "a6": 1.937}',
         '"a5": 1.937, "a6": 1.937}',
         "Table 1: sign of a5 lost (urdf/ regenerated)",
+        T_TABLE1,
         regenerate_urdf=True,
     ),
     Mutation(
@@ -137,51 +162,76 @@ MUTATIONS: tuple[Mutation, ...] = (
         "INCH = 0.0254  # metres per inch",
         "INCH = 0.02541  # metres per inch",
         "metres per inch 0.02541 instead of 0.0254 (urdf/ regenerated)",
+        T_TABLE1,
         regenerate_urdf=True,
     ),
     # -- the psi range (-pi, pi] --------------------------------------------------------------------
     Mutation(
-        "psi-wrap-kernel",
-        "src/k1207/fast.py",
-        "    if psi == -np.pi:\n        psi = np.pi\n",
+        "psi-wrap-formula",
+        "src/k1207/sew/_formula.py",
+        "    if psi == -np.pi:\n        psi = np.pi  # the range is (−π, π]\n",
         "",
-        "kernel psi: atan2's -pi no longer reported as +pi",
-    ),
-    Mutation(
-        "psi-wrap-numpy",
-        "src/k1207/elbow.py",
-        "    psi = _wrap_pi(psi)  # range (−π, π]\n",
-        "",
-        "numpy psi (Pinocchio path, state()): atan2's -pi no longer reported as +pi",
+        "psi (every path: kernels, Pinocchio, viewer): atan2's -pi no longer reported as +pi",
+        T_PSI_RANGE,
     ),
     Mutation(
         "psi-wrap-ik",
-        "src/k1207/ik.py",
+        "src/k1207/ik/task.py",
         "return math.pi if w == -math.pi else w",
         "return w",
-        "IK wrap (task error, target psi): -pi no longer mapped to +pi",
+        "Python IK wrap (task error, self-motion): -pi no longer mapped to +pi",
+        ("tests/test_psi_range.py", "tests/test_ik.py"),
+    ),
+    Mutation(
+        "psi-wrap-ik-compiled",
+        "src/k1207/ik/compiled.py",
+        "    if a > np.pi:\n        a -= two_pi\n    elif a <= -np.pi:\n        a += two_pi\n"
+        "    if a > np.pi:\n        a -= two_pi\n    elif a <= -np.pi:\n        a += two_pi\n",
+        "    if a > np.pi:\n        a -= two_pi\n    elif a < -np.pi:\n        a += two_pi\n"
+        "    if a > np.pi:\n        a -= two_pi\n    elif a < -np.pi:\n        a += two_pi\n",
+        "compiled IK task error's wrap: -pi no longer mapped to +pi",
+        ("tests/test_psi_range.py", "tests/test_ik_compiled.py"),
+    ),
+    Mutation(
+        "psi-reduce-target",
+        "src/k1207/ik/task.py",
+        "return w + _C1 if w < -math.pi else math.pi",
+        "return w + _C1",
+        "IK target psi reduction: a residue of exactly -pi reported as +pi no longer",
+        ("tests/test_psi_range.py", "tests/test_ik.py"),
     ),
     # -- IK success and the self-motion corrector ---------------------------------------------------
     Mutation(
         "ik-success-10tol",
-        "src/k1207/ik.py",
+        "src/k1207/ik/solve.py",
         "ok = run is not None and run.q is not None and max(res) <= tol",
         "ok = run is not None and run.q is not None and max(res) <= 10 * tol",
-        "solve_ik reports success up to 10 tol",
+        "Python solve_ik reports success up to 10 tol",
+        T_IK,
+    ),
+    Mutation(
+        "ik-success-10tol-compiled",
+        "src/k1207/ik/native.py",
+        "ok = res[5] == 0 and ori <= tol and pos <= tol and dpsi <= tol",
+        "ok = ori <= 10 * tol and pos <= 10 * tol and dpsi <= 10 * tol",
+        "compiled IK (k1207.ik.solve) reports success for any run within 10 tol",
+        T_IK,
     ),
     Mutation(
         "ik-converged-10tol",
-        "src/k1207/ik.py",
-        "return bool(np.all(np.isfinite(e))) and max(_residuals(e)) <= tol",
-        "return bool(np.all(np.isfinite(e))) and max(_residuals(e)) <= 10 * tol",
-        "_converged (LM stop, seed loop, self-motion corrector) accepts 10 tol",
+        "src/k1207/ik/task.py",
+        "return bool(np.all(np.isfinite(e))) and max(residuals(e)) <= tol",
+        "return bool(np.all(np.isfinite(e))) and max(residuals(e)) <= 10 * tol",
+        "converged() (Python LM stop, seed loop, self-motion corrector) accepts 10 tol",
+        T_IK + ("tests/test_self_motion_accuracy.py",),
     ),
     Mutation(
         "self-motion-corrector-5tol",
-        "src/k1207/ik.py",
-        "        e = task_error(st, target, psi)\n        if _converged(e, tol):\n            return q, True",
-        "        e = task_error(st, target, psi)\n        if _converged(e, 5 * tol):\n            return q, True",
+        "src/k1207/ik/continuation.py",
+        "        e = task_error(st, target, psi)\n        if converged(e, tol):\n            return q, True",
+        "        e = task_error(st, target, psi)\n        if converged(e, 5 * tol):\n            return q, True",
         "self-motion corrector stops at 5 tol",
+        T_SELF_MOTION,
     ),
     # -- off-by-one frames and indices --------------------------------------------------------------
     Mutation(
@@ -190,42 +240,73 @@ MUTATIONS: tuple[Mutation, ...] = (
         'elbow="link_4",',
         'elbow="link_3",',
         "E = O_3 instead of O_4",
+        T_SEW + ("tests/test_robot.py",),
     ),
     Mutation(
         "point-velocity-off-by-one",
-        "src/k1207/fast.py",
-        "    if i > k:\n        return 0.0, 0.0, 0.0",
-        "    if i > k + 1:\n        return 0.0, 0.0, 0.0",
-        "kernel J_S/J_E/J_W (eqs. 17, 18): joint k+1 counted as moving O_k",
+        "src/k1207/kernels/_chain.py",
+        "cS, cE, cW = i <= kS, i <= kE, i <= kW",
+        "cS, cE, cW = i <= kS + 1, i <= kE + 1, i <= kW + 1",
+        "kernel J_S/J_E/J_W in J^psi (eqs. 17, 18): joint k+1 counted as moving O_k",
+        T_KERNEL,
+    ),
+    Mutation(
+        "jacobian-axis-index",
+        "src/k1207/kernels/_chain.py",
+        "zx, zy, zz = F[i, 2, 0], F[i, 2, 1], F[i, 2, 2]",
+        "zx, zy, zz = F[i - 1, 2, 0], F[i - 1, 2, 1], F[i - 1, 2, 2]",
+        "kernel Jacobian (eq. 7): the axis of the previous joint frame used for joint i",
+        T_KERNEL,
     ),
     Mutation(
         "sigma-min-augmented-index",
-        "src/k1207/ik.py",
-        "sigma_a = float(np.linalg.svd(_augmented(st), compute_uv=False)[-1])",
-        "sigma_a = float(np.linalg.svd(_augmented(st), compute_uv=False)[-2])",
+        "src/k1207/ik/singularity.py",
+        "sigma_a = float(np.linalg.svd(augmented(st), compute_uv=False)[-1])",
+        "sigma_a = float(np.linalg.svd(augmented(st), compute_uv=False)[-2])",
         "singularities: second-smallest singular value of J^A reported as sigma_min",
+        ("tests/test_pinocchio_paths.py", "tests/test_ik.py"),
     ),
     Mutation(
         "margins-swapped",
-        "src/k1207/fast_arm.py",
-        "p_norm, vertical_margin, w_norm = m[..., 0][()], m[..., 1][()], m[..., 2][()]",
-        "p_norm, vertical_margin, w_norm = m[..., 0][()], m[..., 2][()], m[..., 1][()]",
-        "fast margins: vertical_margin and w_norm swapped",
+        "src/k1207/sew/_formula.py",
+        "G[G_PSI], G[G_P_NORM], G[G_MARGIN], G[G_W_NORM] = psi, p_norm, margin, w_norm",
+        "G[G_PSI], G[G_P_NORM], G[G_MARGIN], G[G_W_NORM] = psi, p_norm, w_norm, margin",
+        "margins: the convention's margin and w_norm swapped",
+        T_SEW + ("tests/test_pinocchio_paths.py",),
     ),
     # -- batch paths --------------------------------------------------------------------------------
     Mutation(
         "batch-row-0-kernel",
-        "src/k1207/fast.py",
-        "_chain(prm, C[n - start], S[n - start], F)",
-        "_chain(prm, C[0], S[0], F)",
+        "src/k1207/kernels/_api.py",
+        "joint_frames(chain, C[n - start], S[n - start], F)",
+        "joint_frames(chain, C[0], S[0], F)",
         "batch kernel evaluates row 0 of each block for every row",
+        T_KERNEL,
     ),
     Mutation(
         "batch-row-0-pinocchio",
-        "src/k1207/arm.py",
-        "rows = [self._evaluate(qi) for qi in Q]",
-        "rows = [self._evaluate(Q[0]) for qi in Q]",
+        "src/k1207/evaluators/pinocchio.py",
+        "rows = [self._evaluate(qi) for qi in np.atleast_2d(Q)]",
+        "rows = [self._evaluate(np.atleast_2d(Q)[0]) for qi in np.atleast_2d(Q)]",
         "Pinocchio-path state(): row 0 for every row",
+        T_PINOCCHIO,
+    ),
+    # -- the chain data the kernels evaluate --------------------------------------------------------
+    Mutation(
+        "signed-permutation-sign",
+        "src/k1207/kernels/_chain.py",
+        "m0, m1, m2 = s0 * F[i - 1, k0, j], s1 * F[i - 1, k1, j], s2 * F[i - 1, k2, j]",
+        "m0, m1, m2 = s0 * F[i - 1, k0, j], s1 * F[i - 1, k1, j], -s2 * F[i - 1, k2, j]",
+        "joint frames' signed-permutation shortcut (Table 1's 90-degree twists): third column's sign flipped",
+        T_KERNEL,
+    ),
+    Mutation(
+        "chain-axis-align",
+        "src/k1207/chain.py",
+        "P[:3, 3] = align[j - 1].T @ M[:3, 3]",
+        "P[:3, 3] = M[:3, 3]",
+        "chain: a joint's offset not re-expressed in the previous joint's axis-aligned frame",
+        ("tests/test_arms.py", "tests/test_kernels.py"),
     ),
 )
 
@@ -301,7 +382,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--list", action="store_true", help="print the mutations and exit")
     parser.add_argument("--only", nargs="+", metavar="NAME", help="run only these mutations")
-    parser.add_argument("--tests", nargs="+", metavar="PATH", help="pytest arguments (default: the suite)")
+    parser.add_argument("--tests", nargs="+", metavar="PATH", help="pytest arguments for every mutation")
+    parser.add_argument("--full", action="store_true", help="the whole suite (DEFAULT_TESTS) for every mutation")
     parser.add_argument("--timeout", type=float, default=600.0, help="seconds per mutation (default 600)")
     parser.add_argument("--no-baseline", action="store_true", help="skip the unmutated run")
     args = parser.parse_args(argv)
@@ -313,16 +395,20 @@ def main(argv: list[str] | None = None) -> int:
         sys.exit(f"mutation_check: unknown mutation(s) {sorted(unknown)}; see --list")
     if args.list:
         for m in selected:
-            print(f"{m.name:30} {m.file:24} {m.description}")
+            print(f"{m.name:30} {m.file:34} {m.description}\n{'':30} tests: {' '.join(m.tests)}")
         return 0
-    tests = list(args.tests or DEFAULT_TESTS)
-    print(f"pytest {' '.join(tests)} on a copy of {REPO}, -x, timeout {args.timeout:g} s per mutation\n")
+
+    def selection(m: Mutation) -> list[str]:
+        return list(args.tests or (DEFAULT_TESTS if args.full else m.tests))
+
+    union = list(args.tests or (DEFAULT_TESTS if args.full else dict.fromkeys(t for m in selected for t in m.tests)))
+    print(f"pytest -x on a copy of {REPO}, timeout {args.timeout:g} s per mutation\n")
 
     if not args.no_baseline:
         with tempfile.TemporaryDirectory(prefix="k1207-mutation-") as tmp:
             make_copy(Path(tmp))
-            result, seconds = run_tests(Path(tmp), tests, args.timeout)
-        print(f"baseline (no mutation): {result} in {seconds:.0f} s")
+            result, seconds = run_tests(Path(tmp), union, args.timeout)
+        print(f"baseline (no mutation, {' '.join(union)}): {result} in {seconds:.0f} s")
         if result != "passed":
             print("mutation_check: the unmutated suite does not pass; fix it first", file=sys.stderr)
             return 2
@@ -332,16 +418,17 @@ def main(argv: list[str] | None = None) -> int:
         with tempfile.TemporaryDirectory(prefix="k1207-mutation-") as tmp:
             make_copy(Path(tmp))
             apply(Path(tmp), m)
-            result, seconds = run_tests(Path(tmp), tests, args.timeout)
+            result, seconds = run_tests(Path(tmp), selection(m), args.timeout)
         verdict = "SURVIVED" if result == "passed" else ("killed (timeout)" if result == "timeout" else result)
         rows.append((m, verdict, seconds))
         print(f"{m.name:30} {seconds:5.0f} s  {verdict}", flush=True)
 
     survivors = [m for m, verdict, _ in rows if verdict == "SURVIVED"]
-    print("\n| mutation | file | description | first failing test (or SURVIVED) |")
-    print("|---|---|---|---|")
+    print("\n| mutation | file | description | tests run | first failing test (or SURVIVED) |")
+    print("|---|---|---|---|---|")
     for m, verdict, _ in rows:
-        print(f"| {m.name} | {m.file} | {m.description} | {verdict} |")
+        shown = " ".join(Path(t).name for t in selection(m))
+        print(f"| {m.name} | {m.file} | {m.description} | {shown} | {verdict} |")
     print(f"\n{len(rows) - len(survivors)} of {len(rows)} mutations killed, {len(survivors)} survived")
     return 1 if survivors else 0
 
