@@ -187,17 +187,16 @@ MUTATIONS: tuple[Mutation, ...] = (
         "src/k1207/ik/compiled.py",
         "    if a > np.pi:\n        a -= two_pi\n    elif a <= -np.pi:\n        a += two_pi\n"
         "    if a > np.pi:\n        a -= two_pi\n    elif a <= -np.pi:\n        a += two_pi\n",
-        "    if a > np.pi:\n        a -= two_pi\n    elif a < -np.pi:\n        a += two_pi\n"
-        "    if a > np.pi:\n        a -= two_pi\n    elif a < -np.pi:\n        a += two_pi\n",
-        "compiled IK task error's wrap: -pi no longer mapped to +pi",
-        ("tests/test_psi_range.py", "tests/test_ik_compiled.py"),
+        "",
+        "compiled IK task error's wrap dropped: psi_t - psi no longer taken into (-pi, pi]",
+        ("tests/test_ik_compiled_wrap.py", "tests/test_psi_range.py", "tests/test_ik_compiled.py"),
     ),
     Mutation(
         "psi-reduce-target",
         "src/k1207/ik/task.py",
-        "return w + _C1 if w < -math.pi else math.pi",
-        "return w + _C1",
-        "IK target psi reduction: a residue of exactly -pi reported as +pi no longer",
+        "    if w <= -math.pi:\n        return w + _C1 if w < -math.pi else math.pi",
+        "    if w < -math.pi:\n        return w + _C1 if w < -math.pi else math.pi",
+        "IK target psi reduction: a residue of exactly -pi no longer reported as +pi",
         ("tests/test_psi_range.py", "tests/test_ik.py"),
     ),
     # -- IK success and the self-motion corrector ---------------------------------------------------
@@ -215,7 +214,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "ok = res[5] == 0 and ori <= tol and pos <= tol and dpsi <= tol",
         "ok = ori <= 10 * tol and pos <= 10 * tol and dpsi <= 10 * tol",
         "compiled IK (k1207.ik.solve) reports success for any run within 10 tol",
-        T_IK,
+        ("tests/test_ik_success_compiled.py",) + T_IK,
     ),
     Mutation(
         "ik-converged-10tol",
