@@ -6,21 +6,31 @@ temporary directory (src/, tests/, urdf/, pyproject.toml and the other files the
 bug is applied there, the committed URDF files are regenerated when the mutation changes the
 geometry (as a developer would after editing Table 1, so that the test comparing them with the
 generator does not catch the bug trivially), and pytest runs on the copy with
-``PYTHONPATH=<copy>/src -x -q -p no:cacheprovider`` under a per-mutation timeout. The table
-lists, per mutation, the first failing test or "SURVIVED".
+``PYTHONPATH=<copy>/src -x -q -p no:cacheprovider`` under a per-mutation timeout. The copy has no
+numba cache, so every run compiles the kernels it uses afresh (a stale cache cannot hide a bug).
+The table lists, per mutation, the first failing test or "SURVIVED".
 
 Before anything runs, every ``old`` text must occur exactly once in its file: when the code
 moves or changes, the script stops and names the mutations to update instead of testing nothing.
 
+Each mutation names the test files that exercise the code it breaks (``Mutation.tests``, the
+most specific first; ``--list`` prints them): by default each runs only those, with -x, to keep
+a run short on a shared machine (about a minute per killed mutation). ``--full`` runs the whole
+suite (DEFAULT_TESTS) for every mutation instead; ``--tests`` a given selection. The baseline run
+(no mutation) uses the union of the selections.
+
 Run on demand (not in CI), from the repository root, with the project's environment:
 
-    python scripts/mutation_check.py                 # every mutation, the default test selection
-    python scripts/mutation_check.py --list          # the mutations
-    python scripts/mutation_check.py --only psi-wrap-kernel ik-success-10tol
+    python scripts/mutation_check.py                 # every mutation, each on its own test selection
+    python scripts/mutation_check.py --list          # the mutations and their selections
+    python scripts/mutation_check.py --only psi-wrap-formula ik-success-10tol
+    python scripts/mutation_check.py --full          # the whole suite for each (slow)
     python scripts/mutation_check.py --tests tests/test_ik.py tests/test_psi_range.py
 
-The default selection is the whole suite except tests/test_viewer_browser.py (headless
-Chromium, minutes, and blind to kinematics). Exit status 1 if a mutation survives.
+DEFAULT_TESTS is the whole suite except tests/test_viewer_browser.py (headless Chromium,
+minutes, and blind to kinematics). Exit status 1 if a mutation survives.
+
+Last run: LAST_RUN_PLACEHOLDER
 """
 
 from __future__ import annotations
@@ -110,7 +120,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "J = np.concatenate((z, np.cross(z, lever)), axis=-1)",
         "J = np.concatenate((z, np.cross(lever, z)), axis=-1)",
         "eq. 7: reference Jacobian's cross product reversed (lever x z)",
-        ("tests/test_dh.py", "tests/test_paper_equations.py", "tests/test_kernels.py"),
+        ("tests/test_dh_jacobian_fd.py", "tests/test_dh.py", "tests/test_kernels.py"),
     ),
     Mutation(
         "eq6-atan2-sign",
