@@ -61,7 +61,7 @@ T_KERNEL = ("tests/test_kernels.py", "tests/test_paper_equations.py", "tests/tes
 T_TABLE1 = ("tests/test_fk_by_hand.py", "tests/test_dh.py", "tests/test_urdf.py")
 T_PSI_RANGE = ("tests/test_psi_range.py", "tests/test_sew.py")
 T_IK = ("tests/test_ik_success.py", "tests/test_ik.py", "tests/test_ik_compiled.py")
-T_SELF_MOTION = ("tests/test_self_motion_accuracy.py", "tests/test_ik.py")
+T_SELF_MOTION = ("tests/test_self_motion_accuracy.py", "tests/test_continuation.py", "tests/test_ik.py")
 T_PINOCCHIO = ("tests/test_pinocchio_paths.py", "tests/test_evaluators.py")
 
 
