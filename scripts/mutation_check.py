@@ -242,12 +242,12 @@ MUTATIONS: tuple[Mutation, ...] = (
         T_IK + ("tests/test_self_motion_accuracy.py",),
     ),
     Mutation(
-        "self-motion-corrector-5tol",
+        "fold-bisection-loose",
         "src/k1207/ik/continuation.py",
-        "        e = task_error(st, target, psi)\n        if converged(e, tol):\n            return q, True",
-        "        e = task_error(st, target, psi)\n        if converged(e, 5 * tol):\n            return q, True",
-        "self-motion corrector stops at 5 tol",
-        T_SELF_MOTION,
+        "FOLD_TOL = 1e-10  # rad",
+        "FOLD_TOL = 1e-4  # rad",
+        "folds of psi bisected only to 1e-4 instead of 1e-10",
+        ("tests/test_continuation.py",),
     ),
     # -- off-by-one frames and indices --------------------------------------------------------------
     Mutation(

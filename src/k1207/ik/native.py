@@ -412,7 +412,7 @@ class IKBatchResult:
     """Stacked outcome of ``arm.ik(Ts, psis)``: row n is what ``arm.ik(Ts[n], psis[n], q0s[n])`` returns.
 
     ``q`` (N, 7) is NaN in rows without a configuration; residuals (N,) are inf there; ``reasons``
-    holds each row's reason ("converged" on success). ``results(n)`` gives row n as an IKResult.
+    holds each row's reason ("converged" on success). ``result(n)`` gives row n as an IKResult.
     """
 
     q: Array
