@@ -32,13 +32,13 @@ minutes, and blind to kinematics). Exit status 1 if a mutation survives.
 
 Last run: 2026-12-16 (branch mut17), each mutation on its own selection, -x, --hypothesis-seed=0,
 no baseline in the same session (the unmutated selections pass; the new test files checked on
-their own). 27 of 28 killed, 1 survived: self-motion-corrector-5tol, on the new continuation
-(main 53ded43), whose rows come from regula falsi on the path and are polished by the corrector
-only when needed, so a corrector stopping at 5 tol leaves rows still within tol on the tests'
-paths (it was killed on the previous continuation). Run in pieces on a shared machine: the 22
+their own). 28 of 28 killed, 0 survived. A former mutation, self-motion-corrector-5tol, was
+equivalent on the new continuation (rows come from regula falsi on the path and stayed bit-identical
+with the corrector stopping at 5 tol) and was replaced by fold-bisection-loose (killed by
+tests/test_continuation.py). Run in pieces on a shared machine: the 22
 mutations outside k1207.ik and k1207.angles on main c075042 with this branch's tests (that code
 unchanged since); jacobian-cross-reference again with tests/test_dh_jacobian_fd.py; the six in
-k1207.ik / k1207.angles on main 53ded43.
+k1207.ik / k1207.angles on main 53ded43; fold-bisection-loose on main after it.
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ __all__ = ["cross", "dot", "inline", "jit", "jit_nogil"]
 
 logger = logging.getLogger("k1207")
 _PACKAGE = Path(__file__).resolve().parent
-_SOURCES = ("_numba.py", "angles.py", "sew", "kernels", "control", "ik")  # what a kernel may inline; missing ones skipped
+_SOURCES = ("_numba.py", "angles.py", "sew", "kernels", "control", "ik")  # what kernels inline; missing: skipped
 _warned = False
 
 
