@@ -41,6 +41,8 @@ __all__ = [
     "NOT_CONVERGED",
     "STALLED",
     "UNDEFINED_AT_START",
+    "evaluate_task",
+    "lu_solve",
     "nearest",
     "prepare",
     "solve_batch",
@@ -99,7 +101,7 @@ _kernel = _jit(nogil=True)
 
 
 @_inline
-def _lu_solve(A, b, x, W, piv):  # type: ignore[no-untyped-def]
+def lu_solve(A, b, x, W, piv):  # type: ignore[no-untyped-def]
     """x = A⁻¹ b for A (7, 7) by LU with partial pivoting (A copied into W); False if singular."""
     n = 7
     scale = 0.0
@@ -246,7 +248,7 @@ def _jlog3_rows(r, theta, J):  # type: ignore[no-untyped-def]
 
 
 @_plain
-def _evaluate(chain, sew, q, Tt, psi_t, T, JA, M, e, rv):  # type: ignore[no-untyped-def]
+def evaluate_task(chain, sew, q, Tt, psi_t, T, JA, M, e, rv):  # type: ignore[no-untyped-def]
     """e at q and, in JA, the error Jacobian J_e (−de/dq); returns (ok, ‖e‖², ori, pos, |dψ|)."""
     status, psi = task_jacobian(chain, sew, q, T, JA)
     if status != OK:
@@ -286,7 +288,7 @@ def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S):  #
     piv = np.empty(7, dtype=np.int64)
     history = np.empty(max_iter + 1)
     _project(q, lower, upper, wrap)
-    ok, f, ori, pos, dpsi = _evaluate(chain, sew, q, Tt, psi_t, T, JA, M, e, rv)
+    ok, f, ori, pos, dpsi = evaluate_task(chain, sew, q, Tt, psi_t, T, JA, M, e, rv)
     res[0], res[1], res[2], res[3] = ori, pos, dpsi, 0.0
     if not ok:
         return UNDEFINED_AT_START
@@ -299,11 +301,11 @@ def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S):  #
             if polished:
                 return CONVERGED
             polished = True  # one more Newton step, kept only if it lowers ‖e‖² (to rounding level)
-            if _lu_solve(JA, e, dq, W, piv):
+            if lu_solve(JA, e, dq, W, piv):
                 for j in range(7):
                     qt[j] = q[j] + dq[j]
                 _project(qt, lower, upper, wrap)
-                ok2, f2, o2, p2, d2 = _evaluate(chain, sew, qt, Tt, psi_t, T, JT, M, et, rv)
+                ok2, f2, o2, p2, d2 = evaluate_task(chain, sew, qt, Tt, psi_t, T, JT, M, et, rv)
                 if ok2 and f2 < f and o2 <= tol and p2 <= tol and d2 <= tol:
                     for j in range(7):
                         q[j] = qt[j]
@@ -317,7 +319,7 @@ def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S):  #
         accepted = False
         while not accepted:
             if mu == 0.0:
-                solved = _lu_solve(JA, e, dq, W, piv)
+                solved = lu_solve(JA, e, dq, W, piv)
             else:
                 solved = _damped_solve(JA, e, mu, dq, W, g)
             if solved:
@@ -336,7 +338,7 @@ def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S):  #
                 for j in range(7):
                     qt[j] = q[j] + dq[j]
                 _project(qt, lower, upper, wrap)
-                ok2, f2, o2, p2, d2 = _evaluate(chain, sew, qt, Tt, psi_t, T, JT, M, et, rv)
+                ok2, f2, o2, p2, d2 = evaluate_task(chain, sew, qt, Tt, psi_t, T, JT, M, et, rv)
             if ok2 and f2 < f:
                 accepted = True
                 for j in range(7):
