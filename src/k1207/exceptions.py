@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-__all__ = ["ElbowAngleUndefined", "K1207Error", "ModelNotSupported", "SelfMotionDiscontinuity", "UnknownFrame"]
+__all__ = [
+    "ElbowAngleUndefined",
+    "IncompleteSearch",
+    "K1207Error",
+    "ModelNotSupported",
+    "SelfMotionDiscontinuity",
+    "UnknownFrame",
+]
 
 
 class K1207Error(ValueError):
@@ -64,3 +71,8 @@ class SelfMotionDiscontinuity(K1207Error):
         self.q_reached = np.asarray(q_reached, dtype=np.float64)
         self.rows = np.asarray(rows, dtype=np.float64).reshape(-1, self.q_reached.shape[-1])
         super().__init__(f"self-motion stopped: {message}")
+
+
+class IncompleteSearch(K1207Error):
+    """The global search could not trace a self-motion loop whole (a singular pose, or ψ undefined on it),
+    so a list of every loop, solution or feasible ψ would not be complete."""

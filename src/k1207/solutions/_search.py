@@ -1,0 +1,432 @@
+"""The global search over (q2, q6): every self-motion loop of a pose crosses its grid (compiled).
+
+For an arm whose axes 1 and 3 meet for every q2 (at A on axis 1) and axes 5 and 7 meet for every
+q6 (at B on axis 7) — the K-1207, its zero-offset arm and the Panda — fixing (q2, q6) leaves
+closed forms (docs/every-solution.md):
+
+* |A − B| depends on q4 alone (q1, q3 turn about axes through A, q5, q7 about axes through B):
+  q4 = β ± acos κ, two branches;
+* q1, q3 take B − A to its target (two rotations about axes meeting at A): two branches;
+* q5, q7 must then take z7's direction to the target's, which is possible only when
+  e = k5 · (R_d k7) − k5 · k7 vanishes (a rotation about k5 keeps the projection on k5).
+
+So on each of the four branches the self-motion of the pose is the zero set of the scalar e(q2,
+q6): its sign changes along the edges of a grid over the (q2, q6) torus give a point of every loop
+whose projection crosses a grid line. Each is refined along its edge to the root (Illinois) and
+returned as a full configuration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._numba import inline, jit_nogil
+from ..chain import FRAME_ROW, HEADER, JOINT_ROW
+
+__all__ = ["COL", "ROW", "axis_gaps", "col_data", "edge_point", "grid_residuals", "node", "row_data"]
+
+ROW = 24  # A (3), k1 (3), k3 (3), R of J4 at q1 = q3 = q4 = 0 (9), its origin (3), a0 = A in it (3)
+COL = 22  # B4 (3), B_ee (3), k5 (3), k7 (3) in J4, R_4ee (9), k5 · k7
+_PARALLEL = 1e-10  # 1 − (k_i · k_j)²: axes closer to parallel than this do not define a meeting point
+
+
+@inline
+def _placement(chain, j, P):  # type: ignore[no-untyped-def]
+    """P_{j+1} (the fixed placement before joint j + 1) into P (4, 4)."""
+    b = HEADER + j * JOINT_ROW
+    for r in range(3):
+        for c in range(3):
+            P[r, c] = chain[b + 3 * r + c]
+        P[r, 3] = chain[b + 9 + r]
+    P[3, 0], P[3, 1], P[3, 2], P[3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
+@inline
+def _mul(A, B, C):  # type: ignore[no-untyped-def]
+    """C = A B for homogeneous transforms (4, 4); C must not be A or B."""
+    for r in range(3):
+        for c in range(4):
+            C[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
+        C[r, 3] += A[r, 3]
+    C[3, 0], C[3, 1], C[3, 2], C[3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
+@inline
+def _rot_z(A, t):  # type: ignore[no-untyped-def]
+    """A ← A Rot_z(t), in place."""
+    c, s = np.cos(t), np.sin(t)
+    for r in range(3):
+        x, y = A[r, 0], A[r, 1]
+        A[r, 0] = c * x + s * y
+        A[r, 1] = -s * x + c * y
+
+
+@inline
+def _meeting(o1, k1, o2, k2, out):  # type: ignore[no-untyped-def]
+    """The point of line (o1, k1) nearest line (o2, k2) into out; False when they are parallel."""
+    b = k1[0] * k2[0] + k1[1] * k2[1] + k1[2] * k2[2]
+    den = 1.0 - b * b
+    if den < _PARALLEL:
+        return False
+    w0, w1, w2 = o1[0] - o2[0], o1[1] - o2[1], o1[2] - o2[2]
+    d = k1[0] * w0 + k1[1] * w1 + k1[2] * w2
+    e = k2[0] * w0 + k2[1] * w1 + k2[2] * w2
+    s = (b * e - d) / den
+    for i in range(3):
+        out[i] = o1[i] + s * k1[i]
+    return True
+
+
+@inline
+def _shoulder_frames(chain, q2, J1, J3, J4):  # type: ignore[no-untyped-def]
+    """Joint frames 1, 3, 4 at q = (0, q2, 0, 0, …)."""
+    P = np.empty((4, 4))
+    J2 = np.empty((4, 4))
+    _placement(chain, 0, J1)  # J1 = P1 at q1 = 0
+    _placement(chain, 1, P)
+    _mul(J1, P, J2)
+    _rot_z(J2, q2)
+    _placement(chain, 2, P)
+    _mul(J2, P, J3)
+    _placement(chain, 3, P)
+    _mul(J3, P, J4)
+
+
+@inline
+def _wrist_frames(chain, q6, H5, H7, He):  # type: ignore[no-untyped-def]
+    """Joint frames 5, 7 and the end effector in joint frame 4, at q5 = q7 = 0 and q6."""
+    P = np.empty((4, 4))
+    H6 = np.empty((4, 4))
+    _placement(chain, 4, H5)
+    _placement(chain, 5, P)
+    _mul(H5, P, H6)
+    _rot_z(H6, q6)
+    _placement(chain, 6, P)
+    _mul(H6, P, H7)
+    f = int(chain[0]) - 1  # the end effector (its parent joint is 7: checked by the caller)
+    b = HEADER + 7 * JOINT_ROW + f * FRAME_ROW
+    for i in range(3):
+        for j in range(3):
+            P[i, j] = chain[b + 1 + 3 * i + j]
+        P[i, 3] = chain[b + 10 + i]
+    _mul(H7, P, He)
+
+
+@inline
+def _gap(o1, k1, o2, k2):  # type: ignore[no-untyped-def]
+    """Distance between two lines (0 when they meet; inf when parallel)."""
+    n0, n1, n2 = k1[1] * k2[2] - k1[2] * k2[1], k1[2] * k2[0] - k1[0] * k2[2], k1[0] * k2[1] - k1[1] * k2[0]
+    nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    if nn < 1e-6:
+        return np.inf
+    return abs((o2[0] - o1[0]) * n0 + (o2[1] - o1[1]) * n1 + (o2[2] - o1[2]) * n2) / nn
+
+
+@jit_nogil
+def axis_gaps(chain, q2, q6):  # type: ignore[no-untyped-def]
+    """(distance of axes 1 and 3 at q2, of axes 5 and 7 at q6): both 0 for an arm the search takes."""
+    J1, J3, J4 = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    _shoulder_frames(chain, q2, J1, J3, J4)
+    H5, H7, He = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    _wrist_frames(chain, q6, H5, H7, He)
+    return _gap(J1[:3, 3], J1[:3, 2], J3[:3, 3], J3[:3, 2]), _gap(H5[:3, 3], H5[:3, 2], H7[:3, 3], H7[:3, 2])
+
+
+@jit_nogil
+def row_data(chain, q2, r):  # type: ignore[no-untyped-def]
+    """Everything of (q2) the nodes need, into r (ROW,); False where axes 1 and 3 are parallel."""
+    J1, J3, J4 = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    _shoulder_frames(chain, q2, J1, J3, J4)
+    A = r[0:3]
+    if not _meeting(J1[:3, 3], J1[:3, 2], J3[:3, 3], J3[:3, 2], A):
+        return False
+    for i in range(3):
+        r[3 + i] = J1[i, 2]
+        r[6 + i] = J3[i, 2]
+        for j in range(3):
+            r[9 + 3 * i + j] = J4[i, j]
+        r[18 + i] = J4[i, 3]
+    for i in range(3):  # a0 = R4ᵀ (A − o4)
+        r[21 + i] = _local_coord(J4, i, A)
+    return True
+
+
+@inline
+def _local_coord(M, i, p):  # type: ignore[no-untyped-def]
+    """(Rᵀ (p − o))_i for the transform M."""
+    return M[0, i] * (p[0] - M[0, 3]) + M[1, i] * (p[1] - M[1, 3]) + M[2, i] * (p[2] - M[2, 3])
+
+
+@jit_nogil
+def col_data(chain, q6, c):  # type: ignore[no-untyped-def]
+    """Everything of (q6) the nodes need, in the frame J4 (q5 = q7 = 0), into c (COL,)."""
+    H5, H7, He = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    _wrist_frames(chain, q6, H5, H7, He)
+    B4 = c[0:3]
+    if not _meeting(H7[:3, 3], H7[:3, 2], H5[:3, 3], H5[:3, 2], B4):
+        return False
+    for i in range(3):
+        c[3 + i] = _local_coord(He, i, B4)
+        c[6 + i] = H5[i, 2]
+        c[9 + i] = H7[i, 2]
+        for j in range(3):
+            c[12 + 3 * i + j] = He[i, j]
+    c[21] = c[6] * c[9] + c[7] * c[10] + c[8] * c[11]
+    return True
+
+
+@inline
+def _angle(k0, k1, k2, p0, p1, p2, c0, c1, c2):  # type: ignore[no-untyped-def]
+    """θ with Rot(k, θ) p = c (subproblem 1; p and c have equal projections on k)."""
+    x0, x1, x2 = p1 * c2 - p2 * c1, p2 * c0 - p0 * c2, p0 * c1 - p1 * c0
+    kp = k0 * p0 + k1 * p1 + k2 * p2
+    kc = k0 * c0 + k1 * c1 + k2 * c2
+    return np.arctan2(k0 * x0 + k1 * x1 + k2 * x2, p0 * c0 + p1 * c1 + p2 * c2 - kp * kc)
+
+
+@inline
+def _rodrigues(k0, k1, k2, t, R):  # type: ignore[no-untyped-def]
+    """R = Rot(k, t) for a unit k."""
+    c, s = np.cos(t), np.sin(t)
+    v = 1.0 - c
+    R[0, 0], R[0, 1], R[0, 2] = c + k0 * k0 * v, k0 * k1 * v - k2 * s, k0 * k2 * v + k1 * s
+    R[1, 0], R[1, 1], R[1, 2] = k1 * k0 * v + k2 * s, c + k1 * k1 * v, k1 * k2 * v - k0 * s
+    R[2, 0], R[2, 1], R[2, 2] = k2 * k0 * v - k1 * s, k2 * k1 * v + k0 * s, c + k2 * k2 * v
+
+
+@inline
+def _turn(k0, k1, k2, cs, sn, v0, v1, v2):  # type: ignore[no-untyped-def]
+    """Rot(k, θ) v for a unit k, from cos θ and sin θ (Rodrigues)."""
+    kv = (k0 * v0 + k1 * v1 + k2 * v2) * (1.0 - cs)
+    return (
+        v0 * cs + (k1 * v2 - k2 * v1) * sn + k0 * kv,
+        v1 * cs + (k2 * v0 - k0 * v2) * sn + k1 * kv,
+        v2 * cs + (k0 * v1 - k1 * v0) * sn + k2 * kv,
+    )
+
+
+@inline
+def _cos_sin(k0, k1, k2, p0, p1, p2, c0, c1, c2):  # type: ignore[no-untyped-def]
+    """cos θ, sin θ of the turn about k taking p to c (equal norms and projections on k)."""
+    kp = k0 * p0 + k1 * p1 + k2 * p2
+    n2 = p0 * p0 + p1 * p1 + p2 * p2 - kp * kp  # |p⊥|²
+    if n2 <= 0.0:
+        return 1.0, 0.0
+    x0, x1, x2 = p1 * c2 - p2 * c1, p2 * c0 - p0 * c2, p0 * c1 - p1 * c0
+    return (p0 * c0 + p1 * c1 + p2 * c2 - kp * kp) / n2, (k0 * x0 + k1 * x1 + k2 * x2) / n2
+
+
+@inline
+def _rotate_j4(r, c4, s4, v0, v1, v2):  # type: ignore[no-untyped-def]
+    """R4⁰ Rot_z(q4) v, R4⁰ the rotation of J4 at q1 = q3 = q4 = 0 (in r)."""
+    x, y = c4 * v0 - s4 * v1, s4 * v0 + c4 * v1
+    return (
+        r[9] * x + r[10] * y + r[11] * v2,
+        r[12] * x + r[13] * y + r[14] * v2,
+        r[15] * x + r[16] * y + r[17] * v2,
+    )
+
+
+@inline
+def _q4_setup(r, c, Tt):  # type: ignore[no-untyped-def]
+    """κ = cos(q4 − β) and β's cos, sin, where |a0 − Rot_z(q4) B4| = |B − A| (ok False: no real q4);
+    also p' = B − A in the world (B is fixed in the end-effector frame, so the target places it)."""
+    Bx = Tt[0, 0] * c[3] + Tt[0, 1] * c[4] + Tt[0, 2] * c[5] + Tt[0, 3]
+    By = Tt[1, 0] * c[3] + Tt[1, 1] * c[4] + Tt[1, 2] * c[5] + Tt[1, 3]
+    Bz = Tt[2, 0] * c[3] + Tt[2, 1] * c[4] + Tt[2, 2] * c[5] + Tt[2, 3]
+    px, py, pz = Bx - r[0], By - r[1], Bz - r[2]
+    d2 = px * px + py * py + pz * pz
+    a0x, a0y, a0z = r[21], r[22], r[23]
+    b4x, b4y, b4z = c[0], c[1], c[2]
+    ruv = np.hypot(b4x, b4y) * np.hypot(a0x, a0y)
+    if ruv < 1e-15:
+        return False, 0.0, 0.0, 0.0, px, py, pz
+    kappa = (0.5 * (a0x * a0x + a0y * a0y + a0z * a0z + b4x * b4x + b4y * b4y + b4z * b4z - d2) - a0z * b4z) / ruv
+    # β = angle(a0_xy) − angle(B4_xy)
+    return (
+        abs(kappa) <= 1.0,
+        kappa,
+        (a0x * b4x + a0y * b4y) / ruv,
+        (b4x * a0y - b4y * a0x) / ruv,
+        px,
+        py,
+        pz,
+    )
+
+
+@jit_nogil
+def node(r, c, Tt, s4, s13, full, q):  # type: ignore[no-untyped-def]
+    """e at one (q2, q6) on branch (s4, s13) ∈ {±1}²; q1, q3, q4 (and q5, q7 when ``full``) into q.
+
+    Returns (defined, e); undefined where a branch has no real solution there.
+    """
+    ok, kappa, cb, sb, px, py, pz = _q4_setup(r, c, Tt)
+    if not ok:
+        return False, np.nan
+    root = s4 * np.sqrt(max(0.0, 1.0 - kappa * kappa))  # q4 = β ± acos κ
+    return _branch(r, c, Tt, cb * kappa - sb * root, sb * kappa + cb * root, px, py, pz, s13, full, q)
+
+
+@inline
+def _branch(r, c, Tt, c4, sn4, px, py, pz, s13, full, q):  # type: ignore[no-untyped-def]
+    """e and (when ``full``) q1, q3, q4, q5, q7 on one branch, given cos q4, sin q4 and p'."""
+    b4x, b4y, b4z = c[0], c[1], c[2]
+    # p = B − A at q1 = q3 = 0
+    p0, p1, p2 = _rotate_j4(r, c4, sn4, b4x, b4y, b4z)
+    p0, p1, p2 = p0 + r[18] - r[0], p1 + r[19] - r[1], p2 + r[20] - r[2]
+    # q1, q3: Rot(k1, q1) Rot(k3, q3) p = p' (subproblem 2: the middle vector v)
+    k10, k11, k12, k30, k31, k32 = r[3], r[4], r[5], r[6], r[7], r[8]
+    c13 = k10 * k30 + k11 * k31 + k12 * k32
+    den = 1.0 - c13 * c13
+    if den < _PARALLEL:
+        return False, np.nan
+    x1 = k10 * px + k11 * py + k12 * pz
+    x3 = k30 * p0 + k31 * p1 + k32 * p2
+    al = (x1 - c13 * x3) / den
+    be = (x3 - c13 * x1) / den
+    g2 = (p0 * p0 + p1 * p1 + p2 * p2) - (al * al + be * be + 2.0 * al * be * c13)
+    if g2 < 0.0:
+        return False, np.nan
+    ga = s13 * np.sqrt(g2 / den)
+    n0, n1, n2 = k11 * k32 - k12 * k31, k12 * k30 - k10 * k32, k10 * k31 - k11 * k30
+    v0 = al * k10 + be * k30 + ga * n0
+    v1 = al * k11 + be * k31 + ga * n1
+    v2 = al * k12 + be * k32 + ga * n2
+    cs3, sn3 = _cos_sin(k30, k31, k32, p0, p1, p2, v0, v1, v2)
+    cs1, sn1 = _cos_sin(k10, k11, k12, v0, v1, v2, px, py, pz)
+    # e = k5 · (R_d k7) − k5 · k7, with R_d k7 = R_t R_4eeᵀ k7_4 and k5 = R1 R3 R4 k5_4
+    w0 = c[12] * c[9] + c[15] * c[10] + c[18] * c[11]
+    w1 = c[13] * c[9] + c[16] * c[10] + c[19] * c[11]
+    w2 = c[14] * c[9] + c[17] * c[10] + c[20] * c[11]
+    wt0 = Tt[0, 0] * w0 + Tt[0, 1] * w1 + Tt[0, 2] * w2
+    wt1 = Tt[1, 0] * w0 + Tt[1, 1] * w1 + Tt[1, 2] * w2
+    wt2 = Tt[2, 0] * w0 + Tt[2, 1] * w1 + Tt[2, 2] * w2
+    a0, a1, a2 = _rotate_j4(r, c4, sn4, c[6], c[7], c[8])
+    a0, a1, a2 = _turn(k30, k31, k32, cs3, sn3, a0, a1, a2)
+    k50, k51, k52 = _turn(k10, k11, k12, cs1, sn1, a0, a1, a2)
+    e = k50 * wt0 + k51 * wt1 + k52 * wt2 - c[21]
+    if not full:
+        return True, e
+    q[0], q[2], q[3] = np.arctan2(sn1, cs1), np.arctan2(sn3, cs3), np.arctan2(sn4, c4)
+    # q5 turns k7 (at q5 = 0) onto R_d k7; q7 is what is left of R_d about k7
+    a0, a1, a2 = _rotate_j4(r, c4, sn4, c[9], c[10], c[11])
+    a0, a1, a2 = _turn(k30, k31, k32, cs3, sn3, a0, a1, a2)
+    k70, k71, k72 = _turn(k10, k11, k12, cs1, sn1, a0, a1, a2)
+    cs5, sn5 = _cos_sin(k50, k51, k52, k70, k71, k72, wt0, wt1, wt2)
+    q[4] = np.arctan2(sn5, cs5)
+    # u ⟂ k7 (at q5 = 0): where the end effector takes u_e = R_4eeᵀ R4ᵀ R3ᵀ R1ᵀ u at q5 = q7 = 0
+    # and where the target takes it, R_t u_e; q7 turns Rot(k5, q5) u onto R_t u_e about Rot(k5, q5) k7
+    ax = 0 if abs(k70) <= abs(k71) and abs(k70) <= abs(k72) else (1 if abs(k71) <= abs(k72) else 2)
+    u0, u1, u2 = (0.0, -k72, k71) if ax == 0 else ((k72, 0.0, -k70) if ax == 1 else (-k71, k70, 0.0))
+    b0, b1, b2 = _turn(k10, k11, k12, cs1, -sn1, u0, u1, u2)
+    b0, b1, b2 = _turn(k30, k31, k32, cs3, -sn3, b0, b1, b2)
+    b0, b1, b2 = _unrotate_j4(r, c4, sn4, b0, b1, b2)
+    ue0 = c[12] * b0 + c[15] * b1 + c[18] * b2
+    ue1 = c[13] * b0 + c[16] * b1 + c[19] * b2
+    ue2 = c[14] * b0 + c[17] * b1 + c[20] * b2
+    t0 = Tt[0, 0] * ue0 + Tt[0, 1] * ue1 + Tt[0, 2] * ue2
+    t1 = Tt[1, 0] * ue0 + Tt[1, 1] * ue1 + Tt[1, 2] * ue2
+    t2 = Tt[2, 0] * ue0 + Tt[2, 1] * ue1 + Tt[2, 2] * ue2
+    m0, m1, m2 = _turn(k50, k51, k52, cs5, sn5, u0, u1, u2)
+    k0, k1, k2 = _turn(k50, k51, k52, cs5, sn5, k70, k71, k72)
+    cs7, sn7 = _cos_sin(k0, k1, k2, m0, m1, m2, t0, t1, t2)
+    q[6] = np.arctan2(sn7, cs7)
+    return True, e
+
+
+@inline
+def _unrotate_j4(r, c4, s4, v0, v1, v2):  # type: ignore[no-untyped-def]
+    """(R4⁰ Rot_z(q4))ᵀ v."""
+    x = r[9] * v0 + r[12] * v1 + r[15] * v2
+    y = r[10] * v0 + r[13] * v1 + r[16] * v2
+    z = r[11] * v0 + r[14] * v1 + r[17] * v2
+    return c4 * x + s4 * y, -s4 * x + c4 * y, z
+
+
+@jit_nogil
+def grid_residuals(chain, Tt, n2, n6, E):  # type: ignore[no-untyped-def]
+    """e on the four branches at every node of the grid into E (n2, n6, 4); NaN where undefined.
+
+    The grid is q = −π + (i + ½) 2π/n on both axes (off 0 and π, where axes 1, 3 or 5, 7 may turn
+    parallel).
+    """
+    h2, h6 = 2.0 * np.pi / n2, 2.0 * np.pi / n6
+    rows = np.empty((n2, ROW))
+    cols = np.empty((n6, COL))
+    rok = np.empty(n2, dtype=np.bool_)
+    cok = np.empty(n6, dtype=np.bool_)
+    for i in range(n2):
+        rok[i] = row_data(chain, -np.pi + (i + 0.5) * h2, rows[i])
+    for j in range(n6):
+        cok[j] = col_data(chain, -np.pi + (j + 0.5) * h6, cols[j])
+    E[:] = np.nan
+    qn = np.empty(7)
+    for i in range(n2):
+        if not rok[i]:
+            continue
+        for j in range(n6):
+            if not cok[j]:
+                continue
+            ok, kappa, cb, sb, px, py, pz = _q4_setup(rows[i], cols[j], Tt)
+            if not ok:
+                continue
+            root = np.sqrt(max(0.0, 1.0 - kappa * kappa))
+            for b in range(4):
+                s4, s13 = 1.0 - 2.0 * (b >> 1), 1.0 - 2.0 * (b & 1)
+                c4, sn4 = cb * kappa - sb * s4 * root, sb * kappa + cb * s4 * root
+                ok, e = _branch(rows[i], cols[j], Tt, c4, sn4, px, py, pz, s13, False, qn)
+                if ok:
+                    E[i, j, b] = e
+
+
+@inline
+def edge_point(chain, Tt, E, i, j, along, b, exact, r, c, q):  # type: ignore[no-untyped-def]
+    """The configuration where e = 0 on the edge from node (i, j) along q2 (0) or q6 (1), branch b.
+
+    ``exact``: Illinois regula falsi to the root (a point of the self-motion to rounding);
+    otherwise the linear interpolation of e (an estimate, to tell whether a loop is known).
+    Returns False when the branch is undefined somewhere on the way.
+    """
+    n2, n6 = E.shape[0], E.shape[1]
+    h = 2.0 * np.pi / (n2 if along == 0 else n6)
+    q2, q6 = -np.pi + (i + 0.5) * 2.0 * np.pi / n2, -np.pi + (j + 0.5) * 2.0 * np.pi / n6
+    ea = E[i, j, b]
+    eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
+    return _edge_root(chain, Tt, q2, q6, along, h, b, ea, eb, exact, r, c, q)
+
+
+@inline
+def _edge_root(chain, Tt, q2, q6, along, h, b, ea, eb, exact, r, c, q):  # type: ignore[no-untyped-def]
+    """Illinois regula falsi for e = 0 on the edge from (q2, q6) over h along q2 (0) or q6 (1)."""
+    s4, s13 = 1.0 - 2.0 * (b >> 1), 1.0 - 2.0 * (b & 1)
+    lo, hi, flo, fhi = 0.0, h, ea, eb
+    side = 0
+    t = h * ea / (ea - eb)
+    for _ in range(80 if exact else 0):
+        t = (lo * fhi - hi * flo) / (fhi - flo)
+        a2, a6 = (q2 + t, q6) if along == 0 else (q2, q6 + t)
+        if not (row_data(chain, a2, r) and col_data(chain, a6, c)):
+            return False
+        ok, f = node(r, c, Tt, s4, s13, False, q)
+        if not ok:
+            return False
+        if f == 0.0 or hi - lo < 1e-15:
+            break
+        if (f > 0.0) == (fhi > 0.0):
+            hi, fhi = t, f
+            if side == 1:
+                flo *= 0.5
+            side = 1
+        else:
+            lo, flo = t, f
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+        if abs(f) < 1e-15:
+            break
+    a2, a6 = (q2 + t, q6) if along == 0 else (q2, q6 + t)
+    if not (row_data(chain, a2, r) and col_data(chain, a6, c)):
+        return False
+    ok, f = node(r, c, Tt, s4, s13, True, q)
+    q[1], q[5] = a2, a6
+    return ok

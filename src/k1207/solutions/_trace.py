@@ -1,0 +1,277 @@
+"""Tracing whole self-motion loops, compiled: arc-length continuation from every grid seed.
+
+A loop is the null curve of J^ee at a fixed pose. From a point, the predictor steps h along the
+unit null vector t (kept continuous: t_new · t > 0); the corrector is Newton on the pose with t as
+the seventh row (so t · (q − q_pred) stays 0: pseudo-arc-length); a step is refused and halved
+when Newton does not reach :data:`TOL` or t turns by more than acos :data:`TURN_COS`. A loop is
+closed when the start lies ahead within one step. :func:`find_loops` runs the grid search of
+:mod:`._search` and traces a loop from every seed that is not already on a traced loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._numba import inline, jit_nogil
+from ..angles import wrap_angle
+from ..ik.compiled import evaluate_task, lu_solve
+from ._search import COL, ROW, edge_point, grid_residuals
+
+__all__ = ["BAD_START", "CAP", "CLOSED", "SEED_TOL", "STUCK", "TOL", "TURN_COS", "find_loops", "segment_root", "trace"]
+
+TOL = 1e-13  # pose residual (rad, m) of every traced point (Newton reaches ~1e-15)
+TURN_COS = 0.95  # a step whose null direction turns by more than acos(0.95) ≈ 18° is halved
+SEED_TOL = 1e-9  # rad, m: a seed farther than this from the pose is not traced (a root of e at a jump of e)
+H_MIN = 1e-9  # rad: a loop whose step falls below this is reported stuck (a singular pose)
+NEWTON_ITER = 8
+CLOSED, CAP, STUCK, BAD_START = 0, 1, 2, 3
+
+
+@inline
+def _correct(chain, sew, Tt, q, t, T, JA, M, e, rv, W, piv, dq, jpsi):  # type: ignore[no-untyped-def]
+    """Newton on the pose from q (in place) with t as the 7th row; returns (ok, ψ, iterations).
+
+    On success J^ψ at q is in jpsi and JA holds the pose rows there.
+    """
+    for it in range(NEWTON_ITER + 1):
+        ok, _f, ori, pos, _dpsi = evaluate_task(chain, sew, q, Tt, 0.0, T, JA, M, e, rv)
+        if not ok:
+            return False, np.nan, it
+        if ori <= TOL and pos <= TOL:
+            for j in range(7):
+                jpsi[j] = JA[6, j]
+            return True, -e[6], it
+        if it == NEWTON_ITER:
+            break
+        for j in range(7):
+            JA[6, j] = t[j]
+        e[6] = 0.0
+        if not lu_solve(JA, e, dq, W, piv):
+            return False, np.nan, it
+        for j in range(7):
+            q[j] += dq[j]
+    return False, np.nan, NEWTON_ITER
+
+
+@inline
+def _tangent(JA, ref, out, W, piv, rhs):  # type: ignore[no-untyped-def]
+    """The unit null vector of JA's pose rows, with ref as the 7th row (so out · ref > 0)."""
+    for j in range(7):
+        JA[6, j] = ref[j]
+        rhs[j] = 0.0
+    rhs[6] = 1.0
+    if not lu_solve(JA, rhs, out, W, piv):
+        return False
+    n = 0.0
+    for j in range(7):
+        n += out[j] * out[j]
+    n = np.sqrt(n)
+    for j in range(7):
+        out[j] /= n
+    return True
+
+
+@inline
+def _scratch():  # type: ignore[no-untyped-def]
+    return (
+        np.empty((4, 4)),
+        np.empty((7, 7)),
+        np.empty((3, 3)),
+        np.empty(7),
+        np.empty(3),
+        np.empty((7, 7)),
+        np.empty(7, dtype=np.int64),
+        np.empty(7),
+        np.empty(7),
+    )
+
+
+@jit_nogil
+def trace(chain, sew, Tt, q0, h_max, P, PSI, G, TAN, S):  # type: ignore[no-untyped-def]
+    """The loop through q0 into P (K, 7), ψ into PSI, dψ/ds into G, t into TAN, arc length into S.
+
+    Starts along increasing ψ (or along any null direction at a fold). Returns (n, status):
+    CLOSED (the segment from P[n − 1] back to P[0] closes it), CAP (K rows were not enough), STUCK
+    (steps fell below H_MIN: a singular pose), BAD_START (q0 not on the pose, or ψ undefined).
+    """
+    T, JA, M, e, rv, W, piv, dq, jpsi = _scratch()
+    t, tn, rhs = np.empty(7), np.empty(7), np.empty(7)
+    q = q0.copy()
+    # the first direction: J^A t = e7 (ψ increasing), else any of the unit rows that works
+    ok, _f, ori, pos, _dpsi = evaluate_task(chain, sew, q, Tt, 0.0, T, JA, M, e, rv)
+    if not ok or ori > SEED_TOL or pos > SEED_TOL:  # not a point of this pose's self-motion
+        return 0, BAD_START
+    for j in range(7):
+        rhs[j] = 0.0
+    rhs[6] = 1.0
+    if lu_solve(JA, rhs, t, W, piv):
+        n = np.sqrt(np.sum(t * t))
+        t /= n
+    else:
+        for k in range(7):
+            rhs[:] = 0.0
+            rhs[k] = 1.0
+            if _tangent(JA, rhs, t, W, piv, tn):
+                break
+    ok, psi, _ = _correct(chain, sew, Tt, q, t, T, JA, M, e, rv, W, piv, dq, jpsi)
+    if not ok or not _tangent(JA, t, tn, W, piv, rhs):
+        return 0, BAD_START
+    t[:] = tn
+    cap = P.shape[0]
+    P[0] = q
+    PSI[0], G[0], S[0] = psi, np.dot(jpsi, t), 0.0
+    TAN[0] = t
+    n = 1
+    h = h_max
+    arc = 0.0
+    qp = np.empty(7)
+    while n < cap:
+        for j in range(7):
+            qp[j] = q[j] + h * t[j]
+        ok, psi, its = _correct(chain, sew, Tt, qp, t, T, JA, M, e, rv, W, piv, dq, jpsi)
+        if ok:
+            ok = _tangent(JA, t, tn, W, piv, rhs) and np.dot(tn, t) >= TURN_COS
+        if not ok:
+            h *= 0.5
+            if h < H_MIN:
+                return n, STUCK
+            continue
+        # closed when the start lies within this step: ahead of q, behind qp, met in the same direction
+        d2, ahead, behind = 0.0, 0.0, 0.0
+        for j in range(7):
+            d = wrap_angle(P[0, j] - q[j])
+            d2 += d * d
+            ahead += d * t[j]
+            behind += wrap_angle(P[0, j] - qp[j]) * tn[j]
+        if arc > 2.5 * h_max and ahead > 0.0 and behind <= 0.0 and d2 <= (1.1 * h) ** 2 and np.dot(TAN[0], t) > 0.0:
+            return n, CLOSED
+        arc += h
+        P[n] = qp
+        PSI[n], G[n], S[n] = psi, np.dot(jpsi, tn), arc
+        TAN[n] = tn
+        n += 1
+        q[:] = qp
+        t[:] = tn
+        if its <= 2:
+            h = min(h * 1.5, h_max)
+    return n, CAP
+
+
+@jit_nogil
+def segment_root(chain, sew, Tt, qk, tk, lo, hi, kind, j, target, fa, fb, q):  # type: ignore[no-untyped-def]
+    """The point at arc length σ ∈ (lo, hi) past qk along tk where f(σ) = 0 (Illinois), into q.
+
+    The point at σ is the corrector's from qk + σ tk (the tracer's own step), f is dψ/ds (kind 0:
+    a fold), wrap(q_j − target) (kind 1: a joint limit) or wrap(ψ − target) (kind 2); fa, fb are f
+    at lo and hi, of opposite signs. Returns (ok, σ, ψ).
+    """
+    T, JA, M, e, rv, W, piv, dq, jpsi = _scratch()
+    tn, rhs = np.empty(7), np.empty(7)
+    flo, fhi = fa, fb
+    side = 0
+    sigma, psi = lo, np.nan
+    for _ in range(100):
+        sigma = (lo * fhi - hi * flo) / (fhi - flo)
+        for i in range(7):
+            q[i] = qk[i] + sigma * tk[i]
+        ok, psi, _ = _correct(chain, sew, Tt, q, tk, T, JA, M, e, rv, W, piv, dq, jpsi)
+        if not ok:
+            return False, sigma, psi
+        if kind == 0:
+            if not _tangent(JA, tk, tn, W, piv, rhs):
+                return False, sigma, psi
+            f = np.dot(jpsi, tn)
+        elif kind == 1:
+            f = wrap_angle(q[j] - target)
+        else:
+            f = wrap_angle(psi - target)
+        if f == 0.0 or hi - lo < 1e-13:
+            break
+        if (f > 0.0) == (fhi > 0.0):
+            hi, fhi = sigma, f
+            if side == 1:
+                flo *= 0.5
+            side = 1
+        else:
+            lo, flo = sigma, f
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+    return True, sigma, psi
+
+
+@inline
+def _cell(q, n2, n6):  # type: ignore[no-untyped-def]
+    i = int(np.floor((wrap_angle(q[1]) + np.pi) * n2 / (2.0 * np.pi))) % n2
+    j = int(np.floor((wrap_angle(q[5]) + np.pi) * n6 / (2.0 * np.pi))) % n6
+    return i, j
+
+
+@inline
+def _known(q, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def]
+    """Whether a traced point lies within ``near`` of q (wrapped), looking ``reach`` cells around."""
+    i, j = _cell(q, n2, n6)
+    for di in range(-reach, reach + 1):
+        for dj in range(-reach, reach + 1):
+            k = head[((i + di) % n2) * n6 + (j + dj) % n6]
+            while k >= 0:
+                d2 = 0.0
+                for m in range(7):
+                    d = wrap_angle(q[m] - P[k, m])
+                    d2 += d * d
+                if d2 <= near * near:
+                    return True
+                k = nxt[k]
+    return False
+
+
+@jit_nogil
+def find_loops(chain, sew, Tt, n_grid, h_max, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
+    """Every loop of the pose Tt whose (q2, q6) projection crosses the n_grid × n_grid grid.
+
+    Loops go one after another into P, PSI, G, TAN, S (rows starts[k] … starts[k + 1] − 1; the
+    status of loop k in status[k]). Returns (loops, rows, crossings seen).
+    """
+    n2 = n6 = n_grid
+    E = np.empty((n2, n6, 4))
+    grid_residuals(chain, Tt, n2, n6, E)
+    head = np.full(n2 * n6, -1, dtype=np.int64)
+    nxt = np.full(P.shape[0], -1, dtype=np.int64)
+    reach = int(np.ceil(h_max * n2 / (2.0 * np.pi)))
+    near = 0.75 * h_max
+    r, c, q = np.empty(ROW), np.empty(COL), np.empty(7)
+    loops, rows, seen = 0, 0, 0
+    starts[0] = 0
+    for i in range(n2):
+        for j in range(n6):
+            for b in range(4):
+                ea = E[i, j, b]
+                if np.isnan(ea):
+                    continue
+                for along in range(2):
+                    eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
+                    if np.isnan(eb) or (ea > 0.0) == (eb > 0.0):
+                        continue
+                    seen += 1
+                    if edge_point(chain, Tt, E, i, j, along, b, False, r, c, q) and _known(
+                        q, P, head, nxt, n2, n6, reach, near
+                    ):
+                        continue
+                    if not edge_point(chain, Tt, E, i, j, along, b, True, r, c, q):
+                        continue
+                    if _known(q, P, head, nxt, n2, n6, reach, near):
+                        continue
+                    if loops + 1 >= starts.shape[0] or rows >= P.shape[0]:
+                        return loops, rows, seen
+                    n, st = trace(chain, sew, Tt, q, h_max, P[rows:], PSI[rows:], G[rows:], TAN[rows:], S[rows:])
+                    if n == 0:
+                        continue
+                    for k in range(rows, rows + n):
+                        ci, cj = _cell(P[k], n2, n6)
+                        nxt[k] = head[ci * n6 + cj]
+                        head[ci * n6 + cj] = k
+                    status[loops] = st
+                    rows += n
+                    loops += 1
+                    starts[loops] = rows
+    return loops, rows, seen

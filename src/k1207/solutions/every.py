@@ -1,0 +1,144 @@
+"""Every configuration of (0T_ee, ψ) inside the joint limits: :func:`ik_all`.
+
+Each loop of :func:`~k1207.solutions.loops.self_motion_loops` meets ψ = ψ_t where ψ along it
+crosses ψ_t; between two rows ψ is monotone once the loop's folds are inserted, so every crossing
+lies in one segment and is found there by the tracer's own corrector (Illinois on σ), to rounding.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..angles import wrap_angles
+from ..ik.limits import JointLimits
+from ..ik.task import rigid_transform
+from . import _trace
+from .loops import GRID, MAX_STEP, SelfMotionLoop, _kernel_data, _loops
+
+if TYPE_CHECKING:
+    from ..arm import SEWArm
+
+__all__ = ["DUPLICATE_TOL", "crossings", "ik_all", "in_limits", "solutions_at"]
+
+Array = NDArray[np.float64]
+
+DUPLICATE_TOL = 1e-9  # rad: two solutions closer than this (modulo 2π per joint) are one
+
+
+def _fold_segments(loop: SelfMotionLoop) -> dict[int, list[tuple[float, float]]]:
+    """{row k: [(σ, ψ) of each fold in the segment from row k]}."""
+    K = len(loop.q)
+    h = np.append(loop.s[1:], loop.length) - loop.s
+    at: dict[int, list[tuple[float, float]]] = {}
+    for psi_f, q_f in zip(loop.folds, loop.fold_q, strict=True):
+        d = wrap_angles(loop.q - q_f)
+        k = int(np.argmin(np.einsum("ij,ij->i", d, d)))
+        sig = float(np.dot(-d[k], loop.tangent[k]))  # the fold is past row k, or before it
+        if sig < 0.0:
+            k = (k - 1) % K
+            sig = float(np.dot(wrap_angles(q_f - loop.q[k]), loop.tangent[k]))
+        at.setdefault(k, []).append((min(max(sig, 0.0), float(h[k])), float(psi_f)))
+    return at
+
+
+def _fold_rows(loop: SelfMotionLoop) -> NDArray[np.bool_]:
+    mask = np.zeros(len(loop.q), dtype=bool)
+    mask[list(_fold_segments(loop))] = True
+    return mask
+
+
+def _pieces(loop: SelfMotionLoop, rows: ArrayLike) -> list[tuple[int, float, float, float, float]]:
+    """(row k, σ_a, σ_b, ψ_a, ψ_b) of the monotone pieces of ψ in the segments from ``rows``."""
+    K = len(loop.q)
+    h = np.append(loop.s[1:], loop.length) - loop.s
+    folds = _fold_segments(loop)
+    out = []
+    for k in np.asarray(rows, dtype=np.int64):
+        k = int(k)
+        cuts = [(0.0, float(loop.psi[k])), *sorted(folds.get(k, [])), (float(h[k]), float(loop.psi[(k + 1) % K]))]
+        for (sa, pa), (sb, pb) in itertools.pairwise(cuts):
+            out.append((k, sa, sb, pa, pb))
+    return out
+
+
+def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: float) -> list[Array]:
+    """Every configuration of the loop with ψ = psi (any joint values; limits not applied)."""
+    f = wrap_angles(loop.psi - psi)
+    f_next = np.roll(f, -1)
+    change = ((f > 0.0) != (f_next > 0.0)) & (np.abs(f - f_next) < np.pi)  # not at the ±π seam
+    folded = _fold_rows(loop)
+    out = [loop.q[k].copy() for k in np.flatnonzero(f == 0.0)]
+    q = np.empty(7)
+    for k, sa, sb, pa, pb in _pieces(loop, np.flatnonzero(change | folded)):
+        fa, fb = float(wrap_angles(pa - psi)), float(wrap_angles(pb - psi))
+        if (fa > 0.0) == (fb > 0.0) or fa == 0.0 or fb == 0.0 or abs(fa - fb) > np.pi:
+            continue
+        ok, _, _ = _trace.segment_root(chain, sew, Tt, loop.q[k], loop.tangent[k], sa, sb, 2, 0, psi, fa, fb, q)
+        if ok:
+            out.append(q.copy())
+    return out
+
+
+def in_limits(q: Array, limits: JointLimits) -> Array | None:
+    """q with each joint moved by a multiple of 2π into the limits, or None when some joint cannot be."""
+    lo, hi = limits.lower, limits.upper
+    bounded = limits.wrap | limits.clamp
+    out = wrap_angles(q)
+    shifted = lo + np.remainder(q - lo, 2 * np.pi)
+    out = np.where(bounded, shifted, out)
+    if np.any(out[bounded] > hi[bounded] + 1e-12):
+        return None
+    return out
+
+
+def solutions_at(arm: SEWArm, loops: list[SelfMotionLoop], Tt: Array, psi: float, tol: float) -> Array:
+    """Distinct configurations in the joint limits with ψ = psi over ``loops``, sorted, (M, 7)."""
+    chain, sew = _kernel_data(arm)
+    limits = JointLimits.of(arm)
+    found: list[Array] = []
+    for loop in loops:
+        for q in crossings(chain, sew, Tt, loop, psi):
+            qq = in_limits(q, limits)
+            if qq is None or _residual(arm, qq, Tt, psi) > tol:
+                continue
+            if all(np.max(np.abs(wrap_angles(qq - f))) > DUPLICATE_TOL for f in found):
+                found.append(qq)
+    if not found:
+        return np.empty((0, 7))
+    Q = np.array(found)
+    return Q[np.lexsort(Q.T[::-1])]
+
+
+def _residual(arm: SEWArm, q: Array, Tt: Array, psi: float) -> float:
+    """max(orientation rad, position m, |Δψ| rad) of q against (Tt, ψ), evaluated by the arm."""
+    T = arm.fk(q)
+    R = Tt[:3, :3].T @ T[:3, :3]
+    ori = float(np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)))
+    if ori < 1e-6:  # arccos loses digits near 0: the skew part is exact there
+        ori = float(0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]))
+    pos = float(np.linalg.norm(T[:3, 3] - Tt[:3, 3]))
+    return max(ori, pos, abs(float(wrap_angles(arm.elbow_angle(q) - psi))))
+
+
+def ik_all(
+    arm: SEWArm, T: ArrayLike, psi: float, tol: float = 1e-12, grid: int = GRID, max_step: float = MAX_STEP
+) -> Array:
+    """Every distinct configuration inside the joint limits with pose T and elbow angle ψ, (M, 7).
+
+    Each row's residuals (orientation, position, ψ) are ≤ ``tol``; rows are sorted
+    lexicographically; joints are given inside their limits (full-turn joints in [lower, lower + 2π),
+    unlimited joints in (−π, π]); solutions equal modulo 2π per joint appear once. M = 0 when none.
+    """
+    Tt = rigid_transform(T)
+    psi_t = float(psi)
+    if not np.isfinite(psi_t):
+        raise ValueError(f"psi must be a finite angle in radians, got {psi!r}")
+    if not (isinstance(tol, (int, float)) and 0 < tol < 1e-3):
+        raise ValueError(f"tol must be in (0, 1e-3), got {tol!r}")
+    chain, sew = _kernel_data(arm)
+    loops = _loops(chain, sew, Tt, int(grid), float(max_step))
+    return solutions_at(arm, loops, Tt, float(wrap_angles(psi_t)), float(tol))

@@ -1,0 +1,148 @@
+"""Every self-motion loop of a pose: :func:`self_motion_loops` and :class:`SelfMotionLoop`.
+
+The self-motion of a pose T (configurations with 0T_ee = T) of a 7R arm is a set of closed curves
+in the joint torus. :func:`self_motion_loops` finds all of them with a global method — a grid over
+(q2, q6) with a closed-form inner solve (:mod:`._search`) that puts a point on every loop whose
+projection crosses a grid line — and traces each whole by arc-length continuation
+(:mod:`._trace`). docs/every-solution.md gives the derivation and how completeness is tested.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..chain import FRAME_ROW, HEADER, JOINT_ROW
+from ..exceptions import IncompleteSearch, ModelNotSupported
+from ..ik.native import compiled_data
+from ..ik.task import rigid_transform
+from . import _trace
+
+if TYPE_CHECKING:
+    from ..arm import SEWArm
+
+__all__ = ["GRID", "MAX_STEP", "SelfMotionLoop", "self_motion_loops"]
+
+Array = NDArray[np.float64]
+
+GRID = 64  # nodes per axis of the (q2, q6) grid: loops whose projection stays inside one 0.1 rad cell are missed
+MAX_STEP = 0.1  # rad: largest arc-length step of a traced loop (rows are at most this far apart)
+FOLD_PSI_TOL = 1e-9  # rad: a fold's ψ is bisected to within this of the extremum (far less in practice)
+_CAPACITY = 40_000  # traced rows per pose (a K-1207 pose uses 400–1 500)
+_STRUCTURE_TOL = 1e-9  # m: axes 1, 3 (and 5, 7) must meet to within this for the grid's closed forms
+
+
+@dataclass(frozen=True)
+class SelfMotionLoop:
+    """One connected self-motion loop of a pose.
+
+    ``q`` (K, 7): configurations along the closed loop by arc length ``s`` (K,) (joint-space metric,
+    rad; ``q`` is continuous along the loop, so a joint that turns fully drifts by 2π), ``length``
+    the arc length of the whole loop; ``psi`` (K,) ψ along it; ``folds`` (F,) ψ at its folds (ψ
+    extrema: det J^A = 0 with J^ee of full rank) and ``fold_q`` (F, 7) the configurations there;
+    ``winding`` how many times ψ turns around along the loop (signed, in the direction of ``q``).
+    """
+
+    q: Array
+    psi: Array
+    s: Array
+    length: float
+    folds: Array
+    fold_q: Array
+    winding: int
+    tangent: Array  # (K, 7) the unit null vector of J^ee at each row, along the loop
+
+    def __len__(self) -> int:
+        return len(self.q)
+
+
+def _kernel_data(arm: SEWArm) -> tuple[Array, Array]:
+    data = compiled_data(arm)
+    if data is None:
+        raise ModelNotSupported(
+            "the global self-motion search needs the compiled kernels (7 revolute joints in one chain); "
+            f"this arm evaluates through {arm.backend}"
+        )
+    _check_structure(arm, data[0])
+    return data
+
+
+def _check_structure(arm: SEWArm, chain: Array) -> None:
+    """Axes 1, 3 must meet for every q2 and axes 5, 7 for every q6 (the grid's closed forms), and the
+    end effector must hang on joint 7."""
+    if getattr(arm, "_every_solution_checked", False):
+        return
+    from ._search import axis_gaps
+
+    for q2, q6 in zip(np.linspace(-3.0, 3.0, 9) + 0.123, np.linspace(3.0, -3.0, 9) - 0.321, strict=True):
+        gaps = axis_gaps(chain, q2, q6)
+        for (a, b), gap in zip(((1, 3), (5, 7)), gaps, strict=True):
+            if np.isfinite(gap) and gap > _STRUCTURE_TOL:
+                raise ModelNotSupported(
+                    f"the every-solution search needs axes {a} and {b} to meet for every q{a + 1}; they are "
+                    f"{gap:.3g} m apart at q{a + 1} = {q2 if a == 1 else q6:.3f} (the K-1207, its zero-offset arm "
+                    "and the Panda qualify)"
+                )
+    ee_parent = chain[HEADER + 7 * JOINT_ROW + (int(chain[0]) - 1) * FRAME_ROW]
+    if int(ee_parent) != 7:
+        raise ModelNotSupported(f"the every-solution search needs the end effector on joint 7, not {int(ee_parent)}")
+    object.__setattr__(arm, "_every_solution_checked", True)
+
+
+def _folds(chain: Array, sew: Array, T: Array, q: Array, g: Array, tan: Array, s: Array, length: float):  # type: ignore[no-untyped-def]
+    """ψ and q at every sign change of dψ/ds along the loop (bisected by _trace.segment_root)."""
+    K = len(q)
+    psi_f, q_f = [], []
+    out = np.empty(7)
+    for k in range(K):
+        k2 = (k + 1) % K
+        if (g[k] > 0.0) == (g[k2] > 0.0):
+            continue
+        hi = (s[k2] if k2 else length) - s[k]
+        ok, _, psi = _trace.segment_root(chain, sew, T, q[k], tan[k], 0.0, hi, 0, 0, 0.0, g[k], g[k2], out)
+        if ok:
+            psi_f.append(psi)
+            q_f.append(out.copy())
+    return np.array(psi_f, dtype=np.float64), np.array(q_f, dtype=np.float64).reshape(-1, 7)
+
+
+def self_motion_loops(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: float = MAX_STEP) -> list[SelfMotionLoop]:
+    """Every self-motion loop of the pose T (4, 4) of ``arm``: a list of :class:`SelfMotionLoop`.
+
+    Empty when T is out of reach. Raises :class:`~k1207.exceptions.IncompleteSearch` when a loop
+    cannot be traced whole (T at a singular pose, or ψ undefined somewhere on the loop), and
+    :class:`~k1207.exceptions.ModelNotSupported` for an arm whose axes 1, 3 or 5, 7 do not meet.
+    """
+    Tt = rigid_transform(T)
+    if not (isinstance(grid, (int, np.integer)) and 8 <= grid <= 1024):
+        raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
+    if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
+        raise ValueError(f"max_step must be in [0.001, 0.5] rad, got {max_step!r}")
+    chain, sew = _kernel_data(arm)
+    return _loops(chain, sew, Tt, int(grid), float(max_step))
+
+
+def _loops(chain: Array, sew: Array, Tt: Array, grid: int, max_step: float) -> list[SelfMotionLoop]:
+    P, PSI, G = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY), np.empty(_CAPACITY)
+    TAN, S = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY)
+    starts, status = np.empty(257, dtype=np.int64), np.empty(256, dtype=np.int64)
+    n_loops, _, _ = _trace.find_loops(chain, sew, Tt, grid, max_step, P, PSI, G, TAN, S, starts, status)
+    loops = []
+    for k in range(n_loops):
+        a, b = starts[k], starts[k + 1]
+        if status[k] != _trace.CLOSED:
+            why = {_trace.CAP: "too long", _trace.STUCK: "a singular pose", _trace.BAD_START: "ψ undefined"}
+            raise IncompleteSearch(
+                f"self-motion loop {k} of this pose could not be traced whole ({why.get(int(status[k]), '?')}, "
+                f"after {b - a} rows from q = {np.round(P[a], 4).tolist()})"
+            )
+        q, psi, g, tan, s = P[a:b].copy(), PSI[a:b].copy(), G[a:b].copy(), TAN[a:b].copy(), S[a:b].copy()
+        length = float(s[-1] + np.linalg.norm(np.remainder(q[0] - q[-1] + np.pi, 2 * np.pi) - np.pi))
+        folds, fold_q = _folds(chain, sew, Tt, q, g, tan, s, length)
+        dpsi = np.remainder(np.diff(np.append(psi, psi[0])) + np.pi, 2 * np.pi) - np.pi
+        winding = int(np.rint(dpsi.sum() / (2 * np.pi)))
+        loops.append(SelfMotionLoop(q, psi, s, length, folds, fold_q, winding, tan))
+    return loops
