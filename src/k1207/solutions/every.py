@@ -17,37 +17,22 @@ from ..angles import wrap_angles
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .loops import GRID, MAX_STEP, SelfMotionLoop, _kernel_data, _loops
+from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, trace_loops
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
 
-__all__ = ["DUPLICATE_TOL", "crossings", "ik_all", "in_limits", "solutions_at"]
+__all__ = ["DUPLICATE_TOL", "LIMIT_TOL", "crossings", "ik_all", "in_limits", "inside_limits", "solutions_at"]
 
 Array = NDArray[np.float64]
 
 DUPLICATE_TOL = 1e-9  # rad: two solutions closer than this (modulo 2π per joint) are one
-
-
-def _fold_segments(loop: SelfMotionLoop) -> dict[int, list[tuple[float, float]]]:
-    """{row k: [(σ, ψ) of each fold in the segment from row k]}."""
-    K = len(loop.q)
-    h = np.append(loop.s[1:], loop.length) - loop.s
-    at: dict[int, list[tuple[float, float]]] = {}
-    for psi_f, q_f in zip(loop.folds, loop.fold_q, strict=True):
-        d = wrap_angles(loop.q - q_f)
-        k = int(np.argmin(np.einsum("ij,ij->i", d, d)))
-        sig = float(np.dot(-d[k], loop.tangent[k]))  # the fold is past row k, or before it
-        if sig < 0.0:
-            k = (k - 1) % K
-            sig = float(np.dot(wrap_angles(q_f - loop.q[k]), loop.tangent[k]))
-        at.setdefault(k, []).append((min(max(sig, 0.0), float(h[k])), float(psi_f)))
-    return at
+LIMIT_TOL = 1e-12  # rad: a joint this far past a limit (rounding of a bisected end) counts as at it
 
 
 def _fold_rows(loop: SelfMotionLoop) -> NDArray[np.bool_]:
     mask = np.zeros(len(loop.q), dtype=bool)
-    mask[list(_fold_segments(loop))] = True
+    mask[list(loop.fold_segments())] = True
     return mask
 
 
@@ -55,7 +40,7 @@ def _pieces(loop: SelfMotionLoop, rows: ArrayLike) -> list[tuple[int, float, flo
     """(row k, σ_a, σ_b, ψ_a, ψ_b) of the monotone pieces of ψ in the segments from ``rows``."""
     K = len(loop.q)
     h = np.append(loop.s[1:], loop.length) - loop.s
-    folds = _fold_segments(loop)
+    folds = loop.fold_segments()
     out = []
     for k in np.asarray(rows, dtype=np.int64):
         k = int(k)
@@ -83,21 +68,25 @@ def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: fl
     return out
 
 
+def inside_limits(Q: Array, limits: JointLimits) -> NDArray[np.bool_]:
+    """For each row of Q (…, 7): can every joint be moved by a multiple of 2π into its limits?"""
+    bounded = limits.wrap | limits.clamp
+    rep = limits.lower + np.remainder(Q - limits.lower, 2 * np.pi)  # in [lower, lower + 2π)
+    return np.all(~bounded | (rep <= limits.upper + LIMIT_TOL), axis=-1)
+
+
 def in_limits(q: Array, limits: JointLimits) -> Array | None:
     """q with each joint moved by a multiple of 2π into the limits, or None when some joint cannot be."""
-    lo, hi = limits.lower, limits.upper
-    bounded = limits.wrap | limits.clamp
-    out = wrap_angles(q)
-    shifted = lo + np.remainder(q - lo, 2 * np.pi)
-    out = np.where(bounded, shifted, out)
-    if np.any(out[bounded] > hi[bounded] + 1e-12):
+    if not inside_limits(q, limits):
         return None
-    return out
+    bounded = limits.wrap | limits.clamp
+    rep = limits.lower + np.remainder(q - limits.lower, 2 * np.pi)
+    return np.where(bounded, np.minimum(rep, limits.upper), wrap_angles(q))
 
 
 def solutions_at(arm: SEWArm, loops: list[SelfMotionLoop], Tt: Array, psi: float, tol: float) -> Array:
     """Distinct configurations in the joint limits with ψ = psi over ``loops``, sorted, (M, 7)."""
-    chain, sew = _kernel_data(arm)
+    chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
     found: list[Array] = []
     for loop in loops:
@@ -139,6 +128,6 @@ def ik_all(
         raise ValueError(f"psi must be a finite angle in radians, got {psi!r}")
     if not (isinstance(tol, (int, float)) and 0 < tol < 1e-3):
         raise ValueError(f"tol must be in (0, 1e-3), got {tol!r}")
-    chain, sew = _kernel_data(arm)
-    loops = _loops(chain, sew, Tt, int(grid), float(max_step))
+    chain, sew = kernel_data(arm)
+    loops = trace_loops(chain, sew, Tt, int(grid), float(max_step))
     return solutions_at(arm, loops, Tt, float(wrap_angles(psi_t)), float(tol))

@@ -24,7 +24,7 @@ from . import _trace
 if TYPE_CHECKING:
     from ..arm import SEWArm
 
-__all__ = ["GRID", "MAX_STEP", "SelfMotionLoop", "self_motion_loops"]
+__all__ = ["GRID", "MAX_STEP", "SelfMotionLoop", "kernel_data", "self_motion_loops", "trace_loops"]
 
 Array = NDArray[np.float64]
 
@@ -43,7 +43,8 @@ class SelfMotionLoop:
     rad; ``q`` is continuous along the loop, so a joint that turns fully drifts by 2π), ``length``
     the arc length of the whole loop; ``psi`` (K,) ψ along it; ``folds`` (F,) ψ at its folds (ψ
     extrema: det J^A = 0 with J^ee of full rank) and ``fold_q`` (F, 7) the configurations there;
-    ``winding`` how many times ψ turns around along the loop (signed, in the direction of ``q``).
+    ``fold_s`` (F,) their arc lengths; ``winding`` how many times ψ turns around along the loop
+    (signed, in the direction of ``q``); ``tangent`` (K, 7) the unit null vector of J^ee at each row.
     """
 
     q: Array
@@ -53,13 +54,23 @@ class SelfMotionLoop:
     folds: Array
     fold_q: Array
     winding: int
-    tangent: Array  # (K, 7) the unit null vector of J^ee at each row, along the loop
+    fold_s: Array  # (F,) arc length of each fold along the loop
+    tangent: Array
 
     def __len__(self) -> int:
         return len(self.q)
 
+    def fold_segments(self) -> dict[int, list[tuple[float, float]]]:
+        """{row k: [(σ past row k, ψ) of each fold in the segment from row k]}."""
+        at: dict[int, list[tuple[float, float]]] = {}
+        for s_f, psi_f in zip(self.fold_s, self.folds, strict=True):
+            k = int(np.searchsorted(self.s, s_f, side="right")) - 1
+            at.setdefault(k, []).append((float(s_f - self.s[k]), float(psi_f)))
+        return at
 
-def _kernel_data(arm: SEWArm) -> tuple[Array, Array]:
+
+def kernel_data(arm: SEWArm) -> tuple[Array, Array]:
+    """(chain, sew) vectors of the arm for the compiled search; refuses arms it cannot take."""
     data = compiled_data(arm)
     if data is None:
         raise ModelNotSupported(
@@ -95,18 +106,23 @@ def _check_structure(arm: SEWArm, chain: Array) -> None:
 def _folds(chain: Array, sew: Array, T: Array, q: Array, g: Array, tan: Array, s: Array, length: float):  # type: ignore[no-untyped-def]
     """ψ and q at every sign change of dψ/ds along the loop (bisected by _trace.segment_root)."""
     K = len(q)
-    psi_f, q_f = [], []
+    psi_f, q_f, s_f = [], [], []
     out = np.empty(7)
     for k in range(K):
         k2 = (k + 1) % K
         if (g[k] > 0.0) == (g[k2] > 0.0):
             continue
         hi = (s[k2] if k2 else length) - s[k]
-        ok, _, psi = _trace.segment_root(chain, sew, T, q[k], tan[k], 0.0, hi, 0, 0, 0.0, g[k], g[k2], out)
+        ok, sigma, psi = _trace.segment_root(chain, sew, T, q[k], tan[k], 0.0, hi, 0, 0, 0.0, g[k], g[k2], out)
         if ok:
             psi_f.append(psi)
             q_f.append(out.copy())
-    return np.array(psi_f, dtype=np.float64), np.array(q_f, dtype=np.float64).reshape(-1, 7)
+            s_f.append(s[k] + sigma)
+    return (
+        np.array(psi_f, dtype=np.float64),
+        np.array(q_f, dtype=np.float64).reshape(-1, 7),
+        np.array(s_f, dtype=np.float64),
+    )
 
 
 def self_motion_loops(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: float = MAX_STEP) -> list[SelfMotionLoop]:
@@ -121,11 +137,12 @@ def self_motion_loops(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: flo
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
         raise ValueError(f"max_step must be in [0.001, 0.5] rad, got {max_step!r}")
-    chain, sew = _kernel_data(arm)
-    return _loops(chain, sew, Tt, int(grid), float(max_step))
+    chain, sew = kernel_data(arm)
+    return trace_loops(chain, sew, Tt, int(grid), float(max_step))
 
 
-def _loops(chain: Array, sew: Array, Tt: Array, grid: int, max_step: float) -> list[SelfMotionLoop]:
+def trace_loops(chain: Array, sew: Array, Tt: Array, grid: int, max_step: float) -> list[SelfMotionLoop]:
+    """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm."""
     P, PSI, G = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY), np.empty(_CAPACITY)
     TAN, S = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY)
     starts, status = np.empty(257, dtype=np.int64), np.empty(256, dtype=np.int64)
@@ -141,8 +158,8 @@ def _loops(chain: Array, sew: Array, Tt: Array, grid: int, max_step: float) -> l
             )
         q, psi, g, tan, s = P[a:b].copy(), PSI[a:b].copy(), G[a:b].copy(), TAN[a:b].copy(), S[a:b].copy()
         length = float(s[-1] + np.linalg.norm(np.remainder(q[0] - q[-1] + np.pi, 2 * np.pi) - np.pi))
-        folds, fold_q = _folds(chain, sew, Tt, q, g, tan, s, length)
+        folds, fold_q, fold_s = _folds(chain, sew, Tt, q, g, tan, s, length)
         dpsi = np.remainder(np.diff(np.append(psi, psi[0])) + np.pi, 2 * np.pi) - np.pi
         winding = int(np.rint(dpsi.sum() / (2 * np.pi)))
-        loops.append(SelfMotionLoop(q, psi, s, length, folds, fold_q, winding, tan))
+        loops.append(SelfMotionLoop(q, psi, s, length, folds, fold_q, winding, fold_s, tan))
     return loops

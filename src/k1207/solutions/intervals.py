@@ -1,0 +1,157 @@
+"""ψ ranges under joint limits: :func:`psi_intervals`.
+
+Along each loop the configurations inside the limits form arcs; an arc ends where a joint meets a
+limit (bisected on the loop to rounding by the tracer's corrector). On an arc ψ is continuous, so
+the ψ it covers is [min, max] of ψ at the arc's ends and at its folds (the only interior extrema),
+or the whole circle when ψ turns fully along it. The union over all loops, split at ±π and merged,
+is every ψ with a configuration of the pose inside the limits.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..angles import wrap_angles
+from ..ik.limits import JointLimits
+from ..ik.task import rigid_transform
+from . import _trace
+from .every import LIMIT_TOL, inside_limits
+from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, trace_loops
+
+if TYPE_CHECKING:
+    from ..arm import SEWArm
+
+__all__ = ["MERGE_TOL", "feasible_psi", "merge_intervals", "psi_intervals"]
+
+Array = NDArray[np.float64]
+
+MERGE_TOL = 1e-12  # rad: intervals that overlap or touch to within this are merged
+
+
+def _margin(q: Array, limits: JointLimits) -> Array:
+    """Per joint, the signed distance inside its limits (< 0 outside), modulo 2π; +inf when unbounded."""
+    bounded = limits.wrap | limits.clamp
+    lo, hi = limits.lower, limits.upper
+    rep = lo + np.remainder(q - lo, 2 * np.pi)  # the representative in [lower, lower + 2π)
+    inside = np.minimum(rep - lo, hi - rep)
+    # outside: the distance to the nearer limit, going either way round
+    outside = -np.minimum(rep - hi, lo + 2 * np.pi - rep)
+    m = np.where(rep <= hi + LIMIT_TOL, inside, outside)
+    return np.where(bounded, m, np.inf)
+
+
+def _limit_crossing(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, k: int, limits: JointLimits) -> float:
+    """ψ where the segment from row k (one end inside the limits, the other not) meets the first limit."""
+    K = len(loop.q)
+    k2 = (k + 1) % K
+    h = (loop.s[k2] if k2 else loop.length) - loop.s[k]
+    ma, mb = _margin(loop.q[k], limits), _margin(loop.q[k2], limits)
+    inside_a = bool(np.all(ma >= 0))
+    best_sigma, best_psi = None, np.nan
+    q = np.empty(7)
+    for j in np.flatnonzero((ma >= 0) != (mb >= 0)):
+        # the limit crossed: the one the joint is nearer at the outside end
+        qo = loop.q[k2 if inside_a else k, j]
+        lo, hi = limits.lower[j], limits.upper[j]
+        target = lo if abs(wrap_angles(qo - lo)) < abs(wrap_angles(qo - hi)) else hi
+        fa, fb = float(wrap_angles(loop.q[k, j] - target)), float(wrap_angles(loop.q[k2, j] - target))
+        if (fa > 0) == (fb > 0):
+            continue
+        ok, sigma, psi = _trace.segment_root(
+            chain, sew, Tt, loop.q[k], loop.tangent[k], 0.0, h, 1, j, target, fa, fb, q
+        )
+        if not ok:
+            continue
+        # the arc ends at the crossing nearest its inside end
+        if best_sigma is None or (sigma < best_sigma if inside_a else sigma > best_sigma):
+            best_sigma, best_psi = sigma, psi
+    if best_sigma is None:  # the joint changed side by rounding only: the row itself is the end
+        return float(loop.psi[k2 if inside_a else k])
+    return float(best_psi)
+
+
+def feasible_psi(
+    chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, limits: JointLimits
+) -> list[tuple[float, float]]:
+    """ψ covered by the loop's arcs inside the limits, as unwrapped (lo, hi) with hi − lo ≤ 2π."""
+    K = len(loop.q)
+    inside = inside_limits(loop.q, limits)
+    dpsi = wrap_angles(np.diff(np.append(loop.psi, loop.psi[0])))  # ψ increments, segment by segment
+    fold_rows: dict[int, list[float]] = {}
+    for k, items in loop.fold_segments().items():
+        fold_rows[k] = [p for _, p in items]
+    if inside.all():
+        if loop.winding != 0:
+            return [(-np.pi, np.pi)]
+        unwrapped = loop.psi[0] + np.concatenate(([0.0], np.cumsum(dpsi[:-1])))
+        ext = [*unwrapped, *(unwrapped[k] + wrap_angles(p - loop.psi[k]) for k, ps in fold_rows.items() for p in ps)]
+        return [(float(min(ext)), float(max(ext)))]
+    if not inside.any():
+        return []
+    out = []
+    start = int(np.flatnonzero(~inside)[0])  # walk from an outside row: every arc is met whole
+    k = start
+    arc: list[float] | None = None
+    psi_un = 0.0
+    for _ in range(K):
+        k2 = (k + 1) % K
+        if not inside[k] and inside[k2]:  # an arc begins in this segment
+            psi_un = _limit_crossing(chain, sew, Tt, loop, k, limits)
+            arc = [psi_un, psi_un]
+            psi_un += float(wrap_angles(loop.psi[k2] - psi_un))
+            arc = [min(arc[0], psi_un), max(arc[1], psi_un)]
+        elif inside[k] and arc is not None:
+            base = psi_un
+            for p in fold_rows.get(k, []):
+                v = base + float(wrap_angles(p - loop.psi[k]))
+                arc = [min(arc[0], v), max(arc[1], v)]
+            if inside[k2]:
+                psi_un = base + float(dpsi[k])
+                arc = [min(arc[0], psi_un), max(arc[1], psi_un)]
+            else:  # the arc ends in this segment
+                end = _limit_crossing(chain, sew, Tt, loop, k, limits)
+                v = base + float(wrap_angles(end - loop.psi[k]))
+                arc = [min(arc[0], v), max(arc[1], v)]
+                out.append((arc[0], min(arc[1], arc[0] + 2 * np.pi)))
+                arc = None
+        k = k2
+    return out
+
+
+def merge_intervals(pieces: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Unwrapped (lo, hi) pieces as the sorted, merged list on [−π, π] (a piece across ±π split in two)."""
+    flat: list[tuple[float, float]] = []
+    for lo, hi in pieces:
+        if hi - lo >= 2 * np.pi - MERGE_TOL:
+            flat.append((-np.pi, np.pi))
+            continue
+        a = float(wrap_angles(lo))
+        b = a + (hi - lo)
+        if b > np.pi:
+            flat += [(a, np.pi), (-np.pi, b - 2 * np.pi)]
+        else:
+            flat.append((a, b))
+    flat.sort()
+    merged: list[tuple[float, float]] = []
+    for lo, hi in flat:
+        if merged and lo <= merged[-1][1] + MERGE_TOL:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], hi))
+        else:
+            merged.append((lo, hi))
+    return merged
+
+
+def psi_intervals(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: float = MAX_STEP) -> list[tuple[float, float]]:
+    """Every ψ for which a configuration of pose T inside the joint limits exists: sorted, merged
+    (lo, hi) with −π ≤ lo < hi ≤ π (an interval across ±π is split in two); ends exact to 1e-9 rad
+    (joint-limit crossings and folds bisected on the loop). Empty when T is out of reach."""
+    Tt = rigid_transform(T)
+    chain, sew = kernel_data(arm)
+    limits = JointLimits.of(arm)
+    pieces: list[tuple[float, float]] = []
+    for loop in trace_loops(chain, sew, Tt, int(grid), float(max_step)):
+        pieces += feasible_psi(chain, sew, Tt, loop, limits)
+    return merge_intervals(pieces)
