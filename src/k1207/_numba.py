@@ -25,7 +25,8 @@ __all__ = ["cross", "dot", "inline", "jit", "jit_nogil"]
 
 logger = logging.getLogger("k1207")
 _PACKAGE = Path(__file__).resolve().parent
-_SOURCES = ("_numba.py", "angles.py", "sew", "kernels", "control", "ik")  # what kernels inline; missing: skipped
+# what compiled kernels inline (packages, or single files); missing: skipped
+_SOURCES = ("_numba.py", "angles.py", "sew", "kernels", "control", "ik", "solutions/_search.py", "solutions/_trace.py")
 _warned = False
 
 
@@ -44,7 +45,9 @@ def _drop_stale_cache() -> None:
     """Remove numba's cache files of our compiled modules when any inlined source changed."""
     try:
         digest = _sources_digest()
-        dirs = [_PACKAGE / "__pycache__"] + [_PACKAGE / n / "__pycache__" for n in _SOURCES if (_PACKAGE / n).is_dir()]
+        dirs = {_PACKAGE / "__pycache__"} | {
+            (_PACKAGE / n if (_PACKAGE / n).is_dir() else (_PACKAGE / n).parent) / "__pycache__" for n in _SOURCES
+        }
         stamp = _PACKAGE / "__pycache__" / "k1207-kernels.digest"
         if stamp.is_file() and stamp.read_text() == digest:
             return

@@ -341,6 +341,24 @@ class SEWArm:
 
         return ik.self_motion(self, q, psis, **kwargs)
 
+    def self_motion_loops(self, T: ArrayLike, **kwargs: Any) -> Any:
+        """Every self-motion loop of the pose T: :func:`k1207.solutions.self_motion_loops`."""
+        from . import solutions
+
+        return solutions.self_motion_loops(self, T, **kwargs)
+
+    def ik_all(self, T: ArrayLike, psi: float, tol: float = 1e-12, **kwargs: Any) -> Array:
+        """Every configuration in the joint limits with pose T and ψ, (M, 7): :func:`k1207.solutions.ik_all`."""
+        from . import solutions
+
+        return solutions.ik_all(self, T, psi, tol=tol, **kwargs)
+
+    def psi_intervals(self, T: ArrayLike, **kwargs: Any) -> list[tuple[float, float]]:
+        """Every ψ reachable at pose T inside the joint limits: :func:`k1207.solutions.psi_intervals`."""
+        from . import solutions
+
+        return solutions.psi_intervals(self, T, **kwargs)
+
     def singularities(self, q: ArrayLike, **kwargs: Any) -> Any:
         """Manipulability, σ_min of J^ee and J^A, margins, classification: :func:`k1207.ik.singularities`."""
         from . import ik

@@ -1,0 +1,16 @@
+"""Every solution of a pose: whole self-motion loops, every configuration of (0T_ee, ψ), ψ ranges.
+
+* :mod:`.loops` — :func:`self_motion_loops` and :class:`SelfMotionLoop` (global (q2, q6) search, loops traced whole);
+* :mod:`.every` — :func:`ik_all`: every configuration of (T, ψ) inside the joint limits;
+* :mod:`.intervals` — :func:`psi_intervals`: every ψ reachable at T inside the joint limits;
+* :mod:`.maps` — batch forms over many poses (both cores) for maps of solution counts and feasible ψ;
+* ``_search``, ``_trace`` — the compiled grid search and loop tracer.
+"""
+
+from __future__ import annotations
+
+from .every import ik_all
+from .intervals import psi_intervals
+from .loops import SelfMotionLoop, self_motion_loops
+
+__all__ = ["SelfMotionLoop", "ik_all", "psi_intervals", "self_motion_loops"]

@@ -1,0 +1,266 @@
+"""Every solution of a pose (k1207.solutions): loops, ik_all, psi_intervals, against independent checks.
+
+Independent references: a brute force (random pose-only starts projected onto the pose by damped
+least squares on Pinocchio's frame Jacobian and log6, written here), Pinocchio's forward
+kinematics for every residual, SVDs of J^ee / J^A for folds, and the compiled IK (another code
+path) from random seeds for (T, ψ) solutions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from k1207 import K1207, SEWArm
+from k1207.exceptions import ModelNotSupported
+from k1207.ik.limits import JointLimits
+from k1207.solutions.loops import MAX_STEP
+from tests.helpers import panda_marker
+
+NEAR = 0.6 * MAX_STEP  # a point on a traced loop is within half a step of one of its rows (+ chord sag)
+
+
+def _wrap(a):
+    return np.remainder(a + np.pi, 2 * np.pi) - np.pi
+
+
+def _panda():
+    from k1207.arms import panda
+
+    return panda()
+
+
+def _k1207_limited(tmp_path) -> SEWArm:
+    """The K-1207 with joint limits set in its URDF (tighter than the placeholder ±π on joints 1, 2, 4, 6)."""
+    arm = K1207()
+    text = arm.urdf
+    limits = {"joint_1": (-2.0, 2.0), "joint_2": (-1.5, 1.5), "joint_4": (-2.2, 0.0), "joint_6": (-1.2, 1.2)}
+    lines = text.splitlines()
+    current = None
+    for i, line in enumerate(lines):
+        if "<joint " in line:
+            current = line.split('name="')[1].split('"')[0]
+        if "<limit " in line and current in limits:
+            lo, hi = limits[current]
+            lines[i] = f'    <limit lower="{lo}" upper="{hi}" effort="100.0" velocity="1.0" />'
+    path = tmp_path / "k1207_limited.urdf"
+    path.write_text("\n".join(lines))
+    limited = SEWArm.from_urdf(path, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7")
+    assert np.allclose(JointLimits.of(limited).upper[[0, 1, 3, 5]], [2.0, 1.5, 0.0, 1.2])
+    return limited
+
+
+def _pose_residual(arm, q, T) -> float:
+    """max |Δ| of Pinocchio's 0T_ee(q) against T (the independent FK)."""
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, q)
+    return float(np.max(np.abs(data.oMf[arm._ee_id].homogeneous - T)))
+
+
+def _project(arm, T, q, iters=80):
+    """A pose-only start projected onto T: damped least squares on Pinocchio's log6 (the brute force)."""
+    model, data = arm.model, arm.model.createData()
+    target = pin.SE3(T[:3, :3], T[:3, 3])
+    for _ in range(iters):
+        pin.framesForwardKinematics(model, data, q)
+        M = data.oMf[arm._ee_id]
+        err = pin.log6(M.actInv(target)).vector
+        if np.max(np.abs(err)) < 1e-12:
+            return q
+        J = pin.Jlog6(M.actInv(target)) @ pin.computeFrameJacobian(model, data, q, arm._ee_id, pin.LOCAL)
+        dq = np.linalg.solve(J.T @ J + 1e-10 * np.eye(7), J.T @ err)
+        n = np.linalg.norm(dq)
+        q = q + (dq if n < 0.5 else dq * 0.5 / n)
+    return None
+
+
+def _random_pose(arm, rng, inside_limits=False):
+    lim = JointLimits.of(arm)
+    lo, hi = (lim.lower, lim.upper) if inside_limits else (-np.pi * np.ones(7), np.pi * np.ones(7))
+    q = rng.uniform(lo, hi)
+    return q, arm.fk(q)
+
+
+ARMS = {
+    "k1207": lambda: K1207(),
+    "zero-offset": lambda: K1207(zero_offset=True),
+    "panda": pytest.param(_panda, marks=panda_marker()),
+}
+
+
+@pytest.mark.parametrize("make", list(ARMS.values()), ids=list(ARMS))
+def test_loops_complete_against_brute_force(make):
+    """Every brute-force point of the self-motion lies on a loop found by the grid search; loops are closed,
+    on the pose to 1e-12 (Pinocchio FK), ψ along them is the arm's ψ, rows at most one step apart."""
+    arm = make()
+    rng = np.random.default_rng(11)
+    for _ in range(2):
+        q_star, T = _random_pose(arm, rng)
+        loops = arm.self_motion_loops(T)
+        assert len(loops) >= 1
+        on_loop = [min(np.linalg.norm(_wrap(lp.q - q_star), axis=1)) for lp in loops]
+        assert min(on_loop) < NEAR  # the configuration that made the pose is on a loop
+        for lp in loops:
+            rows = lp.q[:: max(1, len(lp) // 25)]
+            assert max(_pose_residual(arm, q, T) for q in rows) < 1e-12
+            assert (
+                np.max(np.abs(_wrap(np.array([arm.elbow_angle(q) for q in rows]) - lp.psi[:: max(1, len(lp) // 25)])))
+                < 1e-12
+            )
+            steps = np.linalg.norm(_wrap(np.diff(np.vstack((lp.q, lp.q[:1])), axis=0)), axis=1)
+            assert steps.max() <= MAX_STEP * 1.1 + 1e-12  # the closing segment included
+        # distinct loops: no row of one is near a row of another
+        for a in range(len(loops)):
+            for b in range(a + 1, len(loops)):
+                d = np.linalg.norm(_wrap(loops[a].q[::5, None, :] - loops[b].q[None, ::5, :]), axis=2)
+                assert d.min() > NEAR / 2
+        hits = np.zeros(len(loops), dtype=int)
+        for _ in range(150):
+            q = _project(arm, T, rng.uniform(-np.pi, np.pi, 7))
+            if q is None:
+                continue
+            dist = [np.linalg.norm(_wrap(lp.q - q), axis=1).min() for lp in loops]
+            assert min(dist) < NEAR, f"a brute-force solution {np.round(q, 4)} is on no found loop"
+            hits[int(np.argmin(dist))] += 1
+        assert hits.sum() > 50
+
+
+def test_folds_are_psi_extrema():
+    """At every fold J^ψ is orthogonal to the null vector of J^ee (SVD) and J^A is singular, J^ee is not."""
+    arm = K1207()
+    rng = np.random.default_rng(3)
+    seen = 0
+    for _ in range(12):
+        _, T = _random_pose(arm, rng)
+        for lp in arm.self_motion_loops(T):
+            assert len(lp.folds) % 2 == 0  # ψ turns back an even number of times on a closed loop
+            for psi_f, q_f in zip(lp.folds, lp.fold_q, strict=True):
+                seen += 1
+                J = arm.jacobian(q_f)
+                s = np.linalg.svd(J, compute_uv=False)
+                n = np.linalg.svd(J)[2][-1]
+                jpsi = arm.elbow_jacobian(q_f)
+                assert s[-1] > 1e-3  # J^ee full rank: an algorithmic, not a kinematic, singularity
+                # ψ(σ) − ψ_fold ≈ ½ ψ'' σ²: |dψ/ds| ≤ 1e-6 puts the fold's ψ within ~1e-12 of the extremum
+                assert abs(jpsi @ n) < 1e-6 * np.linalg.norm(jpsi)
+                sa = np.linalg.svd(arm.augmented_jacobian(q_f), compute_uv=False)
+                assert sa[-1] < 1e-6 * sa[0]
+                assert abs(_wrap(arm.elbow_angle(q_f) - psi_f)) < 1e-12
+    assert seen >= 2  # about one pose in four has folds
+
+
+def test_winding_counts_solutions():
+    """On an arm without limits, the number of (T, ψ) solutions is Σ |winding| + the fold pairs around ψ."""
+    arm = K1207()
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        _, T = _random_pose(arm, rng)
+        loops = arm.self_motion_loops(T)
+        for psi in rng.uniform(-np.pi, np.pi, 3):
+            expected = 0
+            for lp in loops:
+                d = _wrap(lp.psi - psi)
+                crossings = np.count_nonzero(
+                    (np.sign(d) != np.sign(np.roll(d, -1))) & (np.abs(d - np.roll(d, -1)) < np.pi)
+                )
+                expected += crossings
+            assert len(arm.ik_all(T, psi)) == expected
+
+
+@pytest.mark.parametrize("make", list(ARMS.values()), ids=list(ARMS))
+def test_ik_all_contains_every_seeded_solution(make):
+    """ik_all ⊇ every distinct solution the compiled IK finds from 150 random seeds; each row is exact."""
+    arm = make()
+    rng = np.random.default_rng(21)
+    lim = JointLimits.of(arm)
+    q_star, T = _random_pose(arm, rng, inside_limits=True)
+    psi = float(arm.elbow_angle(q_star))
+    Q = arm.ik_all(T, psi)
+    assert len(Q) >= 1
+    assert np.min(np.max(np.abs(_wrap(Q - q_star)), axis=1)) < 1e-9
+    for q in Q:
+        assert _pose_residual(arm, q, T) < 1e-12
+        assert abs(_wrap(arm.elbow_angle(q) - psi)) < 1e-12
+        assert np.all((q >= lim.lower - 1e-12) & (q <= lim.upper + 1e-12))
+    assert np.all(np.diff(Q[:, 0]) >= 0)  # sorted
+    for _ in range(150):
+        r = arm.ik(T, psi, q0=rng.uniform(lim.lower, lim.upper))
+        if r.success:
+            assert np.min(np.max(np.abs(_wrap(Q - r.q)), axis=1)) < 1e-7, "a seeded solution is missing"
+
+
+def test_ik_all_empty_out_of_reach_and_bad_input():
+    arm = K1207()
+    T = np.eye(4)
+    T[0, 3] = 10.0
+    assert arm.ik_all(T, 0.3).shape == (0, 7)
+    assert arm.self_motion_loops(T) == []
+    assert arm.psi_intervals(T) == []
+    with pytest.raises(ValueError, match="4x4"):
+        arm.ik_all(np.eye(3), 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        arm.ik_all(np.eye(4), np.nan)
+    with pytest.raises(ValueError, match="grid"):
+        arm.self_motion_loops(np.eye(4), grid=3)
+
+
+def test_unsupported_arm_says_why(tmp_path):
+    """A 7R chain whose axes 1 and 3 do not meet is refused with the reason."""
+    from tests.test_kernels import _random_chain_urdf
+
+    path = tmp_path / "random.urdf"
+    path.write_text(_random_chain_urdf(np.random.default_rng(2)))
+    arm = SEWArm.from_urdf(path, shoulder="l1", elbow="l4", wrist="l7", end_effector="l7")
+    with pytest.raises(ModelNotSupported, match="axes 1 and 3"):
+        arm.self_motion_loops(arm.fk(np.zeros(7)))
+
+
+def _check_intervals(arm, T, intervals, rng):
+    lim = JointLimits.of(arm)
+    assert all(-np.pi <= lo < hi <= np.pi for lo, hi in intervals)
+    assert all(a[1] < b[0] for a, b in zip(intervals[:-1], intervals[1:], strict=True))  # sorted, merged
+
+    def inside(psi):
+        return any(lo <= psi <= hi for lo, hi in intervals)
+
+    # sound: every ψ of a configuration inside the limits found by the compiled IK is inside
+    for _ in range(60):
+        psi = rng.uniform(-np.pi, np.pi)
+        r = arm.ik(T, psi, q0=rng.uniform(lim.lower, lim.upper))
+        if r.success:
+            assert inside(psi), f"ψ = {psi} is reachable (seeded IK) but outside {intervals}"
+    # exact ends: 1e-8 inside an end there is a solution (checked by Pinocchio FK), 1e-8 outside none
+    for lo, hi in intervals:
+        for end, into in ((lo, 1.0), (hi, -1.0)):
+            if abs(abs(end) - np.pi) < 1e-12:
+                continue
+            Q = arm.ik_all(T, end + into * 1e-8)
+            assert len(Q) >= 1
+            assert max(_pose_residual(arm, q, T) for q in Q) < 1e-12
+            assert np.all((Q >= lim.lower - 1e-12) & (Q <= lim.upper + 1e-12))
+            assert len(arm.ik_all(T, end - into * 1e-8)) == 0
+
+
+@panda_marker()
+def test_psi_intervals_panda_real_limits():
+    arm = _panda()
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        q, T = _random_pose(arm, rng, inside_limits=True)
+        intervals = arm.psi_intervals(T)
+        assert any(lo <= arm.elbow_angle(q) <= hi for lo, hi in intervals)
+        _check_intervals(arm, T, intervals, rng)
+
+
+def test_psi_intervals_k1207_limits_from_urdf(tmp_path):
+    arm = _k1207_limited(tmp_path)
+    rng = np.random.default_rng(6)
+    proper = 0
+    for _ in range(4):
+        q, T = _random_pose(arm, rng, inside_limits=True)
+        intervals = arm.psi_intervals(T)
+        assert any(lo <= arm.elbow_angle(q) <= hi for lo, hi in intervals)
+        proper += intervals != [(-np.pi, np.pi)]
+        _check_intervals(arm, T, intervals, rng)
+    assert proper >= 1  # the limits do cut ψ somewhere
