@@ -8,6 +8,8 @@ path) from random seeds for (T, ψ) solutions.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -219,7 +221,7 @@ def test_unsupported_arm_says_why(tmp_path):
 def _check_intervals(arm, T, intervals, rng):
     lim = JointLimits.of(arm)
     assert all(-np.pi <= lo < hi <= np.pi for lo, hi in intervals)
-    assert all(a[1] < b[0] for a, b in zip(intervals[:-1], intervals[1:], strict=True))  # sorted, merged
+    assert all(a[1] < b[0] for a, b in itertools.pairwise(intervals))  # sorted, merged
 
     def inside(psi):
         return any(lo <= psi <= hi for lo, hi in intervals)
