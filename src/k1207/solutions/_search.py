@@ -23,7 +23,19 @@ import numpy as np
 from .._numba import inline, jit_nogil
 from ..chain import FRAME_ROW, HEADER, JOINT_ROW
 
-__all__ = ["COL", "ROW", "axis_gaps", "col_data", "edge_point", "grid_residuals", "node", "row_data"]
+__all__ = [
+    "COL",
+    "ROW",
+    "axis_gaps",
+    "boundary_point",
+    "col_data",
+    "e_at",
+    "dip",
+    "edge_point",
+    "grid_residuals",
+    "node",
+    "row_data",
+]
 
 ROW = 24  # A (3), k1 (3), k3 (3), R of J4 at q1 = q3 = q4 = 0 (9), its origin (3), a0 = A in it (3)
 COL = 22  # B4 (3), B_ee (3), k5 (3), k7 (3) in J4, R_4ee (9), k5 · k7
@@ -393,6 +405,158 @@ def edge_point(chain, Tt, E, i, j, along, b, exact, r, c, q):  # type: ignore[no
     ea = E[i, j, b]
     eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
     return _edge_root(chain, Tt, q2, q6, along, h, b, ea, eb, exact, r, c, q)
+
+
+@inline
+def e_at(chain, Tt, q2, q6, b, r, c, q):  # type: ignore[no-untyped-def]
+    """e on branch b at any (q2, q6), or NaN where undefined (r, c, q are scratch)."""
+    if not (row_data(chain, q2, r) and col_data(chain, q6, c)):
+        return np.nan
+    ok, f = node(r, c, Tt, 1.0 - 2.0 * (b >> 1), 1.0 - 2.0 * (b & 1), False, q)
+    return f if ok else np.nan
+
+
+@inline
+def _line(E, i, j, along, b):  # type: ignore[no-untyped-def]
+    """e at the nodes before and after (i, j) along q2 (0) or q6 (1) on branch b."""
+    n2, n6 = E.shape[0], E.shape[1]
+    if along == 0:
+        return E[(i - 1) % n2, j, b], E[(i + 1) % n2, j, b]
+    return E[i, (j - 1) % n6, b], E[i, (j + 1) % n6, b]
+
+
+@inline
+def _vertex(em, e0, ep, h):  # type: ignore[no-untyped-def]
+    """Offset and value of the parabola's vertex through (−h, em), (0, e0), (h, ep); NaN when it does
+    not turn toward zero within ±h."""
+    c2 = em - 2.0 * e0 + ep
+    if not ((c2 > 0.0) == (e0 > 0.0)) or c2 == 0.0:
+        return np.nan, np.nan
+    t = 0.5 * h * (em - ep) / c2
+    if abs(t) > h:
+        return np.nan, np.nan
+    return t, e0 - (ep - em) ** 2 / (8.0 * c2)
+
+
+@inline
+def dip(chain, Tt, E, i, j, b, r, c, q):  # type: ignore[no-untyped-def]
+    """A point of a loop that crosses no grid edge near node (i, j): thin across a grid line, or small
+    inside a cell. Such a loop bounds a region where e_b has the other sign, so e_b has an extremum
+    there of the other sign: the parabolas along the two grid lines, then the 2-D quadratic through
+    the 3×3 stencil, point to it; it is refined (three quadratic steps on exact values at ¼ the
+    spacing) and, where e_b changes sign, the root between it and the node goes into q."""
+    n2, n6 = E.shape[0], E.shape[1]
+    h2, h6 = 2.0 * np.pi / n2, 2.0 * np.pi / n6
+    e0 = E[i, j, b]
+    q2n, q6n = -np.pi + (i + 0.5) * h2, -np.pi + (j + 0.5) * h6
+    a_m, a_p = _line(E, i, j, 0, b)
+    b_m, b_p = _line(E, i, j, 1, b)
+    if np.isnan(a_m) or np.isnan(a_p) or np.isnan(b_m) or np.isnan(b_p):
+        return False
+    pos = e0 > 0.0
+    t2, v2 = _vertex(a_m, e0, a_p, h2) if (a_m > 0.0) == pos and (a_p > 0.0) == pos else (np.nan, np.nan)
+    t6, v6 = _vertex(b_m, e0, b_p, h6) if (b_m > 0.0) == pos and (b_p > 0.0) == pos else (np.nan, np.nan)
+    # the 2-D stationary point of the stencil's quadratic
+    g2, g6 = (a_p - a_m) / (2.0 * h2), (b_p - b_m) / (2.0 * h6)
+    H22, H66 = (a_m - 2.0 * e0 + a_p) / (h2 * h2), (b_m - 2.0 * e0 + b_p) / (h6 * h6)
+    x1, x2 = E[(i + 1) % n2, (j + 1) % n6, b], E[(i + 1) % n2, (j - 1) % n6, b]
+    x3, x4 = E[(i - 1) % n2, (j + 1) % n6, b], E[(i - 1) % n2, (j - 1) % n6, b]
+    d2c = d6c = vc = np.nan
+    same = (x1 > 0.0) == pos and (x2 > 0.0) == pos and (x3 > 0.0) == pos and (x4 > 0.0) == pos
+    one_sign = (a_m > 0.0) == pos and (a_p > 0.0) == pos and (b_m > 0.0) == pos and (b_p > 0.0) == pos
+    if same and one_sign:
+        H26 = (x1 - x2 - x3 + x4) / (4.0 * h2 * h6)
+        det = H22 * H66 - H26 * H26
+        if det > 0.0:
+            d2c = -(H66 * g2 - H26 * g6) / det
+            d6c = -(-H26 * g2 + H22 * g6) / det
+            if abs(d2c) <= h2 and abs(d6c) <= h6:
+                vc = e0 + 0.5 * (g2 * d2c + g6 * d6c)
+    for kind in range(3):  # along q2, along q6, the 2-D point
+        if kind == 0:
+            d2, d6, v = t2, 0.0, v2
+        elif kind == 1:
+            d2, d6, v = 0.0, t6, v6
+        else:
+            d2, d6, v = d2c, d6c, vc
+        if np.isnan(v) or ((v > 0.0) == (e0 > 0.0) and abs(v) > 0.25 * abs(e0)):
+            continue
+        x2q, x6q = q2n + d2, q6n + d6
+        step2, step6 = 0.25 * h2, 0.25 * h6
+        ex = e_at(chain, Tt, x2q, x6q, b, r, c, q)
+        for _ in range(3):
+            if np.isnan(ex) or (ex > 0.0) != (e0 > 0.0):
+                break
+            # a quadratic step on exact values around the current point
+            fm2, fp2 = e_at(chain, Tt, x2q - step2, x6q, b, r, c, q), e_at(chain, Tt, x2q + step2, x6q, b, r, c, q)
+            fm6, fp6 = e_at(chain, Tt, x2q, x6q - step6, b, r, c, q), e_at(chain, Tt, x2q, x6q + step6, b, r, c, q)
+            u2, _ = _vertex(fm2, ex, fp2, step2)
+            u6, _ = _vertex(fm6, ex, fp6, step6)
+            x2q += 0.0 if np.isnan(u2) else u2
+            x6q += 0.0 if np.isnan(u6) else u6
+            step2 *= 0.25
+            step6 *= 0.25
+            ex = e_at(chain, Tt, x2q, x6q, b, r, c, q)
+        if np.isnan(ex) or (ex > 0.0) == (e0 > 0.0):
+            continue
+        # the other sign at (x2q, x6q): walk along q2 from it toward the node's side until e_b is back
+        for direction in (-1.0, 1.0):
+            t = 0.0
+            f_prev = ex
+            for _ in range(8):
+                t_next = t + direction * 0.25 * h2
+                f = e_at(chain, Tt, x2q + t_next, x6q, b, r, c, q)
+                if np.isnan(f):
+                    break
+                if (f > 0.0) != (f_prev > 0.0):
+                    lo = min(t, t_next)
+                    fa, fb = (f_prev, f) if direction > 0 else (f, f_prev)
+                    if _edge_root(chain, Tt, x2q + lo, x6q, 0, 0.25 * h2, b, fa, fb, True, r, c, q):
+                        return True
+                    break
+                t, f_prev = t_next, f
+    return False
+
+
+@inline
+def boundary_point(chain, Tt, E, i, j, along, b, r, c, q):  # type: ignore[no-untyped-def]
+    """A root of e_b between the one defined end of an edge and where branch b ends on it, into q.
+
+    A loop near the edge of a branch's domain (where q4 or (q1, q3) stops being real, the branch
+    meeting its partner) may cross no edge with both ends defined; but then e_b changes sign between
+    the defined end and the domain's edge, found here by bisection on definedness (1e-4 of a step).
+    """
+    n2, n6 = E.shape[0], E.shape[1]
+    h = 2.0 * np.pi / (n2 if along == 0 else n6)
+    q2, q6 = -np.pi + (i + 0.5) * 2.0 * np.pi / n2, -np.pi + (j + 0.5) * 2.0 * np.pi / n6
+    ea = E[i, j, b]
+    eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
+    forward = np.isnan(eb)  # from node (i, j) forward, or from its neighbour backward
+    e_def = ea if forward else eb
+    # e_b near its domain's edge changes at most like √distance: a root there needs |e| at the defined
+    # end within a few times its change to the next node on the other side
+    ii, jj = (i, j) if forward else (((i + 1) % n2, j) if along == 0 else (i, (j + 1) % n6))
+    di, dj = (-1, 0) if along == 0 else (0, -1)
+    if not forward:
+        di, dj = -di, -dj
+    e_back = E[(ii + di) % n2, (jj + dj) % n6, b]
+    if not np.isnan(e_back) and abs(e_def) > 4.0 * abs(e_def - e_back):
+        return False
+    t_in, t_out = (0.0, h) if forward else (h, 0.0)
+    f_in = e_def
+    for _ in range(14):
+        t = 0.5 * (t_in + t_out)
+        f = e_at(chain, Tt, q2 + t if along == 0 else q2, q6 + t if along == 1 else q6, b, r, c, q)
+        if np.isnan(f):
+            t_out = t
+        else:
+            t_in, f_in = t, f
+    if (f_in > 0.0) == (e_def > 0.0):
+        return False
+    lo, hi = (0.0, t_in) if forward else (t_in, h)
+    flo, fhi = (e_def, f_in) if forward else (f_in, e_def)
+    a2, a6 = (q2 + lo, q6) if along == 0 else (q2, q6 + lo)
+    return _edge_root(chain, Tt, a2, a6, along, hi - lo, b, flo, fhi, True, r, c, q)
 
 
 @inline

@@ -15,7 +15,7 @@ import numpy as np
 from .._numba import inline, jit_nogil
 from ..angles import wrap_angle
 from ..ik.compiled import evaluate_task, lu_solve
-from ._search import COL, ROW, edge_point, grid_residuals
+from ._search import COL, ROW, boundary_point, dip, edge_point, grid_residuals
 
 __all__ = ["BAD_START", "CAP", "CLOSED", "SEED_TOL", "STUCK", "TOL", "TURN_COS", "find_loops", "segment_root", "trace"]
 
@@ -24,6 +24,8 @@ TURN_COS = 0.95  # a step whose null direction turns by more than acos(0.95) ≈
 SEED_TOL = 1e-9  # rad, m: a seed farther than this from the pose is not traced (a root of e at a jump of e)
 H_MIN = 1e-9  # rad: a loop whose step falls below this is reported stuck (a singular pose)
 NEWTON_ITER = 8
+NEIGHBOURS = 40  # rows of the same loop next to a row (steps may shrink near sharp turns)
+PROJECT_ITER = 40  # Newton steps of a safety-net start onto the pose
 CLOSED, CAP, STUCK, BAD_START = 0, 1, 2, 3
 
 
@@ -201,6 +203,25 @@ def segment_root(chain, sew, Tt, qk, tk, lo, hi, kind, j, target, fa, fb, q):  #
 
 
 @inline
+def _project(chain, sew, Tt, q, T, JA, M, e, rv, W, piv, dq):  # type: ignore[no-untyped-def]
+    """Newton from q (in place) onto the pose Tt holding ψ (J^A with ψ̇ = 0), steps capped at 0.5 rad."""
+    for _ in range(PROJECT_ITER):
+        ok, _f, ori, pos, _dpsi = evaluate_task(chain, sew, q, Tt, 0.0, T, JA, M, e, rv)
+        if not ok:
+            return False
+        if ori <= TOL and pos <= TOL:
+            return True
+        e[6] = 0.0
+        if not lu_solve(JA, e, dq, W, piv):
+            return False
+        n = np.sqrt(np.sum(dq * dq))
+        scale = 1.0 if n <= 0.5 else 0.5 / n
+        for j in range(7):
+            q[j] += scale * dq[j]
+    return False
+
+
+@inline
 def _cell(q, n2, n6):  # type: ignore[no-untyped-def]
     i = int(np.floor((wrap_angle(q[1]) + np.pi) * n2 / (2.0 * np.pi))) % n2
     j = int(np.floor((wrap_angle(q[5]) + np.pi) * n6 / (2.0 * np.pi))) % n6
@@ -225,53 +246,123 @@ def _known(q, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def
     return False
 
 
-@jit_nogil
-def find_loops(chain, sew, Tt, n_grid, h_max, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
-    """Every loop of the pose Tt whose (q2, q6) projection crosses the n_grid × n_grid grid.
+@inline
+def _crowded(q, k, first, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def]
+    """Whether a bucketed row other than row k's neighbours on its own loop (rows first …) lies within near."""
+    i, j = _cell(q, n2, n6)
+    for di in range(-reach, reach + 1):
+        for dj in range(-reach, reach + 1):
+            m = head[((i + di) % n2) * n6 + (j + dj) % n6]
+            while m >= 0:
+                own = m >= first
+                if not (own and (k - m < NEIGHBOURS or m - first < NEIGHBOURS)):
+                    d2 = 0.0
+                    for x in range(7):
+                        d = wrap_angle(q[x] - P[m, x])
+                        d2 += d * d
+                    if d2 <= near * near:
+                        return True
+                m = nxt[m]
+    return False
 
-    Loops go one after another into P, PSI, G, TAN, S (rows starts[k] … starts[k + 1] − 1; the
-    status of loop k in status[k]). Returns (loops, rows, crossings seen).
+
+@inline
+def _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, n2, n6, loops, rows):  # type: ignore[no-untyped-def]
+    """Trace the loop through q unless it is known; returns the new (loops, rows) (-1 loops: full).
+
+    A trace that comes back near its own earlier rows or near another loop has jumped between two
+    loops that nearly touch (a near-singular pose): it is dropped and traced again with a quarter of
+    the step, twice at most.
+    """
+    reach = int(np.ceil(h_max * n2 / (2.0 * np.pi)))
+    if _known(q, P, head, nxt, n2, n6, reach, 0.75 * h_max):
+        return loops, rows
+    if loops + 1 >= starts.shape[0] or rows >= P.shape[0]:
+        return -1, rows
+    h = h_max
+    for attempt in range(3):
+        n, st = trace(chain, sew, Tt, q, h, P[rows:], PSI[rows:], G[rows:], TAN[rows:], S[rows:])
+        if n == 0:
+            return loops, rows
+        clean = True
+        for k in range(rows, rows + n):
+            if attempt < 2 and _crowded(P[k], k, rows, P, head, nxt, n2, n6, reach, 0.3 * h):
+                clean = False
+            ci, cj = _cell(P[k], n2, n6)
+            nxt[k] = head[ci * n6 + cj]
+            head[ci * n6 + cj] = k
+            if not clean:
+                for m in range(k, rows - 1, -1):  # take this trace's rows out again, last in first out
+                    ci, cj = _cell(P[m], n2, n6)
+                    head[ci * n6 + cj] = nxt[m]
+                break
+        if clean:
+            status[loops] = st
+            starts[loops + 1] = rows + n
+            return loops + 1, rows + n
+        h *= 0.25
+    return loops, rows
+
+
+@jit_nogil
+def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
+    """Every loop of the pose Tt whose (q2, q6) projection the n_grid × n_grid grid sees.
+
+    Seeds, in order: sign changes of e on grid edges; roots between a defined node and the edge of its
+    branch's domain; dips of e at nodes (loops crossing no edge); then, as a safety net for loops the
+    grid cannot see (inside one cell next to a branch's domain edge, near a singular pose, where axes
+    5, 7 turn parallel), each row of ``starts_q`` (S, 7) projected onto the pose by Newton. A seed on
+    a traced loop is skipped. Loops go one after another into P, PSI, G, TAN, S (rows starts[k] …
+    starts[k + 1] − 1, status of loop k in status[k]). Returns (loops, rows, seeds tried); loops is
+    −1 when the arrays filled up.
     """
     n2 = n6 = n_grid
     E = np.empty((n2, n6, 4))
     grid_residuals(chain, Tt, n2, n6, E)
     head = np.full(n2 * n6, -1, dtype=np.int64)
     nxt = np.full(P.shape[0], -1, dtype=np.int64)
-    reach = int(np.ceil(h_max * n2 / (2.0 * np.pi)))
-    near = 0.75 * h_max
     r, c, q = np.empty(ROW), np.empty(COL), np.empty(7)
+    Tsc, JA, M, e, rv, W, piv, dq, _ = _scratch()
     loops, rows, seen = 0, 0, 0
     starts[0] = 0
-    for i in range(n2):
-        for j in range(n6):
-            for b in range(4):
-                ea = E[i, j, b]
-                if np.isnan(ea):
-                    continue
-                for along in range(2):
-                    eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
-                    if np.isnan(eb) or (ea > 0.0) == (eb > 0.0):
-                        continue
-                    seen += 1
-                    if edge_point(chain, Tt, E, i, j, along, b, False, r, c, q) and _known(
-                        q, P, head, nxt, n2, n6, reach, near
-                    ):
-                        continue
-                    if not edge_point(chain, Tt, E, i, j, along, b, True, r, c, q):
-                        continue
-                    if _known(q, P, head, nxt, n2, n6, reach, near):
-                        continue
-                    if loops + 1 >= starts.shape[0] or rows >= P.shape[0]:
-                        return loops, rows, seen
-                    n, st = trace(chain, sew, Tt, q, h_max, P[rows:], PSI[rows:], G[rows:], TAN[rows:], S[rows:])
-                    if n == 0:
-                        continue
-                    for k in range(rows, rows + n):
-                        ci, cj = _cell(P[k], n2, n6)
-                        nxt[k] = head[ci * n6 + cj]
-                        head[ci * n6 + cj] = k
-                    status[loops] = st
-                    rows += n
-                    loops += 1
-                    starts[loops] = rows
+    reach = int(np.ceil(h_max * n2 / (2.0 * np.pi)))
+    for sweep in range(2):  # edges (sign changes, then domain edges), then dips at nodes
+        for i in range(n2):
+            for j in range(n6):
+                for b in range(4):
+                    ea = E[i, j, b]
+                    for along in range(2 if sweep == 0 else 1):
+                        if sweep == 1:
+                            if np.isnan(ea) or not dip(chain, Tt, E, i, j, b, r, c, q):
+                                continue
+                        else:
+                            eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
+                            if np.isnan(ea) and np.isnan(eb):
+                                continue
+                            if np.isnan(ea) or np.isnan(eb):
+                                if not boundary_point(chain, Tt, E, i, j, along, b, r, c, q):
+                                    continue
+                            else:
+                                if (ea > 0.0) == (eb > 0.0):
+                                    continue
+                                if edge_point(chain, Tt, E, i, j, along, b, False, r, c, q) and _known(
+                                    q, P, head, nxt, n2, n6, reach, 0.75 * h_max
+                                ):
+                                    continue
+                                if not edge_point(chain, Tt, E, i, j, along, b, True, r, c, q):
+                                    continue
+                        seen += 1
+                        loops, rows = _add(
+                            chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, n2, n6, loops, rows
+                        )
+                        if loops < 0:
+                            return loops, rows, seen
+    for k in range(starts_q.shape[0]):
+        q[:] = starts_q[k]
+        if not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq):
+            continue
+        seen += 1
+        loops, rows = _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, n2, n6, loops, rows)
+        if loops < 0:
+            return loops, rows, seen
     return loops, rows, seen

@@ -32,6 +32,8 @@ GRID = 64  # nodes per axis of the (q2, q6) grid: loops whose projection stays i
 MAX_STEP = 0.1  # rad: largest arc-length step of a traced loop (rows are at most this far apart)
 FOLD_PSI_TOL = 1e-9  # rad: a fold's ψ is bisected to within this of the extremum (far less in practice)
 _CAPACITY = 40_000  # traced rows per pose (a K-1207 pose uses 400–1 500)
+SAFETY_STARTS = 48  # configurations projected onto the pose after the grid (the safety net: docs/every-solution.md)
+_STARTS = np.random.default_rng(1207).uniform(-np.pi, np.pi, (SAFETY_STARTS, 7))  # fixed: results are deterministic
 _STRUCTURE_TOL = 1e-9  # m: axes 1, 3 (and 5, 7) must meet to within this for the grid's closed forms
 
 
@@ -146,7 +148,9 @@ def trace_loops(chain: Array, sew: Array, Tt: Array, grid: int, max_step: float)
     P, PSI, G = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY), np.empty(_CAPACITY)
     TAN, S = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY)
     starts, status = np.empty(257, dtype=np.int64), np.empty(256, dtype=np.int64)
-    n_loops, _, _ = _trace.find_loops(chain, sew, Tt, grid, max_step, P, PSI, G, TAN, S, starts, status)
+    n_loops, _, _ = _trace.find_loops(chain, sew, Tt, grid, max_step, _STARTS, P, PSI, G, TAN, S, starts, status)
+    if n_loops < 0:
+        raise IncompleteSearch(f"this pose's loops need more than {_CAPACITY} rows or 256 loops")
     loops = []
     for k in range(n_loops):
         a, b = starts[k], starts[k + 1]
