@@ -225,10 +225,12 @@ def test_bad_urdf_is_a_clear_error(tmp_path, text, message):
         UrdfChain.read(path)
 
 
-def test_without_a_checkout_the_urdf_is_generated(monkeypatch, tmp_path):
+def test_the_k1207_urdf_read_by_the_consumers_is_generated_and_removed(monkeypatch, tmp_path):
+    """The library never reads the checkout: it writes urdf_text() to a temporary file and deletes it
+    (that the committed urdf/ files equal urdf_text() is tests/test_urdf.py's check)."""
     import k1207.validate as validate
 
-    monkeypatch.setattr(validate, "CHECKOUT", tmp_path)  # no urdf/ there, as for an installed package
+    monkeypatch.chdir(tmp_path)  # no urdf/ next to the working directory either
     scratch = tmp_path / "tmp"
     scratch.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))
@@ -238,9 +240,22 @@ def test_without_a_checkout_the_urdf_is_generated(monkeypatch, tmp_path):
     assert list(scratch.iterdir()) == []  # and it is removed afterwards
 
 
-def test_committed_urdf_is_named():
-    report = validate_k1207(n=5)
-    assert report.urdf == "committed urdf/k1207.urdf (identical to urdf_text())"
+def test_the_library_does_not_read_the_repository():
+    """No module reaches outside the package directory through its own path (Path(__file__).parents[n > 0])."""
+    import re
+    from pathlib import Path
+
+    import k1207
+
+    package = Path(k1207.__file__).resolve().parent
+    pattern = re.compile(r"__file__\)?(\.resolve\(\))?\.parents?\[([0-9]+)\]|__file__.*\.parent\.parent")
+    offenders = []
+    for path in sorted(package.rglob("*.py")):
+        depth = len(path.relative_to(package).parts) - 1  # parents[depth] is the package directory itself
+        for m in pattern.finditer(path.read_text(encoding="utf-8")):
+            if m.group(2) is None or int(m.group(2)) > depth:
+                offenders.append(f"{path.relative_to(package)}: {m.group(0)}")
+    assert not offenders, offenders
 
 
 def test_closed_form_missing_is_skipped_with_reason(monkeypatch):
