@@ -6,6 +6,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from k1207 import K1207, SEWArm
@@ -116,3 +117,19 @@ def test_strided_q_is_read_with_its_strides():
     column = Q[:, 2]  # a 1-D view with stride 56 bytes
     assert np.array_equal(arm.fk(column), arm.fk(column.copy()))
     assert np.array_equal(arm.augmented_jacobian(column), arm.augmented_jacobian(np.ascontiguousarray(column)))
+
+
+def test_pinocchio_data_is_one_per_thread_and_the_arms_is_not_the_evaluators():
+    """arm.data and the Pinocchio evaluator's data: the same Data again in one thread, another in each
+    other thread, and the arm's never the one the evaluator computes in (evaluating would overwrite it)."""
+    arm = K1207(backend="pinocchio")
+    mine = (arm.data, arm.evaluator.data)
+    assert arm.data is mine[0] and arm.evaluator.data is mine[1] and mine[0] is not mine[1]
+    with ThreadPoolExecutor(1) as pool:
+        theirs = pool.submit(lambda: (arm.data, arm.evaluator.data)).result()
+    assert theirs[0] is not mine[0] and theirs[1] is not mine[1]
+    q = np.full(7, 0.3)
+    pin.forwardKinematics(arm.model, arm.data, q)
+    before = arm.data.oMi[7].homogeneous.copy()
+    arm.fk(-q)
+    assert np.array_equal(arm.data.oMi[7].homogeneous, before)

@@ -10,7 +10,6 @@ No evaluation state is kept on the arm: one arm may be shared between threads.
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._checks import index_in_range, unit_vector
 from .evaluators import ArmState, FrameSet, make_evaluator
+from .evaluators.base import ThreadData
 from .exceptions import UnknownFrame
 from .sew import ConventionalSEW, SEWAngle, SEWGeometry, make_sew
 from .sew.base import ElbowTolerances
@@ -112,7 +112,7 @@ class SEWArm:
         self.evaluator = make_evaluator(model, frames, self.sew, tolerances, evaluator)
         self._ee_is_link = [i == self._ee_id for i in self._link_ids]
         self._point_rows = tuple(-1 if ee else a for a, ee in enumerate(self._ee_is_link))  # _point() of an int
-        self._local = threading.local()
+        self._data = ThreadData(model)  # the user's; the Pinocchio evaluator keeps its own
         self._check_distinct_points()
 
     @classmethod
@@ -185,11 +185,12 @@ class SEWArm:
 
     @property
     def data(self) -> pin.Data:
-        """A ``pinocchio.Data`` of :attr:`model` for the calling thread (one per thread)."""
-        d = getattr(self._local, "data", None)
-        if d is None:
-            d = self._local.data = self.model.createData()
-        return d
+        """A ``pinocchio.Data`` of :attr:`model` for the calling thread (one per thread).
+
+        Not the Data the Pinocchio evaluator computes in, so evaluating the arm never overwrites
+        what a caller left in it.
+        """
+        return self._data.get()
 
     # -- frames --------------------------------------------------------------------------------------
 

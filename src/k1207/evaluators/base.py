@@ -8,17 +8,19 @@ Quantities facing the paper are [ω; v] (eq. 7).
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .._checks import joint_vector
 from ..sew import SEWAngle, SEWGeometry
 from ..sew.base import ElbowTolerances
 
-__all__ = ["ArmState", "Evaluator", "FrameSet", "writable_q"]
+__all__ = ["ArmState", "Evaluator", "FrameSet", "ThreadData", "writable_q"]
 
 Array = NDArray[np.float64]
 
@@ -74,6 +76,21 @@ class Evaluator(Protocol):
     def augmented_jacobian(self, q: ArrayLike, point: int, frame: int) -> Array: ...
     def geometry(self, q: ArrayLike) -> SEWGeometry: ...
     def state(self, q: ArrayLike) -> ArmState: ...
+
+
+class ThreadData:
+    """One ``pinocchio.Data`` of a model per thread: Pinocchio writes into its Data, so threads must
+    not share one. :meth:`get` creates the calling thread's on first use."""
+
+    def __init__(self, model: pin.Model) -> None:
+        self._model = model
+        self._local = threading.local()
+
+    def get(self) -> pin.Data:
+        d = getattr(self._local, "data", None)
+        if d is None:
+            d = self._local.data = self._model.createData()
+        return d
 
 
 def writable_q(q: Any) -> Array:

@@ -8,7 +8,6 @@ threads.
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -20,7 +19,7 @@ from ..sew import SEWAngle, SEWGeometry, sew_geometry
 from ..sew._formula import psi_jacobian_rows
 from ..sew.base import ElbowTolerances
 from ..spatial import jacobian_from_state, omega_v
-from .base import ArmState, FrameSet, writable_q
+from .base import ArmState, FrameSet, ThreadData, writable_q
 
 __all__ = ["PinocchioEvaluator"]
 
@@ -37,7 +36,7 @@ class PinocchioEvaluator:
 
         kernels.load()  # ψ and J^ψ run k1207.sew's compiled formula
         self.model, self.frames, self.sew, self.tolerances = model, frames, sew, tolerances
-        self._local = threading.local()
+        self._data = ThreadData(model)
 
     @property
     def compiled(self) -> None:
@@ -46,10 +45,7 @@ class PinocchioEvaluator:
     @property
     def data(self) -> pin.Data:
         """The calling thread's ``pinocchio.Data`` (one per thread: Pinocchio writes into it)."""
-        d = getattr(self._local, "data", None)
-        if d is None:
-            d = self._local.data = self.model.createData()
-        return d
+        return self._data.get()
 
     def placements(self, q: Array, ids: Sequence[int]) -> Array:
         """^0T of frames ``ids`` by forward kinematics alone, for a validated q (7,) or (N, 7)."""
