@@ -133,3 +133,92 @@ def test_pinocchio_data_is_one_per_thread_and_the_arms_is_not_the_evaluators():
     before = arm.data.oMi[7].homogeneous.copy()
     arm.fk(-q)
     assert np.array_equal(arm.data.oMi[7].homogeneous, before)
+
+
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+def test_augmented_jacobian_into_out_equals_the_fresh_result(backend):
+    """out= receives exactly what a call without it returns (np.array_equal, NaN rows included),
+    batch and single, also reused; a batch split over the cores equals single calls row by row."""
+    from k1207.kernels import PARALLEL_MIN_ROWS
+
+    arm = K1207(zero_offset=True, backend=backend)  # straight up at q = 0, where ψ is undefined
+    n = 2 * PARALLEL_MIN_ROWS + 3 if backend == "fast" else 40
+    Q = np.random.default_rng(21).uniform(-np.pi, np.pi, (n, 7))
+    Q[1] = 0.0  # S, E, W on the vertical: ψ undefined, a NaN row
+    fresh = arm.augmented_jacobian(Q)
+    out = np.full((n, 7, 7), 7.0)
+    assert arm.augmented_jacobian(Q, out=out) is out and np.array_equal(out, fresh, equal_nan=True)
+    assert np.isnan(out[1, 6]).all()
+    assert arm.augmented_jacobian(Q[::-1], out=out) is out  # reused for the next chunk
+    assert np.array_equal(out, fresh[::-1], equal_nan=True)
+    for k in range(2, n, 97):
+        assert np.array_equal(out[n - 1 - k], arm.augmented_jacobian(Q[k]))
+    one = np.empty((7, 7))
+    assert arm.augmented_jacobian(Q[2], point=3, frame=2, out=one) is one
+    assert np.array_equal(one, arm.augmented_jacobian(Q[2], point=3, frame=2))
+    some = np.empty((5, 7, 7))
+    arm.augmented_jacobian(Q[:5], "link_5", "link_1", out=some)
+    assert np.array_equal(some, arm.augmented_jacobian(Q[:5], "link_5", "link_1"), equal_nan=True)
+
+
+@pytest.mark.parametrize("backend", ["fast", "pinocchio"])
+def test_augmented_jacobian_out_is_checked(backend):
+    """A wrong out= is a ValueError saying what is wrong (never a numba TypeError or a silent copy),
+    and an undefined ψ still raises for a single q."""
+    from k1207 import ElbowAngleUndefined
+
+    arm = K1207(zero_offset=True, backend=backend)
+    Q = np.random.default_rng(22).uniform(-np.pi, np.pi, (6, 7))
+    frozen = np.empty((6, 7, 7))
+    frozen.flags.writeable = False
+    cases = {
+        "shape": (np.empty((6, 6, 7)), "shape"),
+        "single-shape": (np.empty((1, 7, 7)), "shape"),
+        "dtype": (np.empty((6, 7, 7), np.float32), "dtype"),
+        "byte order": (np.empty((6, 7, 7), ">f8"), "dtype"),
+        "strided": (np.empty((6, 7, 14))[:, :, ::2], "C-contiguous"),
+        "read-only": (frozen, "writeable"),
+        "list": ([[0.0] * 7] * 7, "numpy array"),
+    }
+    for name, (out, message) in cases.items():
+        q = Q[0] if name == "single-shape" else Q
+        with pytest.raises(ValueError, match=message):
+            arm.augmented_jacobian(q, out=out)
+    buffer = np.zeros(6 * 49)
+    with pytest.raises(ValueError, match="overlap"):
+        arm.augmented_jacobian(buffer[:42].reshape(6, 7), out=buffer.reshape(6, 7, 7))
+    with pytest.raises(ValueError, match="q must"):
+        arm.augmented_jacobian(np.full(7, np.nan), out=np.empty((7, 7)))
+    with pytest.raises(ElbowAngleUndefined):
+        arm.augmented_jacobian(np.zeros(7), out=np.empty((7, 7)))
+
+
+def test_single_calls_take_q_of_any_stride():
+    """The kernels read a single q through its strides: strided and reversed views give the results
+    of a contiguous copy bit for bit, and other dtypes still go through validation."""
+    arm = K1207()
+    q = np.random.default_rng(23).uniform(-np.pi, np.pi, 7)
+    views = {
+        "every other": np.repeat(q, 2)[::2],
+        "a column": np.stack([q, -q], axis=1)[:, 0],
+        "reversed": q[::-1].copy()[::-1],
+    }
+    for name in ("fk", "link_transforms", "jacobian", "elbow_angle", "elbow_jacobian", "augmented_jacobian"):
+        f, want = getattr(arm, name), getattr(arm, name)(q.copy())
+        for label, view in views.items():
+            assert view.strides != (8,) and np.array_equal(f(view), want), (name, label)
+    assert arm.elbow_angle(q.astype(np.float32)) == pytest.approx(arm.elbow_angle(q.astype(np.float32).astype(float)))
+    assert arm.elbow_angle(np.round(q).astype(np.int64)) == arm.elbow_angle(np.round(q))
+
+
+def test_a_subclass_override_is_not_bypassed():
+    """SEWArm binds the evaluator's fk (and the other pass-through methods) on the instance, but not
+    over a subclass's own method."""
+
+    class Shifted(K1207):
+        def fk(self, q):  # type: ignore[no-untyped-def]
+            return super().fk(q) + 1.0
+
+    q = np.full(7, 0.2)
+    assert np.array_equal(Shifted().fk(q), K1207().fk(q) + 1.0)
+    assert np.array_equal(Shifted().elbow_angle(q), K1207().elbow_angle(q))

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["index_in_range", "joint_vector", "unit_vector"]
+__all__ = ["index_in_range", "joint_vector", "output_array", "unit_vector"]
 
 
 def joint_vector(q: Any, nq: int = 7, *, batch: bool = False, name: str = "q") -> NDArray[np.float64]:
@@ -28,6 +28,25 @@ def joint_vector(q: Any, nq: int = 7, *, batch: bool = False, name: str = "q") -
         bad = np.argwhere(~np.isfinite(arr)).tolist()
         raise ValueError(f"{name} must be finite; NaN or inf at index {bad[:5]}")
     return arr
+
+
+def output_array(out: Any, shape: tuple[int, ...], q: NDArray[np.float64], name: str = "out") -> NDArray[np.float64]:
+    """``out`` when a float64 result of ``shape`` can be written into it in place: a writeable,
+    C-contiguous float64 ndarray of exactly that shape that does not overlap ``q``; else
+    ``ValueError`` saying which of these it is not."""
+    if not isinstance(out, np.ndarray):
+        raise ValueError(f"{name} must be a numpy array of shape {shape}, got {type(out).__name__}")
+    if out.shape != shape:
+        raise ValueError(f"{name} must have shape {shape} for q of shape {q.shape}, got shape {out.shape}")
+    if out.dtype != np.float64:
+        raise ValueError(f"{name} must have dtype float64 (native byte order), got dtype {out.dtype}")
+    if not out.flags.c_contiguous:
+        raise ValueError(f"{name} must be C-contiguous (np.empty({shape}), not a strided view)")
+    if not out.flags.writeable:
+        raise ValueError(f"{name} must be writeable")
+    if np.may_share_memory(out, q):
+        raise ValueError(f"{name} must not overlap q")
+    return out
 
 
 def index_in_range(value: Any, count: int, name: str) -> int:

@@ -30,6 +30,7 @@ __all__ = ["ArmState", "SEWArm"]
 
 Array = NDArray[np.float64]
 FrameRef = int | str | None
+_PASSED_ON = ("fk", "link_transforms", "elbow_angle", "elbow_jacobian")  # the evaluator's, on each arm
 
 
 class SEWArm:
@@ -110,6 +111,12 @@ class SEWArm:
         self._ee_id = self._frame_id(end_effector, "end_effector")
         frames = FrameSet(self._link_ids, self._sew_ids[0], self._sew_ids[1], self._sew_ids[2], self._ee_id)
         self.evaluator = make_evaluator(model, frames, self.sew, tolerances, evaluator)
+        # The methods below that only pass q on are replaced on the instance by the evaluator's own
+        # functions: each saves a Python call (~40 ns, a tenth of a single compiled call). Not when
+        # a subclass overrides one.
+        for name in _PASSED_ON:
+            if getattr(type(self), name) is getattr(SEWArm, name):
+                setattr(self, name, getattr(self.evaluator, name))
         self._ee_is_link = [i == self._ee_id for i in self._link_ids]
         self._point_rows = tuple(-1 if ee else a for a, ee in enumerate(self._ee_is_link))  # _point() of an int
         self._data = ThreadData(model)  # the user's; the Pinocchio evaluator keeps its own
@@ -292,11 +299,20 @@ class SEWArm:
         """J^ψ (eq. 20 for the conventional angle), (7,) or (N, 7) with NaN rows where ψ is undefined."""
         return self.evaluator.elbow_jacobian(q)
 
-    def augmented_jacobian(self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None) -> Array:
-        """J^A = [^rJ_a; J^ψ], rows [ω; v; ψ̇], (7, 7) or (N, 7, 7); the top block as in :meth:`jacobian`."""
-        if point is None and frame is None:  # the hot path: no index conversions
-            return self.evaluator.augmented_jacobian(q, -1, self._frame0)
-        return self.evaluator.augmented_jacobian(q, self._point(point), self._frame(frame))
+    def augmented_jacobian(
+        self, q: ArrayLike, point: FrameRef = None, frame: FrameRef = None, *, out: Array | None = None
+    ) -> Array:
+        """J^A = [^rJ_a; J^ψ], rows [ω; v; ψ̇], (7, 7) or (N, 7, 7); the top block as in :meth:`jacobian`.
+
+        ``out``: a float64, C-contiguous, writeable array of the result's shape to write J^A into
+        (it is returned; on an error its contents are unspecified). Reusing one buffer over the
+        chunks of a large map saves allocating and first touching 392 bytes a row.
+        """
+        if out is None:
+            if point is None and frame is None:  # the hot path: no index conversions
+                return self.evaluator.augmented_jacobian(q, -1, self._frame0)
+            return self.evaluator.augmented_jacobian(q, self._point(point), self._frame(frame))
+        return self.evaluator.augmented_jacobian(q, self._point(point), self._frame(frame), out)
 
     def jacobian_of(self, state: ArmState, point: FrameRef = None, frame: FrameRef = None) -> Array:
         """^rJ_a [ω; v] from an evaluated :meth:`state`, as :meth:`jacobian` would give it at state.q."""

@@ -1,15 +1,17 @@
 """The compiled evaluator: k1207.kernels over the arm's chain data.
 
-A single call passes q straight to a kernel, which checks q's length and finiteness itself;
-anything the kernel refuses (a list, another dtype, a read-only array, a batch, a bad value, an
-undefined ψ) goes to :meth:`CompiledEvaluator._slow`, which validates with the package's messages,
-runs the batch kernel and raises where needed. Batches of ≥ ``kernels.PARALLEL_MIN_ROWS`` rows
-are split over the cores; every row is the same computation as a single call (bit for bit).
+A single call passes a 1-D float64 ndarray q straight to a kernel, which checks q's length and
+finiteness itself; anything else (a list, another dtype, a batch) and anything the kernel
+refuses (a bad value, an undefined ψ) goes to :meth:`CompiledEvaluator._slow`, which validates
+with the package's messages, runs the batch kernel and raises where needed. Batches of
+≥ ``kernels.PARALLEL_MIN_ROWS`` rows are split over the cores; every row is the same computation
+as a single call (bit for bit).
 No state is kept between calls: one evaluator may be used from any number of threads.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,6 +20,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .. import kernels
+from .._checks import output_array
 from ..chain import Chain, chain_from_model
 from ..kernels import _api
 from ..sew import SEWAngle, SEWGeometry, packed
@@ -46,16 +49,27 @@ def _entry(kernel: Any) -> Any:
     return kernel.overloads[kernel.signatures[0]].entry_point
 
 
-# A single call's q can go straight to an entry point when it is a 1-D, contiguous float64
-# ndarray (its length and values are the kernel's check): the entry points reinterpret any 8-byte
-# dtype and ignore strides. The wrappers below test exactly this, written out.
-_STRIDE, _F64, _ndarray = (8,), np.dtype(np.float64), np.ndarray
+# A single call's q can go straight to an entry point when it is a 1-D float64 ndarray of any
+# stride (its length and values are the kernel's check). The entry points test only that q is an
+# ndarray (TypeError otherwise) with 8-byte items: they would reinterpret another 8-byte dtype,
+# and write past their stack for ndim > 1. The wrappers below test dtype and ndim, written out;
+# an object without them raises AttributeError. (Two attribute reads: the strides tuple that a
+# contiguity test would build costs as much as both.)
+_F64 = np.dtype(np.float64)
+_NOT_AN_ARRAY = (AttributeError, TypeError)
+_JA = (7, 7)
 
 
 class CompiledEvaluator:
     """Every quantity of the arm from the compiled kernels (raises ModelNotSupported for other models)."""
 
     name = "compiled"
+    fk: Callable[[Any], Array]
+    link_transforms: Callable[[Any], Array]
+    jacobian: Callable[[Any, int, int], Array]
+    elbow_angle: Callable[[Any], Any]
+    elbow_jacobian: Callable[[Any], Array]
+    augmented_jacobian: Callable[..., Array]  # (q, point, frame, out=None)
 
     def __init__(self, model: pin.Model, frames: FrameSet, sew: SEWAngle, tolerances: ElbowTolerances) -> None:
         self.chain_model: Chain = chain_from_model(
@@ -66,13 +80,11 @@ class CompiledEvaluator:
         chain = self.chain_model.packed
         self._prm = np.concatenate((chain, packed(sew, tolerances)))  # the arm vector; never changed after this
         self._c, self._s = self._prm[: len(chain)], self._prm[len(chain) :]
-        # numba's compiled entry points, past its dispatcher (which costs as much as the kernel):
-        # they unbox any float64 ndarray as C-contiguous 1-D, so the wrappers let only such q through
-        self._fk1, self._links1, self._jacobian1 = (_entry(k) for k in (_api.fk1, _api.links1, _api.jacobian1))
-        self._psi1, self._elbow_jacobian1 = _entry(_api.psi1), _entry(_api.elbow_jacobian1)
-        self._augmented1 = _entry(_api.augmented1)
         self._ee = self.chain_model.end_effector
         self._n_links = self.chain_model.n_links
+        self._augmented1 = _entry(_api.augmented1)
+        for name, function in _single_calls(self).items():
+            setattr(self, name, function)
 
     @property
     def compiled(self) -> CompiledData:
@@ -84,7 +96,9 @@ class CompiledEvaluator:
 
     # -- batches, validation and errors ------------------------------------------------------------
 
-    def _batch(self, Q: Array, what: int, a: int = -1, r: int = -1) -> dict[str, Array]:
+    def _batch(self, Q: Array, what: int, a: int = -1, r: int = -1, jac: Array | None = None) -> dict[str, Array]:
+        """Every output the bits of ``what`` ask for, over the rows of a validated Q; ``jac`` (checked
+        by the caller) receives the Jacobian rows instead of a new array."""
         n = len(Q)
 
         def out(bit: int, *shape: int) -> Array:
@@ -93,7 +107,9 @@ class CompiledEvaluator:
         res = {
             "frames": out(kernels.FRAMES, self._n_links, 4, 4),
             "ee": out(kernels.END_EFFECTOR, 4, 4),
-            "jac": out(kernels.JACOBIAN | kernels.AUGMENTED, 7 if what & kernels.AUGMENTED else 6, 7),
+            "jac": out(kernels.JACOBIAN | kernels.AUGMENTED, 7 if what & kernels.AUGMENTED else 6, 7)
+            if jac is None
+            else jac,
             "geom": out(kernels.ELBOW, G_SIZE),
             "jpsi": out(kernels.ELBOW_JACOBIAN, 7),
         }
@@ -129,69 +145,19 @@ class CompiledEvaluator:
         return res[key][0] if single else res[key]
 
     # -- single calls: kernel first ------------------------------------------------------------------
-    # The wrappers repeat one pattern on purpose, with the entry-point test written out: a shared
-    # helper would add a Python call (~70 ns, a tenth of a single call) to the path the benchmark
-    # holds against Pinocchio.
+    # fk, link_transforms, jacobian, elbow_angle, elbow_jacobian and augmented_jacobian are the
+    # closures of _single_calls, set in __init__ (attributes, so that SEWArm can bind the ones it
+    # only passes q to).
 
-    def fk(self, q: ArrayLike) -> Array:
-        out = _empty((4, 4))
-        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
-            try:
-                if self._fk1(q, self._prm, out) == 0:
-                    return out
-            except TypeError:  # not unboxable
-                pass
-        return self._slow("fk", q)
-
-    def link_transforms(self, q: ArrayLike) -> Array:
-        out = _empty((self._n_links, 4, 4))
-        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
-            try:
-                if self._links1(q, self._prm, out) == 0:
-                    return out
-            except TypeError:  # not unboxable
-                pass
-        return self._slow("link_transforms", q)
-
-    def jacobian(self, q: ArrayLike, point: int, frame: int) -> Array:
-        out = _empty((6, 7))
-        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
-            try:
-                if self._jacobian1(q, self._prm, self._ee if point < 0 else point, frame, out) == 0:
-                    return out
-            except TypeError:  # not unboxable
-                pass
-        return self._slow("jacobian", q, point, frame)
-
-    def elbow_angle(self, q: ArrayLike) -> Any:
-        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
-            try:
-                psi = self._psi1(q, self._prm)
-                if psi == psi:  # not NaN
-                    return psi
-            except TypeError:  # not unboxable
-                pass
-        return self._slow("elbow_angle", q)
-
-    def elbow_jacobian(self, q: ArrayLike) -> Array:
-        out = _empty(7)
-        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
-            try:
-                if self._elbow_jacobian1(q, self._prm, out) == 0:
-                    return out
-            except TypeError:  # not unboxable
-                pass
-        return self._slow("elbow_jacobian", q)
-
-    def augmented_jacobian(self, q: ArrayLike, point: int, frame: int) -> Array:
-        out = _empty((7, 7))
-        if q.__class__ is _ndarray and q.dtype is _F64 and q.strides == _STRIDE:
-            try:
-                if self._augmented1(q, self._prm, self._ee if point < 0 else point, frame, out) == 0:
-                    return out
-            except TypeError:  # not unboxable
-                pass
-        return self._slow("augmented_jacobian", q, point, frame)
+    def _augmented_into(self, q: ArrayLike, point: int, frame: int, out: Any) -> Array:
+        """J^A written into the caller's ``out`` ((7, 7) or (N, 7, 7), checked), which is returned."""
+        Q = writable_q(q)
+        output_array(out, Q.shape[:-1] + _JA, Q)
+        if Q.ndim == 2:
+            self._batch(Q, kernels.AUGMENTED, point, frame, jac=out)
+        elif self._augmented1(Q, self._prm, self._row(point), frame, out) != _api.OK:
+            return self._slow("augmented_jacobian", Q, point, frame)  # ψ undefined: raises why
+        return out
 
     # -- everything at once --------------------------------------------------------------------------
 
@@ -209,3 +175,89 @@ class CompiledEvaluator:
             res = {k: v[0] for k, v in res.items()}
         g = SEWGeometry.from_rows(self.sew, res["geom"], self.tolerances)
         return ArmState(Q, res["frames"], res["ee"], res["jac"], g, res["jpsi"])
+
+
+def _single_calls(ev: CompiledEvaluator) -> dict[str, Callable[..., Any]]:
+    """The evaluator's single-call methods, kernel first: closures over numba's compiled entry
+    points (past its dispatcher, which costs as much as the kernel) and the arm vector.
+
+    They repeat one pattern on purpose, with the entry-point test written out: a shared helper, or
+    reading the entry point and the arm vector off ``self``, would add ~20–70 ns (a tenth of a
+    single call) to the path the benchmark holds against Pinocchio. Nothing is allocated but the
+    result.
+    """
+    prm, ee, n_links, slow = ev._prm, ev._ee, ev._n_links, ev._slow
+    fk1, links1, jacobian1 = _entry(_api.fk1), _entry(_api.links1), _entry(_api.jacobian1)
+    psi1, elbow_jacobian1, augmented1 = _entry(_api.psi1), _entry(_api.elbow_jacobian1), _entry(_api.augmented1)
+    into = ev._augmented_into
+
+    def fk(q: Any) -> Array:
+        out = _empty((4, 4))
+        try:
+            if q.dtype is _F64 and q.ndim == 1:
+                if fk1(q, prm, out) == 0:
+                    return out
+        except _NOT_AN_ARRAY:
+            pass
+        return slow("fk", q)  # type: ignore[no-any-return]
+
+    def link_transforms(q: Any) -> Array:
+        out = _empty((n_links, 4, 4))
+        try:
+            if q.dtype is _F64 and q.ndim == 1:
+                if links1(q, prm, out) == 0:
+                    return out
+        except _NOT_AN_ARRAY:
+            pass
+        return slow("link_transforms", q)  # type: ignore[no-any-return]
+
+    def jacobian(q: Any, point: int, frame: int) -> Array:
+        out = _empty((6, 7))
+        try:
+            if q.dtype is _F64 and q.ndim == 1:
+                if jacobian1(q, prm, ee if point < 0 else point, frame, out) == 0:
+                    return out
+        except _NOT_AN_ARRAY:
+            pass
+        return slow("jacobian", q, point, frame)  # type: ignore[no-any-return]
+
+    def elbow_angle(q: Any) -> Any:
+        try:
+            if q.dtype is _F64 and q.ndim == 1:
+                psi = psi1(q, prm)
+                if psi == psi:  # not NaN
+                    return psi
+        except _NOT_AN_ARRAY:
+            pass
+        return slow("elbow_angle", q)
+
+    def elbow_jacobian(q: Any) -> Array:
+        out = _empty(7)
+        try:
+            if q.dtype is _F64 and q.ndim == 1:
+                if elbow_jacobian1(q, prm, out) == 0:
+                    return out
+        except _NOT_AN_ARRAY:
+            pass
+        return slow("elbow_jacobian", q)  # type: ignore[no-any-return]
+
+    def augmented_jacobian(q: Any, point: int, frame: int, out: Array | None = None) -> Array:
+        if out is not None:
+            return into(q, point, frame, out)
+        out = _empty(_JA)
+        try:
+            if q.dtype is _F64 and q.ndim == 1:
+                if augmented1(q, prm, ee if point < 0 else point, frame, out) == 0:
+                    return out
+        except _NOT_AN_ARRAY:
+            pass
+        return slow("augmented_jacobian", q, point, frame)  # type: ignore[no-any-return]
+
+    return {
+        "fk": fk,
+        "link_transforms": link_transforms,
+        "jacobian": jacobian,
+        "elbow_angle": elbow_angle,
+        "elbow_jacobian": elbow_jacobian,
+        "augmented_jacobian": augmented_jacobian,
+    }

@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from .._checks import output_array
 from ..sew import SEWAngle, SEWGeometry, sew_geometry
 from ..sew._formula import psi_jacobian_rows
 from ..sew.base import ElbowTolerances
@@ -118,6 +119,13 @@ class PinocchioEvaluator:
     def elbow_jacobian(self, q: ArrayLike) -> Array:
         return self._defined_state(q).elbow_jacobian
 
-    def augmented_jacobian(self, q: ArrayLike, point: int, frame: int) -> Array:
-        st = self._defined_state(q)
-        return np.concatenate((self._jacobian_from(st, point, frame), st.elbow_jacobian[..., None, :]), axis=-2)
+    def augmented_jacobian(self, q: ArrayLike, point: int, frame: int, out: Array | None = None) -> Array:
+        Q = writable_q(q)
+        if out is not None:
+            output_array(out, Q.shape[:-1] + (7, 7), Q)
+        st = self._defined_state(Q)
+        J = np.concatenate((self._jacobian_from(st, point, frame), st.elbow_jacobian[..., None, :]), axis=-2)
+        if out is None:
+            return J
+        out[...] = J
+        return out

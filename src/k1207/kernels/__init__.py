@@ -58,7 +58,9 @@ __all__ = [
 logger = logging.getLogger("k1207")
 
 _V1, _M2, _M3, _M4 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "float64[:, :, :, ::1]"
-_ARGS = f"{_V1}, {_V1}"  # q, the arm vector (chain, then SEW parameters)
+# q of a single call: 1-D of any stride (the evaluators then test only its dtype and ndim), and
+# the arm vector (chain, then SEW parameters)
+_ARGS = f"float64[:], {_V1}"
 
 
 def _signatures() -> dict[Any, list[str]]:

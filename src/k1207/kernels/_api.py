@@ -15,6 +15,7 @@ import numpy as np
 
 from .._numba import inline, jit, jit_nogil
 from ..chain import FRAME_ROW, HEADER, JOINT_ROW
+from ..sew._formula import EVERYTHING, PSI, ROWS
 from ..sew.base import G_DEFINED, G_PSI, G_SIZE
 from ._chain import cos_sin_q, elbow_jacobian, frame_pose, jacobian, joint_frames, sew_geometry
 from ._stack import stack_buffer
@@ -44,14 +45,14 @@ __all__ = [
 OK, BAD_Q, UNDEFINED = 0, 1, 2
 FRAMES, END_EFFECTOR, JACOBIAN, ELBOW, ELBOW_JACOBIAN, AUGMENTED = 1, 2, 4, 8, 16, 32
 _F, _G = 96, G_SIZE  # scratch: joint frames (8, 4, 3), geometry
-_SCRATCH = _F + _G + 14  # + cos q, sin q
+_SCRATCH = _F + _G + 21  # + cos q, sin q, a contiguous copy of q
 _BLOCK = 256  # batch rows whose cos/sin are computed together (a loop that vectorises)
 
 
 @inline
 def _scratch():  # type: ignore[no-untyped-def]
     W = numba.carray(stack_buffer(_SCRATCH), (_SCRATCH,))  # on the stack: no allocation per call
-    return W[:_F].reshape((8, 4, 3)), W[_F : _F + _G], W[_F + _G :]
+    return W[:_F].reshape((8, 4, 3)), W[_F : _F + _G], W[_F + _G :]  # F, G, CS (cos, sin, q)
 
 
 @inline
@@ -63,9 +64,9 @@ def _sew_at(prm):  # type: ignore[no-untyped-def]
 @inline
 def _frames1(chain, q, F, CS):  # type: ignore[no-untyped-def]
     """Joint frames of one q (7,); False if q is not 7 finite numbers."""
-    if not cos_sin_q(q, CS[:7], CS[7:]):
+    if not cos_sin_q(q, CS[14:21], CS[:7], CS[7:14]):
         return False
-    joint_frames(chain, CS[:7], CS[7:], F)
+    joint_frames(chain, CS[:7], CS[7:14], F)
     return True
 
 
@@ -91,7 +92,7 @@ def task_jacobian(chain, sew, q, T, JA):  # type: ignore[no-untyped-def]
     ee = int(chain[0]) - 1
     frame_pose(chain, F, ee, T)
     jacobian(chain, F, ee, -1, JA)
-    psi, defined = sew_geometry(chain, sew, F, G)
+    psi, defined = sew_geometry(chain, sew, F, G, PSI | ROWS)
     elbow_jacobian(chain, F, G, JA[6])
     if not defined:
         return UNDEFINED, np.nan
@@ -132,7 +133,7 @@ def psi1(q, prm):  # type: ignore[no-untyped-def]
     F, G, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return np.nan
-    psi, defined = sew_geometry(chain, sew, F, G)
+    psi, defined = sew_geometry(chain, sew, F, G, PSI)
     return psi if defined else np.nan
 
 
@@ -142,7 +143,7 @@ def elbow_jacobian1(q, prm, out):  # type: ignore[no-untyped-def]
     F, G, CS = _scratch()
     if not _frames1(chain, q, F, CS):
         return BAD_Q
-    _, defined = sew_geometry(chain, sew, F, G)
+    _, defined = sew_geometry(chain, sew, F, G, ROWS)
     elbow_jacobian(chain, F, G, out)
     return OK if defined else UNDEFINED
 
@@ -154,7 +155,7 @@ def augmented1(q, prm, a, r, out):  # type: ignore[no-untyped-def]
     if not _frames1(chain, q, F, CS):
         return BAD_Q
     jacobian(chain, F, a, r, out)
-    _, defined = sew_geometry(chain, sew, F, G)
+    _, defined = sew_geometry(chain, sew, F, G, ROWS)
     elbow_jacobian(chain, F, G, out[6])
     return OK if defined else UNDEFINED
 
@@ -184,10 +185,14 @@ def batch(Q, prm, a, r, what, frames, ee, jac, geom, jpsi):  # type: ignore[no-u
             if what & (JACOBIAN | AUGMENTED):
                 jacobian(chain, F, a, r, jac[n])
             if what & (ELBOW | ELBOW_JACOBIAN | AUGMENTED):
-                Gn = geom[n] if what & ELBOW else G
-                sew_geometry(chain, sew, F, Gn)
-                if what & ELBOW and Gn[G_DEFINED] == 0.0:
-                    Gn[G_PSI] = np.nan
+                if what & ELBOW:
+                    Gn = geom[n]
+                    sew_geometry(chain, sew, F, Gn, EVERYTHING)
+                    if Gn[G_DEFINED] == 0.0:
+                        Gn[G_PSI] = np.nan
+                else:  # J^ψ only: no ψ, only the entries it reads
+                    Gn = G
+                    sew_geometry(chain, sew, F, Gn, ROWS)
                 if rows:
                     elbow_jacobian(chain, F, Gn, jpsi[n] if what & ELBOW_JACOBIAN else jac[n, 6])
                     if what & ELBOW_JACOBIAN and what & AUGMENTED:

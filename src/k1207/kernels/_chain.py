@@ -12,7 +12,7 @@ from .._numba import cross, inline
 from ..chain import FRAME_ROW, HEADER, JOINT_ROW
 from ..sew._formula import geometry, psi_jacobian_column
 from ..sew.base import G_DEFINED, G_E, G_W
-from ._trig import cos_sin
+from ._trig import cos_sin_block
 
 __all__ = [
     "cos_sin_q",
@@ -30,14 +30,22 @@ _FRAMES0 = HEADER + 7 * JOINT_ROW  # first frame row in the packed chain
 
 
 @inline
-def cos_sin_q(q, C, S):  # type: ignore[no-untyped-def]
-    """C, S = cos q, sin q for one configuration; False if q is not 7 finite numbers."""
+def cos_sin_q(q, X, C, S):  # type: ignore[no-untyped-def]
+    """C, S = cos q, sin q for one configuration (q of any stride; X (7,) scratch for a contiguous
+    copy); False if q is not 7 finite numbers.
+
+    One finiteness test for all 7 (q_i − q_i is NaN for NaN and ±inf, and a sum with a NaN is
+    NaN) and the vectorised :func:`cos_sin_block` on the copy: the same bits as a batch row.
+    """
     if q.shape[0] != 7:
         return False
+    bad = 0.0
     for i in range(7):
-        if q[i] - q[i] != 0.0:  # NaN or ±inf
-            return False
-        C[i], S[i] = cos_sin(q[i])
+        X[i] = q[i]
+        bad += q[i] - q[i]
+    if bad != 0.0:  # NaN unless every q_i is finite
+        return False
+    cos_sin_block(X, C, S)
     return True
 
 
@@ -154,12 +162,15 @@ def jacobian(chain, F, a, r, J):  # type: ignore[no-untyped-def]
 
 
 @inline
-def sew_geometry(chain, sew, F, G):  # type: ignore[no-untyped-def]
-    """ψ and its geometry (k1207.sew) from the chain's S, E, W; returns (ψ, defined)."""
+def sew_geometry(chain, sew, F, G, parts):  # type: ignore[no-untyped-def]
+    """ψ and its geometry (k1207.sew) from the chain's S, E, W; returns (ψ, defined).
+
+    ``parts``: what to compute (k1207.sew._formula.PSI, ROWS, EVERYTHING), a literal.
+    """
     S0, S1, S2 = frame_origin(chain, F, int(chain[1]))
     E0, E1, E2 = frame_origin(chain, F, int(chain[2]))
     W0, W1, W2 = frame_origin(chain, F, int(chain[3]))
-    return geometry(sew, S0, S1, S2, E0, E1, E2, W0, W1, W2, G)
+    return geometry(sew, S0, S1, S2, E0, E1, E2, W0, W1, W2, G, parts)
 
 
 @inline

@@ -38,7 +38,16 @@ from .base import (
     P_TOL_WRIST,
 )
 
-__all__ = ["geometry", "geometry_rows", "psi_jacobian", "psi_jacobian_column", "psi_jacobian_rows"]
+__all__ = [
+    "EVERYTHING",
+    "PSI",
+    "ROWS",
+    "geometry",
+    "geometry_rows",
+    "psi_jacobian",
+    "psi_jacobian_column",
+    "psi_jacobian_rows",
+]
 
 
 @inline
@@ -46,11 +55,31 @@ def _put(G, k, a, b, c):  # type: ignore[no-untyped-def]
     G[k], G[k + 1], G[k + 2] = a, b, c
 
 
+# What :func:`geometry` computes and stores (``parts``, a literal at every call site, so that
+# LLVM drops the rest): ψ (the atan2 of eq. 6); the entries of G that J^ψ reads (e, w, defined,
+# eq. 20's rows); every entry (a SEWGeometry). A batch of J^A or a single J^ψ needs no ψ, a
+# single ψ no rows: each saves a third to a half of the formula's cost.
+PSI, ROWS, EVERYTHING = 1, 2, 7
+
+
 @inline
-def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G):  # type: ignore[no-untyped-def]
+def _eq6(h0, h1, h2, u0, u1, u2, p0, p1, p2):  # type: ignore[no-untyped-def]
+    """ψ (eq. 6) in (−π, π] from ŵ, the atan2 reference u (V̂ for the conventional angle) and p."""
+    c0, c1, c2 = cross(u0, u1, u2, p0, p1, p2)
+    psi = np.arctan2(dot(h0, h1, h2, c0, c1, c2), dot(u0, u1, u2, p0, p1, p2))  # eq. 6 (u = V̂)
+    if psi == -np.pi:
+        psi = np.pi  # the range is (−π, π]
+    return psi
+
+
+@inline
+def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G, parts):  # type: ignore[no-untyped-def]
     """Fill G (G_SIZE,) from S, E, W and the parameter vector; returns (ψ, defined).
 
-    ψ in (−π, π] (atan2's −π reported as +π); G's rows of J^ψ are NaN-free only where defined.
+    ``parts`` (:data:`PSI`, :data:`ROWS`, both, or :data:`EVERYTHING`) says what is computed and
+    written; ψ is NaN unless PSI is asked. ψ in (−π, π] (atan2's −π reported as +π); G's rows of
+    J^ψ are NaN-free only where defined. Every part is the same expression whatever else is
+    asked, so ψ and the rows agree bit for bit between calls that ask for different parts.
     """
     w0, w1, w2 = W0 - S0, W1 - S1, W2 - S2  # w = W − S
     e0, e1, e2 = E0 - S0, E1 - S1, E2 - S2  # e = E − S
@@ -64,15 +93,7 @@ def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G):  # type: ignore[no-unt
         x0, x1, x2, u0, u1, u2, margin, r0, r1, r2 = conventional.reference(prm, w0, w1, w2, w_norm, h0, h1, h2)
     else:
         x0, x1, x2, u0, u1, u2, margin, r0, r1, r2 = stereographic.reference(prm, w0, w1, w2, w_norm, h0, h1, h2)
-    c0, c1, c2 = cross(u0, u1, u2, p0, p1, p2)
-    psi = np.arctan2(dot(h0, h1, h2, c0, c1, c2), dot(u0, u1, u2, p0, p1, p2))  # eq. 6 (u = V̂)
-    if psi == -np.pi:
-        psi = np.pi  # the range is (−π, π]
-    x_norm = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-    q0, q1, q2 = p0 / p_norm, p1 / p_norm, p2 / p_norm  # p̂
-    a0, a1, a2 = cross(h0, h1, h2, q0, q1, q2)
-    a0, a1, a2 = a0 / p_norm, a1 / p_norm, a2 / p_norm  # (ŵ × p̂)/‖p‖, eq. 20's row for ė
-    g = we / w_norm  # eq. 20: ŵᵀe/‖w‖
+    psi = _eq6(h0, h1, h2, u0, u1, u2, p0, p1, p2) if parts & PSI else np.nan
     tol = prm[P_TOL_COLLINEAR]
     if margin <= prm[P_TOL_MARGIN]:
         case = MARGIN_CASE
@@ -80,18 +101,26 @@ def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G):  # type: ignore[no-unt
         case = COLLINEAR_CASE
     else:
         case = DEFINED
-    _put(G, G_W, w0, w1, w2)
-    _put(G, G_E, e0, e1, e2)
-    _put(G, G_D, d0, d1, d2)
-    _put(G, G_P, p0, p1, p2)
-    _put(G, G_X, x0, x1, x2)
-    _put(G, G_W_HAT, h0, h1, h2)
-    _put(G, G_P_HAT, q0, q1, q2)
-    _put(G, G_X_HAT, x0 / x_norm, x1 / x_norm, x2 / x_norm)
-    G[G_PSI], G[G_P_NORM], G[G_MARGIN], G[G_W_NORM] = psi, p_norm, margin, w_norm
-    G[G_DEFINED], G[G_CASE] = 1.0 if case == DEFINED else 0.0, case
-    _put(G, G_ROW_E, a0, a1, a2)
-    _put(G, G_ROW_W, r0 - a0 * g, r1 - a1 * g, r2 - a2 * g)  # eq. 20's row for ẇ
+    if parts & ROWS:
+        q0, q1, q2 = p0 / p_norm, p1 / p_norm, p2 / p_norm  # p̂
+        a0, a1, a2 = cross(h0, h1, h2, q0, q1, q2)
+        a0, a1, a2 = a0 / p_norm, a1 / p_norm, a2 / p_norm  # (ŵ × p̂)/‖p‖, eq. 20's row for ė
+        g = we / w_norm  # eq. 20: ŵᵀe/‖w‖
+        _put(G, G_W, w0, w1, w2)
+        _put(G, G_E, e0, e1, e2)
+        G[G_DEFINED] = 1.0 if case == DEFINED else 0.0
+        _put(G, G_ROW_E, a0, a1, a2)
+        _put(G, G_ROW_W, r0 - a0 * g, r1 - a1 * g, r2 - a2 * g)  # eq. 20's row for ẇ
+        if parts == EVERYTHING:
+            x_norm = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+            _put(G, G_D, d0, d1, d2)
+            _put(G, G_P, p0, p1, p2)
+            _put(G, G_X, x0, x1, x2)
+            _put(G, G_W_HAT, h0, h1, h2)
+            _put(G, G_P_HAT, q0, q1, q2)
+            _put(G, G_X_HAT, x0 / x_norm, x1 / x_norm, x2 / x_norm)
+            G[G_PSI], G[G_P_NORM], G[G_MARGIN], G[G_W_NORM] = psi, p_norm, margin, w_norm
+            G[G_CASE] = case
     return psi, case == DEFINED
 
 
@@ -127,7 +156,7 @@ def geometry_rows(P, prm, G):  # type: ignore[no-untyped-def]
     for n in range(P.shape[0]):
         geometry(
             prm, P[n, 0, 0], P[n, 0, 1], P[n, 0, 2], P[n, 1, 0], P[n, 1, 1], P[n, 1, 2],
-            P[n, 2, 0], P[n, 2, 1], P[n, 2, 2], G[n],
+            P[n, 2, 0], P[n, 2, 1], P[n, 2, 2], G[n], EVERYTHING,
         )  # fmt: skip
 
 
