@@ -201,19 +201,24 @@ def subjects(tmp: Path) -> list[Subject]:
             "K-1207",
             K1207(),
             K1207(backend="pinocchio"),
-            {"augmented_jacobian": 1.0, "elbow_angle": 1.0, "batch augmented_jacobian": 10.0},
+            {
+                "augmented_jacobian": 1.0,
+                "elbow_angle": 1.0,
+                "batch augmented_jacobian": 10.0,
+                "batch augmented_jacobian out": 10.0,
+            },
         ),
         Subject(
             "Franka Panda",
             arms.panda(),
             arms.panda(evaluator="pinocchio"),
-            {"augmented_jacobian": 2.0, "batch augmented_jacobian": 5.0},
+            {"augmented_jacobian": 2.0, "batch augmented_jacobian": 5.0, "batch augmented_jacobian out": 5.0},
         ),
         Subject(
             "random 7R URDF",
             SEWArm.from_urdf(path, **frames),
             SEWArm.from_urdf(path, evaluator="pinocchio", **frames),
-            {"augmented_jacobian": 2.0, "batch augmented_jacobian": 5.0},
+            {"augmented_jacobian": 2.0, "batch augmented_jacobian": 5.0, "batch augmented_jacobian out": 5.0},
         ),
     ]
 
@@ -244,34 +249,56 @@ def single_calls(s: Subject, number: int, repeat: int, results: dict[str, Any]) 
 
 def batches(s: Subject, n: int, repeat: int, results: dict[str, Any]) -> list[list[str]]:
     Q = np.random.default_rng(8).uniform(-np.pi, np.pi, (n, 7))
+    buffer = np.empty((n, 7, 7))
+    s.arm.augmented_jacobian(Q, out=buffer)  # touched once, as a reused chunk buffer is
+
+    def batch_call(name: str) -> Callable[[], object]:
+        f = getattr(s.arm, name)
+        return lambda: f(Q)
+
+    cases = [(name, f"`{name}(Q)`", batch_call(name)) for name in BATCH]
+    cases.append(
+        (
+            "augmented_jacobian out",
+            "`augmented_jacobian(Q, out=buf)` (reused buffer)",
+            lambda: s.arm.augmented_jacobian(Q, out=buffer),
+        )
+    )
     rows = []
-    for name in BATCH:
-        fn = getattr(s.arm, name)
-        _check(name, fn(Q[:200]), getattr(s.ref, name)(Q[:200]), s.name)
+    for key, label, fn in cases:
+        name = key.split()[0]
+        ours_result = fn()
+        _check(name, np.asarray(ours_result)[:200], getattr(s.ref, name)(Q[:200]), s.name)
         loop = s.baseline_loop(name, Q)
         theirs_what = s.baseline(name, Q[0])[1]
         a, b = [], []
         for _ in range(repeat):
-            a.append(per_call(lambda f=fn: f(Q), 1))
+            a.append(per_call(fn, 1))
             b.append(per_call(loop, 1))
         speedup = statistics.median(y / x for x, y in zip(a, b, strict=True))
         ours, theirs = statistics.median(a), statistics.median(b)
-        results[f"batch {name}"] = {
+        results[f"batch {key}"] = {
             "speedup": speedup,
             "ours_ns_per_row": ours / n * 1e9,
             "pinocchio_ns_per_row": theirs / n * 1e9,
         }
-        rows.append(
-            [
-                s.name,
-                f"`{name}(Q)`",
-                f"**{speedup:.1f}×**",
-                f"{ours / n * 1e9:.0f}",
-                f"{theirs / n * 1e9:.0f}",
-                f"loop of {theirs_what}",
-            ]
-        )
+        per_row = [f"{ours / n * 1e9:.0f}", f"{theirs / n * 1e9:.0f}"]
+        rows.append([s.name, label, f"**{speedup:.1f}×**", *per_row, f"loop of {theirs_what}"])
     return rows
+
+
+def one_thread(s: Subject, n: int, repeat: int) -> float:
+    """ns/row of the batch J^A kernel on one thread into a touched buffer (no allocation, no split)."""
+    Q = np.random.default_rng(8).uniform(-np.pi, np.pi, (n, 7))
+    ev = s.arm.evaluator
+    out = np.zeros((n, 7, 7))
+    none = np.empty((0, 8, 4, 4)), np.empty((0, 4, 4)), np.empty((0, G_SIZE)), np.empty((0, 7))
+
+    def run() -> None:
+        _api.batch(Q, ev._prm, ev._ee, -1, kernels.AUGMENTED, none[0], none[1], out, none[2], none[3])
+
+    run()
+    return statistics.median(per_call(run, 1) for _ in range(repeat)) / n * 1e9
 
 
 def memory_floor(n: int, repeat: int) -> float:
@@ -293,7 +320,11 @@ def targets_table(subs: list[Subject], results: dict[str, dict[str, Any]], n: in
                 shown, goal = f"{value:.2f}× faster", f"≥ {target:g}× (N = 100 000)"
                 if n != 100_000:
                     goal += f"; measured at N = {n}"
-                label = "batch `augmented_jacobian(Q)` vs Python loop of J"
+                label = (
+                    "batch `augmented_jacobian(Q, out=buf)` (reused buffer) vs Python loop of J"
+                    if key.endswith("out")
+                    else "batch `augmented_jacobian(Q)` (new array) vs Python loop of J"
+                )
             else:
                 value = r[f"single {key}"]["ratio"]
                 met = value <= target
@@ -527,6 +558,12 @@ def main(argv: list[str] | None = None) -> None:
     floor_ns = memory_floor(args.n, args.batch_repeat)
     k_loop = results[subs[0].name]["batch augmented_jacobian"]["pinocchio_ns_per_row"]
     results["memory floor"] = {"ns_per_row": floor_ns, "max_speedup_k1207": k_loop / floor_ns}
+    threads_rows = []
+    for s in subs:
+        single_ns = one_thread(s, args.n, args.batch_repeat)
+        two = results[s.name]["batch augmented_jacobian out"]["ours_ns_per_row"]
+        results[s.name]["batch augmented_jacobian one thread"] = {"ns_per_row": single_ns, "scaling": single_ns / two}
+        threads_rows.append([s.name, f"{single_ns:.0f}", f"{two:.0f}", f"**{single_ns / two:.2f}×**"])
     load_end = [round(x, 2) for x in os.getloadavg()]
     sections = [
         "**Targets** (ratios measured in this process; medians of interleaved repeats)\n",
@@ -551,7 +588,12 @@ def main(argv: list[str] | None = None) -> None:
         f"Memory floor: allocating and writing a fresh (N, 7, 7) float64 array (`np.empty` + `fill`, the "
         f"output of a batch `augmented_jacobian`) takes {floor_ns:.0f} ns/row here, so against the K-1207's "
         f"Pinocchio loop ({k_loop:.0f} ns/row) no batch returning that array can be faster than "
-        f"{k_loop / floor_ns:.1f}× on this machine, whatever the kernel costs.",
+        f"{k_loop / floor_ns:.1f}× on this machine, whatever the kernel costs; `out=` into a reused buffer "
+        "skips it.",
+        "",
+        f"**Both cores**: the batch J^A kernel on one thread into a touched buffer, against "
+        f"`augmented_jacobian(Q, out=buf)` split over {info['k1207_threads']} threads (N = {args.n})\n",
+        table(["arm", "one thread ns/row", "split ns/row", "scaling"], threads_rows),
         "",
     ]
     print("\n".join(sections))
