@@ -332,7 +332,7 @@ def targets_table(subs: list[Subject], results: dict[str, dict[str, Any]], n: in
                 base = "forwardKinematics" if key == "elbow_angle" else "J"
                 label = f"single `{key}(q)` / Pinocchio {base}"
             rows.append([s.name, label, f"**{shown}**", goal, "met" if met else "**not met**"])
-    return table(["arm", "measured", "value", "target (issue 11)", ""], rows)
+    return table(["arm", "measured", "value", "target", ""], rows)
 
 
 # -- the paper's claim: a D-H iteration without the structure, compiled the same way ---------
@@ -530,7 +530,7 @@ def robotics_toolbox(arm: K1207, number: int, repeat: int) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=100_000, help="batch size (default 100000, the issue's N)")
+    parser.add_argument("--n", type=int, default=100_000, help="batch size (default 100000)")
     parser.add_argument("--repeat", type=int, default=31, help="interleaved repeats for single calls (default 31)")
     parser.add_argument("--number", type=int, default=1000, help="calls per single-call timing (default 1000)")
     parser.add_argument("--batch-repeat", type=int, default=5, help="interleaved repeats for batches (default 5)")
