@@ -8,7 +8,6 @@ threads.
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -16,11 +15,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from .._checks import output_array
 from ..sew import SEWAngle, SEWGeometry, sew_geometry
 from ..sew._formula import psi_jacobian_rows
 from ..sew.base import ElbowTolerances
 from ..spatial import jacobian_from_state, omega_v
-from .base import ArmState, FrameSet, writable_q
+from .base import ArmState, FrameSet, ThreadData, writable_q
 
 __all__ = ["PinocchioEvaluator"]
 
@@ -37,7 +37,7 @@ class PinocchioEvaluator:
 
         kernels.load()  # ψ and J^ψ run k1207.sew's compiled formula
         self.model, self.frames, self.sew, self.tolerances = model, frames, sew, tolerances
-        self._local = threading.local()
+        self._data = ThreadData(model)
 
     @property
     def compiled(self) -> None:
@@ -46,10 +46,7 @@ class PinocchioEvaluator:
     @property
     def data(self) -> pin.Data:
         """The calling thread's ``pinocchio.Data`` (one per thread: Pinocchio writes into it)."""
-        d = getattr(self._local, "data", None)
-        if d is None:
-            d = self._local.data = self.model.createData()
-        return d
+        return self._data.get()
 
     def placements(self, q: Array, ids: Sequence[int]) -> Array:
         """^0T of frames ``ids`` by forward kinematics alone, for a validated q (7,) or (N, 7)."""
@@ -122,6 +119,13 @@ class PinocchioEvaluator:
     def elbow_jacobian(self, q: ArrayLike) -> Array:
         return self._defined_state(q).elbow_jacobian
 
-    def augmented_jacobian(self, q: ArrayLike, point: int, frame: int) -> Array:
-        st = self._defined_state(q)
-        return np.concatenate((self._jacobian_from(st, point, frame), st.elbow_jacobian[..., None, :]), axis=-2)
+    def augmented_jacobian(self, q: ArrayLike, point: int, frame: int, out: Array | None = None) -> Array:
+        Q = writable_q(q)
+        if out is not None:
+            output_array(out, Q.shape[:-1] + (7, 7), Q)
+        st = self._defined_state(Q)
+        J = np.concatenate((self._jacobian_from(st, point, frame), st.elbow_jacobian[..., None, :]), axis=-2)
+        if out is None:
+            return J
+        out[...] = J
+        return out
