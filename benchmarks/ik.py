@@ -364,6 +364,66 @@ def first_calls(bench: Bench) -> dict[str, float]:
     return out
 
 
+FRESH_PROCESS = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+import k1207
+from k1207 import arms
+t1 = time.perf_counter()
+arm = {make}
+t2 = time.perf_counter()
+q = np.array({q})
+r = arm.ik(arm.fk(q), arm.elbow_angle(q))
+t3 = time.perf_counter()
+r2 = arm.ik(arm.fk(q + 0.1), arm.elbow_angle(q + 0.1))
+t4 = time.perf_counter()
+print(t1 - t0, t2 - t1, t3 - t2, t4 - t3, r.success and r2.success)
+"""
+
+
+def fresh_process_first_calls(bench: Bench, runs: int = 3) -> dict[str, list[float]]:
+    """Seconds in a new Python process (``runs`` times): import, construction, first and second ``ik``.
+
+    The first ``ik`` includes the arm's reach bounds and seed table and numba's loading of the
+    compiled IK from its disk cache (once per process); construction includes the kernels of the
+    forward kinematics (also loaded once per process).
+    """
+    import subprocess
+    import sys
+
+    make = f"k1207.K1207(zero_offset={bench.zero_offset!r})" if bench.name == "k1207" else "arms.panda()"
+    q = SAMPLE_Q if bench.name == "k1207" else np.array([0.3, -0.6, 0.4, -1.2, -0.5, 1.7, 0.2])
+    code = FRESH_PROCESS.format(make=make, q=q.tolist())
+    out: dict[str, list[float]] = {k: [] for k in ("import k1207", "construct the arm", "first ik", "second ik")}
+    for _ in range(runs):
+        line = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        values = line.split()
+        if values[-1] != "True":
+            raise RuntimeError(f"the fresh-process solve failed: {line}")
+        for key, value in zip(out, values[:4], strict=True):
+            out[key].append(float(value))
+    return out
+
+
+def table_distance(bench: Bench, q_star: Array) -> float:
+    """Smallest max-norm joint distance (rad, wrapped joints mod 2π) from a target q* to a seed-table entry.
+
+    A guard for the benchmark itself: targets drawn from the table's own random stream would make
+    unseeded solves trivial.
+    """
+    from k1207.ik import native
+
+    data = native._arm_ik(bench.arm)
+    table = data.table()[:, :7]
+    best = math.inf
+    for chunk in np.array_split(q_star, max(1, len(q_star) // 50)):
+        d = np.abs(chunk[:, None, :] - table[None, :, :])
+        d[..., bench.wrap] = np.abs(np.remainder(d[..., bench.wrap] + np.pi, 2 * np.pi) - np.pi)
+        best = min(best, float(np.min(np.max(d, axis=2))))
+    return best
+
+
 def markdown(res: dict[str, Any]) -> str:
     """The result as the Markdown tables of docs/ik-benchmark.md (ratios first)."""
     lines = [f"Machine: {res['machine']}.", ""]
@@ -394,6 +454,15 @@ def markdown(res: dict[str, Any]) -> str:
         lines += [f"| {k} | {v:.3f} |" for k, v in r["batch"].items()]
         lines += ["", "| first call on a new arm | ms |", "|---|---:|"]
         lines += [f"| {k} | {1e3 * v:.1f} |" for k, v in r["first_call_s"].items()]
+        fresh = r.get("fresh_process_s", {})
+        if fresh:
+            lines += ["", f"| new process ({len(next(iter(fresh.values())))} runs) | ms, min – max |", "|---|---:|"]
+            lines += [f"| {k} | {1e3 * min(v):.0f} – {1e3 * max(v):.0f} |" for k, v in fresh.items()]
+        if "table_distance_rad" in r:
+            lines += [
+                "",
+                f"Closest seed-table entry to a target q*: {r['table_distance_rad']:.3f} rad (max over joints).",
+            ]
         lines.append("")
     return "\n".join(lines)
 
@@ -421,7 +490,12 @@ def main() -> None:
     for name in names:
         bench = Bench(name, args.zero_offset)
         first = first_calls(Bench(name, args.zero_offset))
-        res["arms"][name] = run_arm(bench, args.n, args.seed, not args.no_baselines) | {"first_call_s": first}
+        fresh = fresh_process_first_calls(bench)
+        res["arms"][name] = run_arm(bench, args.n, args.seed, not args.no_baselines) | {
+            "first_call_s": first,
+            "fresh_process_s": fresh,
+            "table_distance_rad": table_distance(bench, bench.targets(args.n, args.seed)[0]),
+        }
     if args.json:
         print(json.dumps(res, indent=2))
         return
@@ -453,6 +527,10 @@ def main() -> None:
         print("  first call on a new arm:")
         for k, v in r["first_call_s"].items():
             print(f"    {k:40} {1e3 * v:9.1f} ms")
+        print("  in a new process (min - max over runs):")
+        for k, v in r["fresh_process_s"].items():
+            print(f"    {k:40} {1e3 * min(v):9.1f} - {1e3 * max(v):.1f} ms")
+        print(f"  closest seed-table entry to a target: {r['table_distance_rad']:.3f} rad")
 
 
 if __name__ == "__main__":

@@ -28,6 +28,16 @@ from .spatial import jacobian_from_state
 
 __all__ = ["ArmState", "SEWArm"]
 
+_IK_NATIVE: list[Any] = []  # k1207.ik.native once imported: arm.ik skips the import statement per call
+
+
+def _ik_native() -> Any:
+    from .ik import native
+
+    _IK_NATIVE[:] = [native]
+    return native
+
+
 Array = NDArray[np.float64]
 FrameRef = int | str | None
 
@@ -329,11 +339,11 @@ class SEWArm:
         Batch form: ``ik(Ts (N, 4, 4), psis (N,), q0s=None)`` → :class:`k1207.ik.IKBatchResult`
         (:func:`k1207.ik.solve_batch`, rows over both cores).
         """
-        from . import ik
-
-        if np.ndim(T) == 3:
-            return ik.solve_batch(self, T, psi, q0s=kwargs.pop("q0s", q0), tol=tol, **kwargs)
-        return ik.solve(self, T, psi, q0=q0, tol=tol, **kwargs)
+        native = _IK_NATIVE[0] if _IK_NATIVE else _ik_native()
+        if type(T) is not np.ndarray or T.ndim != 2:  # the common single call skips np.ndim
+            if np.ndim(T) == 3:
+                return native.solve_batch(self, T, psi, q0s=kwargs.pop("q0s", q0), tol=tol, **kwargs)
+        return native.solve(self, T, psi, q0, tol, **kwargs)
 
     def self_motion(self, q: ArrayLike, psis: ArrayLike, **kwargs: Any) -> Array:
         """Configurations along the self-motion of 0T_ee(q) at each ψ: :func:`k1207.ik.self_motion`."""

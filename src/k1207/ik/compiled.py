@@ -19,82 +19,102 @@ solves J_e dq = e with J_e = J^A whose ω rows are mapped by the right Jacobian 
   returned q after its last step; one polishing Newton step after convergence is kept only if it
   lowers ‖e‖².
 
-:func:`solve_many` runs the loop from several starts (stopping at the first success) and, without
-a start, from the nearest entries of a seed table (:mod:`k1207.ik.seeding`). It takes no Python
-object and releases the GIL, so batches run on a thread pool.
+:func:`solve_many` runs the loop from several starts (stopping at the first success).
+:func:`solve_rows`, the one entry point called from Python (numba loads one compiled library on the
+first call), checks each target, runs the loop from q0 and, without q0 or after it failed, from the
+nearest entries of the arm's seed table; it takes the arm as one packed vector (:func:`pack_arm`:
+few arguments, a cheap call) and releases the GIL, so batches run on a thread pool.
 """
 
 from __future__ import annotations
 
-import hashlib
-from pathlib import Path
+from typing import Any
 
 import numpy as np
-from numba import njit
 
+from .._numba import inline, jit, jit_nogil
 from ..angles import wrap_angle
 from ..kernels import OK, task_jacobian
+from ..kernels._chain import cos_sin_q, joint_frames, sew_geometry
+from ..sew.base import G_P_NORM, G_SIZE
 
 __all__ = [
     "CONVERGED",
     "MAX_STEP",
     "NOT_CONVERGED",
+    "OUT_SIZE",
     "STALLED",
     "UNDEFINED_AT_START",
     "evaluate_task",
     "lu_solve",
     "nearest",
+    "pack_arm",
     "prepare",
-    "solve_batch",
     "solve_many",
-    "table_features",
+    "solve_rows",
 ]
 
 MAX_STEP = 0.5  # rad: largest joint step of one iteration (as the Python path)
 SLOW_WINDOW = 10  # a run stops when ‖e‖² has not halved over this many iterations
 CONVERGED, NOT_CONVERGED, STALLED, UNDEFINED_AT_START = 0, 1, 2, 3
+BAD_Q0 = 6  # solve_rows' row code for a q0 that is not 7 finite numbers (prepare's codes are 0–5)
+
+# one output row of solve_rows: [code, q (7), ori, pos, |dψ|, iterations, starts tried, loop code,
+# ‖p‖ at q, info (3), target (4×4 row-major)]
+O_CODE, O_Q, O_RES, O_P_NORM, O_INFO, O_TARGET, OUT_SIZE = 0, 1, 8, 14, 15, 18, 34
+# per-call options of solve_rows
+OPT_USE_Q0, OPT_RESTARTS, OPT_K_NEAR, OPT_TOL, OPT_MAX_ITER, OPT_FILL, OPT_K_WIDE, OPT_SIZE = 0, 1, 2, 3, 4, 5, 6, 7
+TABLE_COLUMNS = 20  # seed table row: q (7), then the features [p (3), R row-major (9), ψ] of 0T_ee(q)
+
+_inline = inline
+_plain = jit  # called, not inlined: compiled once per library, not at every call site
+_kernel = jit_nogil
 
 
-def _drop_stale_cache() -> None:
-    """numba keys this module's disk cache on this file only, but the loop inlines k1207.kernels and
-    k1207.sew: clear the cached copies here when any of those sources changed (candidate to move
-    into k1207._numba's own stale-cache check)."""
-    here = Path(__file__).resolve().parent
-    pkg = here.parent
-    try:
-        h = hashlib.sha256()
-        for path in (here / "compiled.py", pkg / "_numba.py", pkg / "kernels", pkg / "sew"):
-            for f in sorted(path.glob("*.py")) if path.is_dir() else [path] if path.is_file() else []:
-                h.update(f.name.encode())
-                h.update(f.read_bytes())
-        digest = h.hexdigest()[:16]
-        stamp = here / "__pycache__" / "k1207-ik.digest"
-        if stamp.is_file() and stamp.read_text() == digest:
-            return
-        for f in (*(here / "__pycache__").glob("compiled*.nbi"), *(here / "__pycache__").glob("compiled*.nbc")):
-            f.unlink(missing_ok=True)
-        stamp.parent.mkdir(exist_ok=True)
-        stamp.write_text(digest)
-    except OSError:  # read-only install: nothing of ours can be stale
-        pass
+def pack_arm(
+    chain: Any,
+    sew: Any,
+    lower: Any,
+    upper: Any,
+    wrap: Any,
+    origin: Any,
+    w_lo: float,
+    w_hi: float,
+    delta: float,
+    offset: Any,
+    w_pos: float,
+    w_psi: float,
+    rigid_tol: float,
+) -> Any:
+    """One float64 vector of everything :func:`solve_rows` needs of an arm (one argument to pass).
+
+    Layout: [len(chain), len(sew), chain, sew, lower (7), upper (7), wrap (7, 0/1), O (3), w_lo,
+    w_hi, δ, t (3), w_pos, w_psi, rigid_tol] (:func:`_unpack`).
+    """
+    chain, sew = np.asarray(chain, dtype=np.float64), np.asarray(sew, dtype=np.float64)
+    return np.concatenate(
+        (
+            [len(chain), len(sew)],
+            chain,
+            sew,
+            np.asarray(lower, dtype=np.float64),
+            np.asarray(upper, dtype=np.float64),
+            np.asarray(wrap, dtype=np.float64),
+            np.asarray(origin, dtype=np.float64),
+            [w_lo, w_hi, delta],
+            np.asarray(offset, dtype=np.float64),
+            [w_pos, w_psi, rigid_tol],
+        )
+    ).astype(np.float64)
 
 
-_drop_stale_cache()
-
-
-def _jit(**options):  # type: ignore[no-untyped-def]
-    def decorate(func):  # type: ignore[no-untyped-def]
-        try:
-            return njit(cache=True, error_model="numpy", **options)(func)
-        except RuntimeError:  # no writable cache (read-only install): compile in memory
-            return njit(error_model="numpy", **options)(func)
-
-    return decorate
-
-
-_inline = _jit(inline="always")
-_plain = _jit()  # called, not inlined: task_jacobian is compiled once, not at every call site
-_kernel = _jit(nogil=True)
+@_inline
+def _unpack(P):  # type: ignore[no-untyped-def]
+    """The views of :func:`pack_arm`'s vector: chain, sew, lower, upper, wrap, bounds [O, w_lo, w_hi, δ], t, weights."""
+    nc, ns = int(P[0]), int(P[1])
+    b = 2 + nc + ns
+    return (P[2 : 2 + nc], P[2 + nc : b], P[b : b + 7], P[b + 7 : b + 14], P[b + 14 : b + 21],
+            P[b + 21 : b + 27], P[b + 27 : b + 30], P[b + 30 : b + 33])  # fmt: skip
 
 
 # -- small dense linear algebra on 7×7 (no allocation, no LAPACK call) -------------------------------
@@ -248,9 +268,28 @@ def _jlog3_rows(r, theta, J):  # type: ignore[no-untyped-def]
 
 
 @_plain
+def _task(chain, sew, q, T, JA):  # type: ignore[no-untyped-def]
+    """k1207.kernels.task_jacobian, compiled once for the loop and the seed table (a smaller library to load)."""
+    return task_jacobian(chain, sew, q, T, JA)
+
+
+@_plain
+def _p_norm(chain, sew, q):  # type: ignore[no-untyped-def]
+    """‖p‖ at q (m): the distance of E from the line SW, as ``arm.margins(q)["p_norm"]`` (NaN for a bad q)."""
+    F = np.empty((8, 4, 3))
+    G = np.empty(G_SIZE)
+    C, S = np.empty(7), np.empty(7)
+    if not cos_sin_q(q, C, S):
+        return np.nan
+    joint_frames(chain, C, S, F)
+    sew_geometry(chain, sew, F, G)
+    return G[G_P_NORM]
+
+
+@_plain
 def evaluate_task(chain, sew, q, Tt, psi_t, T, JA, M, e, rv):  # type: ignore[no-untyped-def]
     """e at q and, in JA, the error Jacobian J_e (−de/dq); returns (ok, ‖e‖², ori, pos, |dψ|)."""
-    status, psi = task_jacobian(chain, sew, q, T, JA)
+    status, psi = _task(chain, sew, q, T, JA)
     if status != OK:
         return False, np.inf, np.inf, np.inf, np.inf
     for i in range(3):
@@ -272,7 +311,7 @@ def evaluate_task(chain, sew, q, Tt, psi_t, T, JA, M, e, rv):  # type: ignore[no
 def _project(q, lower, upper, wrap):  # type: ignore[no-untyped-def]
     two_pi = 2.0 * np.pi
     for j in range(7):
-        if wrap[j]:
+        if wrap[j] != 0:
             q[j] = lower[j] + (q[j] - lower[j]) % two_pi
         if q[j] < lower[j]:
             q[j] = lower[j]
@@ -413,25 +452,18 @@ def solve_many(chain, sew, Tt, psi_t, starts, lower, upper, wrap, tol, max_iter,
     return best_code
 
 
-@_kernel
-def solve_batch(chain, sew, Ts, psis, starts, lower, upper, wrap, tol, max_iter, q_out, res_out, lo, hi):  # type: ignore[no-untyped-def]
-    """:func:`solve_many` for targets lo … hi−1: Ts (N, 4, 4), psis (N,), starts (N, K, 7)."""
-    for n in range(lo, hi):
-        solve_many(chain, sew, Ts[n], psis[n], starts[n], lower, upper, wrap, tol, max_iter, q_out[n], res_out[n])
-
-
-@_kernel
-def table_features(chain, sew, Q, feat):  # type: ignore[no-untyped-def]
-    """feat[n] ← [p (3), R row-major (9), ψ] of 0T_ee(Q[n]) (ψ NaN where undefined), Q (N, 7)."""
+@_plain
+def _fill_table(chain, sew, table):  # type: ignore[no-untyped-def]
+    """table[n, 7:] ← [p (3), R row-major (9), ψ] of 0T_ee(table[n, :7]) (ψ NaN where undefined)."""
     T = np.empty((4, 4))
     JA = np.empty((7, 7))
-    for n in range(Q.shape[0]):
-        status, psi = task_jacobian(chain, sew, Q[n], T, JA)
+    for n in range(table.shape[0]):
+        status, psi = _task(chain, sew, table[n, :7], T, JA)
         for i in range(3):
-            feat[n, i] = T[i, 3]
+            table[n, 7 + i] = T[i, 3]
             for j in range(3):
-                feat[n, 3 + 3 * i + j] = T[i, j]
-        feat[n, 12] = psi if status == OK else np.nan
+                table[n, 10 + 3 * i + j] = T[i, j]
+        table[n, 19] = psi if status == OK else np.nan
 
 
 @_kernel
@@ -536,85 +568,106 @@ def prepare(T, out, origin, w_lo, w_hi, offset, delta, rigid_tol, info):  # type
 
 
 @_kernel
-def solve_rows(  # type: ignore[no-untyped-def]
-    chain,
-    sew,
-    Ts,
-    psis,
-    q0s,
-    use_q0,
-    restarts,
-    table_q,
-    feat,
-    w_pos,
-    w_psi,
-    k_near,
-    lower,
-    upper,
-    wrap,
-    tol,
-    max_iter,
-    bounds,
-    offset,
-    rigid_tol,
-    targets,
-    codes,
-    info,
-    q_out,
-    res_out,
-    lo,
-    hi,
-):
+def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-untyped-def]
     """Rows lo … hi−1 of a solve: the single call is the row of a batch of one (the same bits).
 
-    Per row: :func:`prepare` the target (code into ``codes``, 0 = feasible); then the loop from
-    q0s[n] alone (when ``use_q0``); then, if that failed and ``restarts`` (or without q0), from the
-    ``k_near`` table entries nearest to the target (:func:`nearest`). ``bounds`` = [O (3), w_lo,
-    w_hi, δ]. res_out[n] = [ori, pos, |dψ|, iterations, starts tried, code] as :func:`solve_many`.
+    P: the arm (:func:`pack_arm`); table (K, 20): seed configurations and their features; Ts (N, 4, 4),
+    psis (N,), q0s (N, 7) (unused without ``use_q0``); opts (:data:`OPT_SIZE`,) = [use_q0, restarts,
+    k_near, tol, max_iter, fill, k_wide]; out (N, :data:`OUT_SIZE`) ← per row [code, q, ori, pos, |dψ|,
+    iterations, starts tried, loop code, ‖p‖ at q, info (3), target (16)]. When the ``k_near``
+    nearest entries all fail, the loop tries the next ones up to the ``k_wide`` nearest.
+
+    With ``fill`` the table's feature columns are computed first (one entry point: one compiled
+    library to load). Per row: :func:`prepare` the target (code 0 = feasible, 6 = q0 not finite);
+    then the loop from q0s[n] alone (when ``use_q0``); then, if that failed and ``restarts`` (or
+    without q0), from the ``k_near`` table entries nearest to the target (:func:`nearest`).
     """
+    chain, sew, lower, upper, wrap, bounds, offset, weights = _unpack(P)
+    use_q0, restarts = opts[OPT_USE_Q0] != 0.0, opts[OPT_RESTARTS] != 0.0
+    k_near, tol, max_iter = int(opts[OPT_K_NEAR]), opts[OPT_TOL], int(opts[OPT_MAX_ITER])
+    k_wide = max(k_near, int(opts[OPT_K_WIDE]))
+    if opts[OPT_FILL] != 0.0:
+        _fill_table(chain, sew, table)
+    feat = table[:, 7:]
     origin = bounds[:3]
     idx = np.zeros(k_near, dtype=np.int64)
     starts = np.empty((k_near, 7))
+    q2, r2 = np.empty(7), np.empty(6)
     one = np.empty((1, 7))
     q1, r1 = np.empty(7), np.empty(6)
+    target = np.empty((4, 4))
     for n in range(lo, hi):
-        code = prepare(Ts[n], targets[n], origin, bounds[3], bounds[4], offset, bounds[5], rigid_tol, info[n])
-        codes[n] = code
+        row = out[n]
+        code = prepare(
+            Ts[n], target, origin, bounds[3], bounds[4], offset, bounds[5], weights[2], row[O_INFO : O_INFO + 3]
+        )
+        if code == 0 and use_q0:
+            for j in range(7):
+                if not np.isfinite(q0s[n, j]):
+                    code = BAD_Q0
+        row[O_CODE] = code
+        for i in range(4):
+            for j in range(4):
+                row[O_TARGET + 4 * i + j] = target[i, j] if code == 0 or code >= 4 else Ts[n, i, j]  # 4–6: projected
+        q_out, res_out = row[O_Q : O_Q + 7], row[O_RES : O_RES + 6]
+        row[O_P_NORM] = np.nan
         if code != 0:
             for j in range(7):
-                q_out[n, j] = np.nan
-            res_out[n, 0] = res_out[n, 1] = res_out[n, 2] = np.inf
-            res_out[n, 3] = res_out[n, 4] = 0.0
-            res_out[n, 5] = -1.0
+                q_out[j] = np.nan
+            res_out[0] = res_out[1] = res_out[2] = np.inf
+            res_out[3] = res_out[4] = 0.0
+            res_out[5] = -1.0
             continue
+        psi_t = psis[n]
         first = False
+        done = False
         if use_q0:
             for j in range(7):
                 one[0, j] = q0s[n, j]
-            solve_many(chain, sew, targets[n], psis[n], one, lower, upper, wrap, tol, max_iter, q1, r1)
+            solve_many(chain, sew, target, psi_t, one, lower, upper, wrap, tol, max_iter, q1, r1)
             if r1[5] == CONVERGED or not restarts:
                 for j in range(7):
-                    q_out[n, j] = q1[j]
+                    q_out[j] = q1[j]
                 for j in range(6):
-                    res_out[n, j] = r1[j]
-                continue
+                    res_out[j] = r1[j]
+                done = True
             first = True
-        nearest(feat, targets[n], psis[n], w_pos, w_psi, idx)
-        for k in range(k_near):
-            for j in range(7):
-                starts[k, j] = table_q[idx[k], j]
-        solve_many(chain, sew, targets[n], psis[n], starts, lower, upper, wrap, tol, max_iter, q_out[n], res_out[n])
-        if first:
-            r2 = res_out[n]
-            keep_first = (
-                r2[5] != CONVERGED
-                and r1[5] >= 0
-                and (r2[5] < 0 or r1[0] ** 2 + r1[1] ** 2 + r1[2] ** 2 < r2[0] ** 2 + r2[1] ** 2 + r2[2] ** 2)
-            )
-            total, tried = r1[3] + r2[3], r1[4] + r2[4]
-            if keep_first:
+        if not done:
+            nearest(feat, target, psi_t, weights[0], weights[1], idx)
+            for k in range(k_near):
                 for j in range(7):
-                    q_out[n, j] = q1[j]
-                for j in range(6):
-                    res_out[n, j] = r1[j]
-            res_out[n, 3], res_out[n, 4] = total, tried
+                    starts[k, j] = table[idx[k], j]
+            solve_many(chain, sew, target, psi_t, starts, lower, upper, wrap, tol, max_iter, q_out, res_out)
+            if res_out[5] != CONVERGED and k_wide > k_near:  # the next nearest entries, before any Python
+                wide = np.zeros(k_wide, dtype=np.int64)
+                nearest(feat, target, psi_t, weights[0], weights[1], wide)
+                more = np.empty((k_wide - k_near, 7))
+                for k in range(k_near, k_wide):
+                    for j in range(7):
+                        more[k - k_near, j] = table[wide[k], j]
+                solve_many(chain, sew, target, psi_t, more, lower, upper, wrap, tol, max_iter, q2, r2)
+                total, tried = res_out[3] + r2[3], res_out[4] + r2[4]
+                if r2[5] >= 0 and _better(r2[5], r2, res_out[5], res_out):
+                    for j in range(7):
+                        q_out[j] = q2[j]
+                    for j in range(6):
+                        res_out[j] = r2[j]
+                res_out[3], res_out[4] = total, tried
+            if first:
+                keep_first = (
+                    res_out[5] != CONVERGED
+                    and r1[5] >= 0
+                    and (
+                        res_out[5] < 0
+                        or r1[0] ** 2 + r1[1] ** 2 + r1[2] ** 2 < res_out[0] ** 2 + res_out[1] ** 2 + res_out[2] ** 2
+                    )
+                )
+                total, tried = r1[3] + res_out[3], r1[4] + res_out[4]
+                if keep_first:
+                    for j in range(7):
+                        q_out[j] = q1[j]
+                    for j in range(6):
+                        res_out[j] = r1[j]
+                res_out[3], res_out[4] = total, tried
+        if res_out[5] >= 0:
+            row[O_P_NORM] = _p_norm(chain, sew, q_out)

@@ -37,7 +37,7 @@ from .._checks import joint_vector
 from .limits import JointLimits
 from .reach import FAST_DIRECTIONS, FAST_GRID, wrist_interval
 from .solve import N_SEEDS, IKResult, solve_ik
-from .task import RIGID_TOL, flag, positive_int, positive_real, psi_value, rigid_transform, uncertified_psi
+from .task import RIGID_TOL, flag, positive_int, positive_real, psi_certification, psi_value, rigid_transform
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -46,7 +46,11 @@ __all__ = ["TABLE_SIZE", "IKBatchResult", "compiled_data", "solve", "solve_batch
 
 Array = NDArray[np.float64]
 TABLE_SIZE = 4096  # seed-table configurations per arm
+# the table's own random stream: benchmarks and tests draw targets from small integer seeds (1207 among
+# them), and a table holding the very targets would make unseeded solves trivial
+TABLE_SEED = 0x7AB1E5
 W_PSI = 0.25  # weight of wrap(ψ − ψ_t)² in the table distance (orientation weighs ‖ΔR‖²_F / 8)
+WIDE = 8  # when the `seeds` nearest table entries fail, the compiled loop tries the next ones up to WIDE·seeds
 BATCH_CHUNK = 16  # rows per task of the batch thread pool
 FALLBACKS = [0]  # how many solves the Python solver finished (for benchmarks/ik.py)
 _MARGIN = 1e-9  # m added to the reach intervals for rounding in the distance itself
@@ -68,45 +72,40 @@ def compiled_data(arm: SEWArm) -> tuple[Array, Array] | None:
 
 @dataclass
 class _ArmIK:
-    chain: Array
-    sew: Array
-    lower: Array
-    upper: Array
-    wrap: NDArray[np.bool_]
-    origin: Array
+    P: Array  # the arm for the compiled call (k1207.ik.compiled.pack_arm)
     w_lo: float
     w_hi: float
-    offset: Array | None
     delta: float
-    reach: float
-    offset_vec: Array = field(default_factory=lambda: np.zeros(3))
-    bounds: Array = field(default_factory=lambda: np.zeros(6))  # [O (3), w_lo, w_hi, δ] for the kernels
-    table_q: Array | None = None
-    table_feat: Array | None = None
+    table_array: Array | None = None  # (TABLE_SIZE, 20): q, then 0T_ee and ψ (k1207.ik.compiled.TABLE_COLUMNS)
     table_seconds: float = math.nan
     lock: threading.Lock = field(default_factory=threading.Lock)
 
-    def table(self) -> tuple[Array, Array]:
-        if self.table_feat is None:
+    def table(self) -> Array:
+        """The seed table, built at the first call that needs it (features computed by the solve kernel)."""
+        if self.table_array is None:
             with self.lock:
-                if self.table_feat is None:
-                    from .compiled import table_features
+                if self.table_array is None:
+                    from .compiled import OPT_FILL, OPT_SIZE, OUT_SIZE, TABLE_COLUMNS, solve_rows
 
                     start = time.perf_counter()
-                    lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
-                    hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
-                    Q = np.random.default_rng(1207).uniform(lo, hi, (TABLE_SIZE, 7))
-                    feat = np.empty((TABLE_SIZE, 13))
-                    table_features(self.chain, self.sew, Q, feat)
-                    self.table_q = Q
+                    limits = self.P[_limits_at(self.P) : _limits_at(self.P) + 14]
+                    lower, upper = limits[:7], limits[7:]
+                    lo = np.where(np.isfinite(lower), lower, -np.pi)
+                    hi = np.where(np.isfinite(upper), upper, np.pi)
+                    table = np.full((TABLE_SIZE, TABLE_COLUMNS), np.nan)
+                    table[:, :7] = np.random.default_rng(TABLE_SEED).uniform(lo, hi, (TABLE_SIZE, 7))
+                    opts = np.zeros(OPT_SIZE)
+                    opts[OPT_FILL] = 1.0
+                    solve_rows(self.P, table, _NO_T, _NO_PSI, _NO_Q, opts, np.empty((0, OUT_SIZE)), 0, 0)
                     self.table_seconds = time.perf_counter() - start
-                    self.table_feat = feat
-        assert self.table_q is not None and self.table_feat is not None
-        return self.table_q, self.table_feat
+                    self.table_array = table
+        return self.table_array
 
 
 _ARMS: weakref.WeakKeyDictionary[Any, _ArmIK] = weakref.WeakKeyDictionary()
 _ARMS_LOCK = threading.Lock()
+_NO_T, _NO_PSI, _NO_Q = np.zeros((0, 4, 4)), np.zeros(0), np.zeros((1, 7))
+_NO_TABLE = np.zeros((1, 20))
 
 
 def _arm_ik(arm: SEWArm) -> _ArmIK | None:
@@ -119,30 +118,59 @@ def _arm_ik(arm: SEWArm) -> _ArmIK | None:
     with _ARMS_LOCK:
         data = _ARMS.get(arm)
         if data is None:
+            from .compiled import pack_arm
+
             limits = JointLimits.of(arm)
             origin, w_lo, w_hi, offset = wrist_interval(arm, FAST_GRID, FAST_DIRECTIONS)
             delta = float(np.linalg.norm(offset)) if offset is not None else 0.0
-            data = _ArmIK(
+            reach = max(w_hi + delta, 1e-3)
+            P = pack_arm(
                 kernel_data[0],
                 kernel_data[1],
-                limits.lower.copy(),
-                limits.upper.copy(),
-                np.ascontiguousarray(limits.wrap),
+                limits.lower,
+                limits.upper,
+                limits.wrap,
                 origin,
                 w_lo - _MARGIN,
                 w_hi + _MARGIN,
-                offset,
                 delta,
-                max(w_hi + delta, 1e-3),
-                np.zeros(3) if offset is None else np.ascontiguousarray(offset, dtype=np.float64),
+                np.zeros(3) if offset is None else offset,
+                1.0 / reach**2,
+                W_PSI,
+                RIGID_TOL,
             )
-            data.bounds = np.array([*origin, data.w_lo, data.w_hi, delta], dtype=np.float64)
+            data = _ArmIK(P, w_lo - _MARGIN, w_hi + _MARGIN, delta)
             _ARMS[arm] = data
     return data
 
 
+_OUT_SIZE = 34  # k1207.ik.compiled.OUT_SIZE (checked when the kernel module is first imported)
+_KERNEL: list[Any] = []
+
+
+def _kernel() -> Any:
+    """k1207.ik.compiled.solve_rows, imported at the first solve (numba loads its library then)."""
+    if not _KERNEL:
+        from .compiled import OUT_SIZE, solve_rows
+
+        assert OUT_SIZE == _OUT_SIZE
+        _KERNEL.append(solve_rows)
+    return _KERNEL[0]
+
+
+def _plain_array(a: Array) -> bool:
+    """C-contiguous and writeable: the layout the kernel is compiled for (any other would load another copy)."""
+    flags = a.flags
+    return bool(flags.c_contiguous and flags.writeable)
+
+
+def _limits_at(P: Array) -> int:
+    """Where the joint limits start in a packed arm vector (k1207.ik.compiled.pack_arm)."""
+    return 2 + int(P[0]) + int(P[1])
+
+
 def table_build_seconds(arm: SEWArm) -> float:
-    """Seconds the seed table of ``arm`` took to build (NaN before its first unseeded solve)."""
+    """Seconds the seed table of ``arm`` took to build (NaN before its first call that needs it)."""
     data = _arm_ik(arm)
     return math.nan if data is None else data.table_seconds
 
@@ -150,7 +178,7 @@ def table_build_seconds(arm: SEWArm) -> float:
 # -- fast failure ----------------------------------------------------------------------------------
 
 
-def _reason(data: _ArmIK, code: int, info: Array) -> str:
+def _reason(data: _ArmIK, code: int, info: list[float]) -> str:
     """The failure reason for :func:`k1207.ik.compiled.prepare`'s codes 4 and 5 (rigorous bounds)."""
     if code == 4:
         lo, hi = max(0.0, data.w_lo - data.delta), data.w_hi + data.delta
@@ -166,25 +194,7 @@ def _reason(data: _ArmIK, code: int, info: Array) -> str:
     )
 
 
-# -- starts ------------------------------------------------------------------------------------------
-
-
-def _result(target: Array, psi: float, tol: float, q: Array, res: Array) -> IKResult:
-    ori, pos, dpsi = float(res[0]), float(res[1]), float(res[2])
-    ok = res[5] == 0 and ori <= tol and pos <= tol and dpsi <= tol
-    return IKResult(
-        q.copy(),
-        bool(ok),
-        int(res[3]),
-        pos,
-        ori,
-        dpsi,
-        "converged" if ok else "no start converged",
-        tol,
-        target,
-        psi,
-        int(res[4]),
-    )
+# -- results ------------------------------------------------------------------------------------------
 
 
 def _failure(target: Array, psi: float, tol: float, reason: str) -> IKResult:
@@ -235,6 +245,26 @@ def _python(
     )
 
 
+_OPTIONS: dict[tuple[bool, bool, int, float, int], Array] = {}
+
+
+def _options(use_q0: bool, restarts: bool, k_near: int, tol: float, max_iter: int) -> Array:
+    """The opts vector of :func:`k1207.ik.compiled.solve_rows` (the last 64 kept: no array per call).
+
+    Writeable, as every array passed to the kernel: numba types a read-only array apart, so it would
+    load (or compile) a second copy of the kernel for it.
+    """
+    key = (use_q0, restarts, k_near, tol, max_iter)
+    opts = _OPTIONS.get(key)
+    if opts is None:
+        k_wide = min(TABLE_SIZE, WIDE * k_near)
+        opts = np.array((use_q0, restarts, k_near, tol, max_iter, 0.0, k_wide), dtype=np.float64)  # never written to
+        if len(_OPTIONS) >= 64:
+            _OPTIONS.clear()
+        _OPTIONS[key] = opts
+    return opts
+
+
 def _rows(
     data: _ArmIK,
     Ts: Array,
@@ -245,49 +275,17 @@ def _rows(
     tol: float,
     max_iter: int,
     pool: bool,
-) -> tuple[Array, NDArray[np.int64], Array, Array, Array]:
-    """The compiled solve of every row of Ts (N, 4, 4) float64: (targets, codes, info, q, res)."""
-    from .compiled import solve_rows
-
+) -> Array:
+    """The compiled solve of every row of Ts (N, 4, 4) C-contiguous float64: the rows of ``out``."""
+    solve_rows = _kernel()
     n = len(Ts)
-    need_table = q0s is None or restarts
-    table_q, feat = data.table() if need_table else (np.zeros((1, 7)), np.zeros((1, 13)))
-    k_near = min(int(seeds), len(table_q))
-    targets, codes, info = np.zeros((n, 4, 4)), np.zeros(n, dtype=np.int64), np.zeros((n, 3))
-    Q, R = np.zeros((n, 7)), np.zeros((n, 6))
-    q0 = np.zeros((n, 7)) if q0s is None else q0s
-    w_pos = 1.0 / data.reach**2
+    table = data.table() if q0s is None or restarts else _NO_TABLE
+    opts = _options(q0s is not None, restarts, min(seeds, len(table)), tol, max_iter)
+    out = np.empty((n, _OUT_SIZE))
+    q0 = _NO_Q if q0s is None else q0s
 
     def run(lo: int, hi: int) -> None:
-        solve_rows(
-            data.chain,
-            data.sew,
-            Ts,
-            psis,
-            q0,
-            q0s is not None,
-            restarts,
-            table_q,
-            feat,
-            w_pos,
-            W_PSI,
-            k_near,
-            data.lower,
-            data.upper,
-            data.wrap,
-            tol,
-            max_iter,
-            data.bounds,
-            data.offset_vec,
-            RIGID_TOL,
-            targets,
-            codes,
-            info,
-            Q,
-            R,
-            lo,
-            hi,
-        )
+        solve_rows(data.P, table, Ts, psis, q0, opts, out, lo, hi)
 
     bounds = [*range(0, n, BATCH_CHUNK), n]
     if pool and len(bounds) > 2:
@@ -295,49 +293,47 @@ def _rows(
             f.result()
     else:
         run(0, n)
-    return targets, codes, info, Q, R
+    return out
 
 
 def _row_result(
     arm: SEWArm,
     data: _ArmIK,
     raw: Any,
-    target: Array,
-    code: int,
-    info: Array,
-    q: Array,
-    res: Array,
+    row: Array,
     psi: float,
-    q0: Array | None,
+    q0: Any,
     tol: float,
     max_iter: int,
     seeds: int,
     restarts: bool,
     name: str,
 ) -> IKResult:
-    if code in (1, 2, 3):
-        rigid_transform(raw, name)  # raises with the Python path's message
-        raise AssertionError("rigid_transform accepted what the compiled check refused")  # pragma: no cover
-    if code:
-        return _failure(target, psi, tol, _reason(data, code, info))
-    r = _result(target, psi, tol, q, res)
-    if r.success:
-        why = uncertified_psi(arm, r.q, tol)  # type: ignore[arg-type]
+    """The IKResult of one output row of :func:`k1207.ik.compiled.solve_rows` (the layout ``O_*`` there)."""
+    v = row.tolist()
+    code = v[0]
+    target = row[18:34].reshape(4, 4)
+    if code != 0.0:
+        if code == 6.0:
+            joint_vector(q0, 7, name="q0")  # raises with the message of the Python path
+        elif code < 4.0:
+            rigid_transform(raw, name)  # raises with the Python path's message
+        else:
+            return _failure(target, psi, tol, _reason(data, int(code), v[15:18]))
+        raise AssertionError("the Python checks accepted what the compiled check refused")  # pragma: no cover
+    res = v[8:14]
+    ori, pos, dpsi = res[0], res[1], res[2]
+    ok = res[5] == 0 and ori <= tol and pos <= tol and dpsi <= tol
+    if ok:
+        why = psi_certification(v[14], tol)
         if not why:
-            return r
-        return IKResult(r.q, False, r.iterations, r.position_residual, r.orientation_residual, r.psi_residual, why,
-                        tol, target, psi, r.seeds_tried)  # fmt: skip
-    if res[5] < 0:  # no start could be evaluated
-        r = IKResult(None, False, r.iterations, math.inf, math.inf, math.inf, r.reason, tol, target, psi, r.seeds_tried)
-    return _python(arm, target, psi, q0, tol, max_iter, seeds, restarts, r)
-
-
-def _as_float64(T: Any, name: str) -> Array:
-    """T as a float64 (4, 4) array: as is when it already is one (the compiled check follows), else
-    through :func:`rigid_transform` (its checks and messages)."""
-    if isinstance(T, np.ndarray) and T.dtype == np.float64 and T.shape == (4, 4):
-        return T
-    return rigid_transform(T, name)
+            return IKResult.of(row[1:8], True, int(res[3]), pos, ori, dpsi, "converged", tol, target, psi, int(res[4]))
+        return IKResult.of(row[1:8], False, int(res[3]), pos, ori, dpsi, why, tol, target, psi, int(res[4]))
+    q = None if res[5] < 0 else row[1:8].copy()  # no start could be evaluated: no q
+    r = IKResult(q, False, int(res[3]), pos if q is not None else math.inf, ori if q is not None else math.inf,
+                 dpsi if q is not None else math.inf, "no start converged", tol, target, psi, int(res[4]))  # fmt: skip
+    start = None if q0 is None else joint_vector(q0, 7, name="q0").copy()
+    return _python(arm, target, psi, start, tol, max_iter, seeds, restarts, r)
 
 
 def solve(
@@ -350,12 +346,20 @@ def solve(
     seeds: Any = N_SEEDS,
     restarts: Any = True,
 ) -> IKResult:
-    """:func:`k1207.ik.solve_ik` with the compiled loop when ``arm.compiled`` is set (same arguments, result)."""
-    data = _arm_ik(arm)
+    """:func:`k1207.ik.solve_ik` with the compiled loop when ``arm.compiled`` is set (same arguments, result).
+
+    The checks are cheap on the common path (a float64 (4, 4) T, a float psi in (−π, π], a float64
+    (7,) q0): finiteness, the rigid transform and the reach bounds are checked in the compiled call,
+    and the Python checks run only to raise their messages.
+    """
+    data = _ARMS.get(arm) or _arm_ik(arm)
     if data is None:
         return solve_ik(arm, T, psi, q0=q0, tol=tol, max_iter=max_iter, seeds=seeds, restarts=restarts)
-    raw = _as_float64(T, "T")
-    psi_t = psi if type(psi) is float and -math.pi < psi <= math.pi else psi_value(psi)
+    if type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4) and _plain_array(T):
+        raw = T
+    else:
+        raw = rigid_transform(T, "T")  # a new C-contiguous writeable array
+    psi_t = psi if isinstance(psi, float) and -math.pi < psi <= math.pi else psi_value(psi)
     if (
         type(tol) is float
         and type(max_iter) is int
@@ -368,40 +372,29 @@ def solve(
         tol_f, max_iter_i, seeds_i, restarts_b = tol, max_iter, seeds, restarts
     else:
         tol_f, max_iter_i, seeds_i, restarts_b = _checked(tol, max_iter, seeds, restarts)
+    solve_rows = _kernel()
     if q0 is None:
-        start = None
-    elif isinstance(q0, np.ndarray) and q0.dtype == np.float64 and q0.shape == (7,) and math.isfinite(q0.sum()):
-        start = q0.copy()
+        q0s = _NO_Q
+    elif type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == (7,) and _plain_array(q0):
+        q0s = q0[None]  # its finiteness is checked in the compiled call
     else:
-        start = joint_vector(q0, 7, name="q0").copy()
-    targets, codes, info, Q, R = _rows(
-        data,
-        raw[None],
-        np.array([psi_t]),
-        None if start is None else start[None],
-        restarts_b,
-        seeds_i,
-        tol_f,
-        max_iter_i,
-        pool=False,
-    )
-    return _row_result(
-        arm,
-        data,
-        T,
-        targets[0],
-        int(codes[0]),
-        info[0],
-        Q[0],
-        R[0],
-        psi_t,
-        start,
-        tol_f,
-        max_iter_i,
-        seeds_i,
-        restarts_b,
-        "T",
-    )
+        q0s = np.array(joint_vector(q0, 7, name="q0"))[None]  # a C-contiguous writeable copy
+    out = np.empty((1, _OUT_SIZE))
+    Ts, psis = raw[None], np.array((psi_t,))
+    if q0 is None:
+        table = data.table()
+        opts = _options(False, False, min(seeds_i, len(table)), tol_f, max_iter_i)
+    else:
+        table_or_none = data.table_array if restarts_b else _NO_TABLE
+        if table_or_none is None:  # restarts allowed but no table yet: q0 alone first, the table only if needed
+            solve_rows(data.P, _NO_TABLE, Ts, psis, q0s, _options(True, False, 0, tol_f, max_iter_i), out, 0, 1)
+            if out[0, 0] != 0.0 or out[0, 13] == 0.0:  # refused, or converged from q0: the same row as with it
+                return _row_result(arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T")
+            table_or_none = data.table()
+        table = table_or_none
+        opts = _options(True, restarts_b, min(seeds_i, len(table)), tol_f, max_iter_i)
+    solve_rows(data.P, table, Ts, psis, q0s, opts, out, 0, 1)
+    return _row_result(arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T")
 
 
 # -- batches -------------------------------------------------------------------------------------------
@@ -510,21 +503,17 @@ def solve_batch(
         if raw.dtype != np.float64:
             for k in range(n):
                 rows[k] = rigid_transform(raw[k], name=f"Ts[{k}]")
-        rows = np.ascontiguousarray(rows)
-        starts = None if starts0 is None else np.ascontiguousarray(starts0)
-        targets, codes, info, Q, R = _rows(data, rows, psi_t, starts, restarts_b, seeds_i, tol_f, max_iter_i, True)
+        rows = np.require(rows, requirements=("C", "W"))  # the layout of the compiled kernel (_plain_array)
+        starts = None if starts0 is None else np.require(starts0, requirements=("C", "W"))
+        out = _rows(data, rows, psi_t, starts, restarts_b, seeds_i, tol_f, max_iter_i, True)
         for k in range(n):
             results[k] = _row_result(
                 arm,
                 data,
                 raw[k],
-                targets[k],
-                int(codes[k]),
-                info[k],
-                Q[k],
-                R[k],
+                out[k],
                 float(psi_t[k]),
-                None if starts0 is None else starts0[k].copy(),
+                None if starts0 is None else starts0[k],
                 tol_f,
                 max_iter_i,
                 seeds_i,

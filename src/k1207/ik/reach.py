@@ -9,6 +9,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from .._numba import inline, jit_nogil
+
 if TYPE_CHECKING:
     from ..arm import SEWArm
 
@@ -63,65 +65,109 @@ def _revolute_axes(model: pin.Model) -> list[Array] | None:
     return axes
 
 
-def _turn(axis: Array, angles: Array, v: Array) -> Array:
-    """Rodrigues: each row of v (N, 3) rotated by its angle (N,) about the unit ``axis``."""
-    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
-    return c * v + s * np.cross(axis, v) + (1 - c) * (v @ axis)[:, None] * axis
-
-
 def _perp(axis: Array, v: Array) -> float:
     """‖v − (v·a)a‖: the distance of v from the line through 0 along the unit a."""
     return float(np.linalg.norm(v - (v @ axis) * axis))
 
 
-def _cylindrical(axis: Array, p: Array) -> Array:
-    """(N, 2) coordinates (along a, distance from a) of points p (N, 3) about the line through 0 along a."""
-    z = p @ axis
-    return np.column_stack((z, np.linalg.norm(p - z[:, None] * axis, axis=1)))
+@inline
+def _turn(ax, c, s, v0, v1, v2):  # type: ignore[no-untyped-def]
+    """Rodrigues: v rotated by the angle (cos c, sin s) about the unit axis ax."""
+    d = (v0 * ax[0] + v1 * ax[1] + v2 * ax[2]) * (1.0 - c)
+    return (
+        c * v0 + s * (ax[1] * v2 - ax[2] * v1) + d * ax[0],
+        c * v1 + s * (ax[2] * v0 - ax[0] * v2) + d * ax[1],
+        c * v2 + s * (ax[0] * v1 - ax[1] * v0) + d * ax[2],
+    )
 
 
-def _support(points: Array, directions: Array) -> Array:
-    """max over the points of u·x for each unit direction u (rows of ``directions``).
+@inline
+def _hull(p):  # type: ignore[no-untyped-def]
+    """Vertices of the convex hull of points p (N, 2), by Andrew's monotone chain."""
+    n = p.shape[0]
+    order = np.argsort(p[:, 1].copy(), kind="mergesort")
+    xs = np.empty(n)
+    for m in range(n):
+        xs[m] = p[order[m], 0]
+    order = order[np.argsort(xs, kind="mergesort")]  # mergesort is stable: sorted by (x, then y)
+    out = np.empty((2 * n + 1, 2))
+    k = 0
+    for sweep in range(2):
+        start = k
+        for m in range(n):
+            i = order[m] if sweep == 0 else order[n - 1 - m]
+            while k >= start + 2:
+                ax, ay = out[k - 1, 0] - out[k - 2, 0], out[k - 1, 1] - out[k - 2, 1]
+                bx, by = p[i, 0] - out[k - 2, 0], p[i, 1] - out[k - 2, 1]
+                if ax * by - ay * bx > 0.0:  # a strict left turn keeps the last vertex
+                    break
+                k -= 1
+            out[k, 0], out[k, 1] = p[i, 0], p[i, 1]
+            k += 1
+    return out[:k]
 
-    The maximum of a linear function over a finite set is attained at a vertex of its convex hull,
-    so the points are first reduced to their hull (Andrew's monotone chain, compiled), exactly.
+
+@jit_nogil
+def _supports(R, t, axes, n, K):  # type: ignore[no-untyped-def]
+    """(separation, max_k [h_A(u_k) + h_B'(−u_k)]) of the two sample sets of :func:`_reach_w`.
+
+    R (8, 3, 3), t (8, 3): the joint placements P_j (row j); axes (8, 3): the unit axis of joint j.
+    Support functions h(u) = max u·x are taken over the hull vertices of each set (exact: a linear
+    function attains its maximum over a finite set at a vertex of its convex hull).
     """
-    order = np.lexsort((points[:, 1], points[:, 0]))
-    hull = _hull_kernel()(np.ascontiguousarray(points[order]))
-    return np.max(hull @ directions.T, axis=0)
-
-
-_HULL: list[Any] = []
-
-
-def _hull_kernel() -> Any:
-    if not _HULL:
-        from numba import njit
-
-        def hull(p: Array) -> Array:
-            """Vertices of the convex hull of points p (N, 2) sorted by (x, y): monotone chain."""
-            n = p.shape[0]
-            out = np.empty((2 * n + 1, 2))
-            k = 0
-            for sweep in range(2):
-                start = k
-                for m in range(n):
-                    i = m if sweep == 0 else n - 1 - m
-                    while k >= start + 2:
-                        ax, ay = out[k - 1, 0] - out[k - 2, 0], out[k - 1, 1] - out[k - 2, 1]
-                        bx, by = p[i, 0] - out[k - 2, 0], p[i, 1] - out[k - 2, 1]
-                        if ax * by - ay * bx > 0.0:  # a strict left turn keeps the last vertex
-                            break
-                        k -= 1
-                    out[k, 0], out[k, 1] = p[i, 0], p[i, 1]
-                    k += 1
-            return out[:k].copy()
-
-        try:
-            _HULL.append(njit(cache=True, nogil=True)(hull))
-        except RuntimeError:  # no writable cache: compile in memory
-            _HULL.append(njit(nogil=True)(hull))
-    return _HULL[0]
+    h = 2.0 * np.pi / n
+    cA, cB = np.empty((n * n, 2)), np.empty((n * n, 2))
+    a4 = axes[4]
+    # P_2⁻¹·0 = −R_2ᵀ t_2
+    p0 = -(R[2, 0, 0] * t[2, 0] + R[2, 1, 0] * t[2, 1] + R[2, 2, 0] * t[2, 2])
+    p1 = -(R[2, 0, 1] * t[2, 0] + R[2, 1, 1] * t[2, 1] + R[2, 2, 1] * t[2, 2])
+    p2 = -(R[2, 0, 2] * t[2, 0] + R[2, 1, 2] * t[2, 1] + R[2, 2, 2] * t[2, 2])
+    cs, sn = np.cos(np.arange(n) * h - np.pi), np.sin(np.arange(n) * h - np.pi)
+    for i in range(n):
+        ca, sa = cs[i], sn[i]
+        for k in range(n):
+            cb, sb = cs[k], sn[k]
+            # O_1 in the frame of joint 4 before its rotation: A = P_4⁻¹ X_3(b)ᵀ P_3⁻¹ X_2(a)ᵀ P_2⁻¹·0
+            x0, x1, x2 = _turn(axes[2], ca, -sa, p0, p1, p2)
+            x0, x1, x2 = x0 - t[3, 0], x1 - t[3, 1], x2 - t[3, 2]
+            y0 = x0 * R[3, 0, 0] + x1 * R[3, 1, 0] + x2 * R[3, 2, 0]
+            y1 = x0 * R[3, 0, 1] + x1 * R[3, 1, 1] + x2 * R[3, 2, 1]
+            y2 = x0 * R[3, 0, 2] + x1 * R[3, 1, 2] + x2 * R[3, 2, 2]
+            x0, x1, x2 = _turn(axes[3], cb, -sb, y0, y1, y2)
+            x0, x1, x2 = x0 - t[4, 0], x1 - t[4, 1], x2 - t[4, 2]
+            y0 = x0 * R[4, 0, 0] + x1 * R[4, 1, 0] + x2 * R[4, 2, 0]
+            y1 = x0 * R[4, 0, 1] + x1 * R[4, 1, 1] + x2 * R[4, 2, 1]
+            y2 = x0 * R[4, 0, 2] + x1 * R[4, 1, 2] + x2 * R[4, 2, 2]
+            z = y0 * a4[0] + y1 * a4[1] + y2 * a4[2]
+            r0, r1, r2 = y0 - z * a4[0], y1 - z * a4[1], y2 - z * a4[2]
+            cA[i * n + k, 0], cA[i * n + k, 1] = z, np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+            # O_7 in the frame of joint 4 after its rotation: B = P_5 X_5(a) P_6 X_6(b) P_7·0
+            x0, x1, x2 = _turn(axes[6], cb, sb, t[7, 0], t[7, 1], t[7, 2])
+            y0 = R[6, 0, 0] * x0 + R[6, 0, 1] * x1 + R[6, 0, 2] * x2 + t[6, 0]
+            y1 = R[6, 1, 0] * x0 + R[6, 1, 1] * x1 + R[6, 1, 2] * x2 + t[6, 1]
+            y2 = R[6, 2, 0] * x0 + R[6, 2, 1] * x1 + R[6, 2, 2] * x2 + t[6, 2]
+            x0, x1, x2 = _turn(axes[5], ca, sa, y0, y1, y2)
+            y0 = R[5, 0, 0] * x0 + R[5, 0, 1] * x1 + R[5, 0, 2] * x2 + t[5, 0]
+            y1 = R[5, 1, 0] * x0 + R[5, 1, 1] * x1 + R[5, 1, 2] * x2 + t[5, 1]
+            y2 = R[5, 2, 0] * x0 + R[5, 2, 1] * x1 + R[5, 2, 2] * x2 + t[5, 2]
+            z = y0 * a4[0] + y1 * a4[1] + y2 * a4[2]
+            r0, r1, r2 = y0 - z * a4[0], y1 - z * a4[1], y2 - z * a4[2]
+            cB[i * n + k, 0], cB[i * n + k, 1] = z, np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    hA, hB = _hull(cA), _hull(cB)
+    separation, reach = -np.inf, -np.inf
+    for m in range(K):
+        u0, u1 = np.cos(2.0 * np.pi * m / K), np.sin(2.0 * np.pi * m / K)
+        a_max, a_min = -np.inf, np.inf
+        for v in range(hA.shape[0]):
+            x = u0 * hA[v, 0] + u1 * hA[v, 1]
+            a_max, a_min = max(a_max, x), min(a_min, x)
+        b_max, m_max = -np.inf, -np.inf
+        for v in range(hB.shape[0]):
+            b_max = max(b_max, u0 * hB[v, 0] + u1 * hB[v, 1])
+            m_max = max(m_max, -u0 * hB[v, 0] + u1 * hB[v, 1])  # h_B'(−u), B' = {(z, −ρ)}
+        separation = max(separation, a_min - b_max)  # −h_A(−u) − h_B(u)
+        reach = max(reach, a_max + m_max)
+    return separation, reach
 
 
 def reach_interval(
@@ -193,27 +239,14 @@ def wrist_interval(
 def _reach_w(P: list[Any], axes: list[Array], n: int, K: int) -> tuple[float, float]:
     """(r_min, r_max) of ‖O_7 − O_1‖ for joint placements P[1..7] and axes (see :func:`reach_interval`)."""
     h = 2 * np.pi / n
-    a, b = np.meshgrid(np.arange(n) * h - np.pi, np.arange(n) * h - np.pi, indexing="ij")
-    a, b = a.reshape(-1), b.reshape(-1)
-    # O_1 in the frame of joint 4 before its rotation: A = P_4⁻¹ X_3(b)ᵀ P_3⁻¹ X_2(a)ᵀ P_2⁻¹·0
-    A = _turn(axes[1], -a, np.broadcast_to(P[2].inverse().translation, (len(a), 3)))
-    A = _turn(axes[2], -b, (A - P[3].translation) @ P[3].rotation)
-    A = (A - P[4].translation) @ P[4].rotation
-    # O_7 in the frame of joint 4 after its rotation: B = P_5 X_5(a) P_6 X_6(b) P_7·0
-    B = _turn(axes[5], b, np.broadcast_to(P[7].translation, (len(a), 3)))
-    B = _turn(axes[4], a, B @ P[6].rotation.T + P[6].translation)
-    B = B @ P[5].rotation.T + P[5].translation
-    t = [None] + [P[j].translation for j in range(1, 8)]
-    a4 = axes[3]
-    cA, cB = _cylindrical(a4, A), _cylindrical(a4, B)
+    R, t, ax = np.zeros((8, 3, 3)), np.zeros((8, 3)), np.zeros((8, 3))
+    for j in range(1, 8):
+        R[j], t[j], ax[j] = P[j].rotation, P[j].translation, axes[j - 1]
+    separation, support = _supports(R, t, ax, int(n), int(K))
     L2 = _perp(axes[1], P[2].inverse().translation)
     L3 = _perp(axes[2], P[3].inverse().translation) + float(np.linalg.norm(t[2]))
     L6 = _perp(axes[5], t[7])
     L5 = _perp(axes[4], t[6]) + float(np.linalg.norm(t[7]))
     eps = (L2 + L3 + L5 + L6) * h / 2 + 1e-9
-    angle = 2 * np.pi * np.arange(K) / K
-    U = np.column_stack((np.cos(angle), np.sin(angle)))
-    mirrored = cB * (1.0, -1.0)  # (z_B, −ρ_B)
-    r_max = float(np.max(_support(cA, U) + _support(mirrored, -U))) / math.cos(math.pi / K) + eps
-    separation = float(np.max(-_support(cA, -U) - _support(cB, U)))
-    return max(0.0, separation - eps), r_max
+    r_max = float(support) / math.cos(math.pi / K) + eps
+    return max(0.0, float(separation) - eps), r_max

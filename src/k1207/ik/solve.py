@@ -68,6 +68,31 @@ class IKResult:
     def max_residual(self) -> float:
         return max(self.position_residual, self.orientation_residual, self.psi_residual)
 
+    @classmethod
+    def of(
+        cls,
+        q: Array | None,
+        success: bool,
+        iterations: int,
+        position_residual: float,
+        orientation_residual: float,
+        psi_residual: float,
+        reason: str,
+        tol: float,
+        target: Array,
+        psi: float,
+        seeds_tried: int,
+    ) -> IKResult:
+        """``IKResult(...)`` with the same fields, built without the frozen dataclass's eleven
+        ``object.__setattr__`` calls (about 2 µs: a sizeable part of a compiled solve)."""
+        r = object.__new__(cls)
+        object.__setattr__(r, "__dict__", {
+            "q": q, "success": success, "iterations": iterations, "position_residual": position_residual,
+            "orientation_residual": orientation_residual, "psi_residual": psi_residual, "reason": reason,
+            "tol": tol, "target": target, "psi": psi, "seeds_tried": seeds_tried,
+        })  # fmt: skip
+        return r
+
     def as_dict(self) -> dict[str, Any]:
         return {
             "q": None if self.q is None else self.q.tolist(),

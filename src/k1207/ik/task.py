@@ -37,6 +37,7 @@ __all__ = [
     "null_direction",
     "positive_int",
     "positive_real",
+    "psi_certification",
     "psi_value",
     "real_number",
     "reduce_angle",
@@ -172,7 +173,11 @@ def uncertified_psi(arm: SEWArm, q: Array, tol: float) -> str:
     Rounding alone moves ψ by about 1e-16 m / ‖p‖: near S, E, W collinear a ψ residual ≤ tol is
     then not a statement about the true ψ, and success must not be claimed on it.
     """
-    p_norm = float(arm.margins(q)["p_norm"])
+    return psi_certification(float(arm.margins(q)["p_norm"]), tol)
+
+
+def psi_certification(p_norm: float, tol: float) -> str:
+    """:func:`uncertified_psi` from ‖p‖ (m) at the solution: "" when ψ is computed to ``tol`` there."""
     accuracy = PSI_ROUNDING / p_norm if p_norm > 0 else math.inf
     if accuracy <= tol:
         return ""
