@@ -22,8 +22,11 @@ Solvers (the baselines solve the pose only: none takes ψ):
     ``ik_LM`` at its default tol = 1e-6 for reference (its success then counted at that tol).
 
 Times are medians and p99 over targets of one call each, in one process (noisy on a shared machine:
-compare ratios). Also: the time to fail on impossible targets (median of 3) and the first call on a
-new arm (construction and the first solve, timed apart).
+compare ratios); each solver runs its targets back to back and its results are checked afterwards
+(``--check-between`` checks each result right after its solve instead, so that every solve starts
+with caches the check evicted). Also: the time to fail on impossible targets (median of 3), the
+first call on a new arm (construction and the first solve, timed apart) in this process and in
+three new processes, and the closest seed-table entry to any target.
 """
 
 from __future__ import annotations
@@ -43,6 +46,9 @@ import numpy as np
 import pinocchio as pin
 
 TOL = 1e-12
+# --check-between: run the independent check after every solve, inside the timed loop's iterations
+# (not inside a timed call): the caches are then cold for every solve, which slows ours about 2.5×
+CHECK_BETWEEN = False
 SEED_SIGMA = 0.4  # rad
 SAMPLE_Q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
 
@@ -238,16 +244,19 @@ def run_arm(bench: Bench, n: int, seed: int, baselines: bool = True) -> dict[str
     for mode in ("seeded", "unseeded"):
         rows = {}
         for name, (solve, with_psi, tol) in solvers.items():
-            times, cpu, errs = [], [], []
+            times, cpu, found = [], [], []
             fallbacks = native.FALLBACKS[0]
-            for i in range(len(Ts)):
+            for i in range(len(Ts)):  # the solves back to back; checked afterwards (see CHECK_BETWEEN)
                 q0 = seeds[i] if mode == "seeded" else None
                 c0 = time.thread_time()
                 t0 = time.perf_counter()
                 q = solve(Ts[i], float(psis[i]), q0)
                 times.append(time.perf_counter() - t0)
                 cpu.append(time.thread_time() - c0)
-                errs.append(bench.errors(q, Ts[i], float(psis[i]) if with_psi else None))
+                found.append(q)
+                if CHECK_BETWEEN:
+                    bench.errors(q, Ts[i], float(psis[i]))
+            errs = [bench.errors(q, Ts[i], float(psis[i]) if with_psi else None) for i, q in enumerate(found)]
             rows[name] = _stats(times, cpu, errs, tol) | {"tol": tol}
             if name.startswith("ours"):
                 rows[name]["python_fallbacks"] = native.FALLBACKS[0] - fallbacks
@@ -474,9 +483,14 @@ def main() -> None:
     parser.add_argument("--zero-offset", action="store_true", help="the zero-offset K-1207")
     parser.add_argument("--seed", type=int, default=1207, help="random seed")
     parser.add_argument("--no-baselines", action="store_true", help="ours only")
+    parser.add_argument(
+        "--check-between", action="store_true", help="check each solve right after it (cold caches for the next)"
+    )
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--markdown", metavar="JSON", help="print the tables of a --json result file as Markdown")
     args = parser.parse_args()
+    global CHECK_BETWEEN
+    CHECK_BETWEEN = args.check_between
     if args.markdown:
         with open(args.markdown, encoding="utf-8") as fh:
             print(markdown(json.load(fh)))
