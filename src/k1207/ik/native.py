@@ -2,20 +2,23 @@
 
 Per arm, built once and kept in memory (weakly keyed by the arm, thread-safe):
 
-* the chain and SEW parameter vectors of ``arm.compiled`` and the joint limits;
-* a cheap rigorous reach check (:func:`~k1207.ik.reach.wrist_interval` on a coarse grid, ~10 ms):
-  the target position against the end effector's interval (**unreachable**), and the wrist point
-  W = p_t − R_t t it implies against W's interval (**orientation not reachable** at that position);
+* the chain and SEW parameter vectors of ``arm.compiled``, the joint limits and the reach bounds,
+  packed into one vector for the compiled call (:func:`k1207.ik.compiled.pack_arm`);
+* a cheap rigorous reach check (:func:`~k1207.ik.reach.wrist_interval` on a coarse grid, 5–10 ms
+  compiled): the target position against the end effector's interval (**unreachable**), and the
+  wrist point W = p_t − R_t t it implies against W's interval (**orientation not reachable**);
 * a seed table (:data:`TABLE_SIZE` configurations uniform inside the limits with their 0T_ee and ψ,
-  ~5 ms), built at the first call without a seed: the starts are its entries nearest to the target
-  in (position / reach, ‖R − R_t‖_F, ψ) — a start on the right IK branch and near the right ψ.
+  filled by the solve kernel in 2–5 ms) built at the first call that needs it (no q0, or a q0 that
+  failed): the starts are its entries nearest to the target in (position / reach, ‖R − R_t‖_F, ψ)
+  — a start on the right IK branch and near the right ψ.
 
 A solve runs the loop from q0 (then, with ``restarts``, the table's nearest entries) or from the
-``seeds`` nearest entries, all inside one compiled call. Only when every start fails does the
-Python solver (:func:`k1207.ik.solve.solve_ik`: self-motion walks, branch flips, the tight reach
-interval) take over, for a solution or a reason. Batches split their rows over a thread pool; the
-compiled call releases the GIL, and each row runs exactly the computation of the single call, so
-a batch row equals the single result bit for bit.
+``seeds`` nearest entries, then the next ones up to the :data:`WIDE`·``seeds`` nearest, all inside
+one compiled call. Only when every start fails does the Python solver
+(:func:`k1207.ik.solve.solve_ik`: self-motion walks, branch flips, the tight reach interval) take
+over, for a solution or a reason. Batches split their rows over a thread pool; the compiled call
+releases the GIL, and each row runs exactly the computation of the single call, so a batch row
+equals the single result bit for bit.
 """
 
 from __future__ import annotations

@@ -197,9 +197,9 @@ def reach_interval(
       for rounding. An end effector at a fixed offset δ from W widens the interval by δ.
 
     Other models (not 7 revolute joints in a chain) get (0, :func:`reach_bound`). Cached per geometry
-    and (``grid``, ``directions``): the default 512 × 512 grid and 256 directions take about 0.1 s
-    once; :data:`FAST_GRID` and :data:`FAST_DIRECTIONS` about 10 ms, with a wider but still rigorous
-    interval (ε grows like 1/grid).
+    and (``grid``, ``directions``), computed by one compiled function (:func:`_supports`): the default
+    512 × 512 grid and 256 directions take 0.14–0.24 s once (2 shared cores); :data:`FAST_GRID` and
+    :data:`FAST_DIRECTIONS` 5–8 ms, with a wider but still rigorous interval (ε grows like 1/grid).
     """
     origin, w_lo, w_hi, offset = wrist_interval(arm, grid, directions)
     loose = reach_bound(arm)[1]
