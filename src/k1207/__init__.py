@@ -2,14 +2,22 @@
 
 from __future__ import annotations
 
-from . import arms, closed_form, dh, elbow, ik, sew  # submodules the README names as k1207.<module>.<name>
+from . import arms, closed_form, dh, elbow, ik, sew, solutions  # submodules the README names as k1207.<module>.<name>
 from .arm import ArmState, SEWArm
 from .dh import INCH, dh_table, link_transforms
 from .elbow import ElbowGeometry
-from .exceptions import ElbowAngleUndefined, K1207Error, ModelNotSupported, SelfMotionDiscontinuity, UnknownFrame
+from .exceptions import (
+    ElbowAngleUndefined,
+    IncompleteSearch,
+    K1207Error,
+    ModelNotSupported,
+    SelfMotionDiscontinuity,
+    UnknownFrame,
+)
 from .ik import IKResult, SelfMotionSweep, SingularityReport
 from .robot import K1207
 from .sew import ConventionalSEW, ElbowTolerances, SEWGeometry, StereographicSEW
+from .solutions import SelfMotionLoop
 from .urdf import urdf_text, write_urdf
 
 __all__ = [
@@ -20,11 +28,13 @@ __all__ = [
     "ElbowGeometry",
     "ElbowTolerances",
     "IKResult",
+    "IncompleteSearch",
     "K1207",
     "K1207Error",
     "ModelNotSupported",
     "SEWArm",
     "SEWGeometry",
+    "SelfMotionLoop",
     "SelfMotionDiscontinuity",
     "SelfMotionSweep",
     "SingularityReport",
@@ -38,6 +48,7 @@ __all__ = [
     "ik",
     "link_transforms",
     "sew",
+    "solutions",
     "urdf_text",
     "write_urdf",
 ]

@@ -32,7 +32,7 @@ _IK_NATIVE: list[Any] = []  # k1207.ik.native once imported: arm.ik skips the im
 
 
 def _ik_native() -> Any:
-    from .ik import native
+    from .ik import native  # k1207.solutions (imported by the package) registered its search there
 
     _IK_NATIVE[:] = [native]
     return native

@@ -29,6 +29,7 @@ import os
 import threading
 import time
 import weakref
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -55,6 +56,9 @@ TABLE_SEED = 0x7AB1E5
 W_PSI = 0.25  # weight of wrap(ψ − ψ_t)² in the table distance (orientation weighs ‖ΔR‖²_F / 8)
 WIDE = 8  # when the `seeds` nearest table entries fail, the compiled loop tries the next ones up to WIDE·seeds
 BATCH_CHUNK = 16  # rows per task of the batch thread pool
+# The every-solution search (k1207.solutions registers it; ik does not import it): called when the
+# compiled starts fail, returns (q or None, (pos, ori, dψ) residuals, reason) or None to fall back to Python.
+COMPLETE_SEARCH: list[Callable[..., Any]] = []
 FALLBACKS = [0]  # how many solves the Python solver finished (for benchmarks/ik.py)
 _MARGIN = 1e-9  # m added to the reach intervals for rounding in the distance itself
 
@@ -336,6 +340,14 @@ def _row_result(
     r = IKResult(q, False, int(res[3]), pos if q is not None else math.inf, ori if q is not None else math.inf,
                  dpsi if q is not None else math.inf, "no start converged", tol, target, psi, int(res[4]))  # fmt: skip
     start = None if q0 is None else joint_vector(q0, 7, name="q0").copy()
+    if COMPLETE_SEARCH:
+        found = COMPLETE_SEARCH[0](arm, target, psi, start, tol)
+        if found is not None:  # the every-solution search decided: a solution, or why there is none
+            q_all, (pos_a, ori_a, dpsi_a), why = found
+            if q_all is not None:
+                return IKResult.of(q_all, True, int(res[3]), pos_a, ori_a, dpsi_a, "converged", tol, target, psi,
+                                   int(res[4]))  # fmt: skip
+            return IKResult(None, False, int(res[3]), math.inf, math.inf, math.inf, why, tol, target, psi, int(res[4]))
     return _python(arm, target, psi, start, tol, max_iter, seeds, restarts, r)
 
 

@@ -9,8 +9,12 @@
 
 from __future__ import annotations
 
-from .every import ik_all
+from ..ik import native as _native
+from .every import complete_ik, ik_all
 from .intervals import psi_intervals
 from .loops import SelfMotionLoop, self_motion_loops
+
+if not _native.COMPLETE_SEARCH:  # arm.ik asks the every-solution search when its compiled starts fail
+    _native.COMPLETE_SEARCH.append(complete_ik)
 
 __all__ = ["SelfMotionLoop", "ik_all", "psi_intervals", "self_motion_loops"]

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..angles import wrap_angles
+from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
@@ -22,7 +23,16 @@ from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, trace_loops
 if TYPE_CHECKING:
     from ..arm import SEWArm
 
-__all__ = ["DUPLICATE_TOL", "LIMIT_TOL", "crossings", "ik_all", "in_limits", "inside_limits", "solutions_at"]
+__all__ = [
+    "DUPLICATE_TOL",
+    "LIMIT_TOL",
+    "complete_ik",
+    "crossings",
+    "ik_all",
+    "in_limits",
+    "inside_limits",
+    "solutions_at",
+]
 
 Array = NDArray[np.float64]
 
@@ -131,3 +141,41 @@ def ik_all(
     chain, sew = kernel_data(arm)
     loops = trace_loops(chain, sew, Tt, int(grid), float(max_step))
     return solutions_at(arm, loops, Tt, float(wrap_angles(psi_t)), float(tol))
+
+
+def complete_ik(
+    arm: SEWArm, target: Array, psi: float, q0: Array | None, tol: float
+) -> tuple[Array | None, tuple[float, float, float], str] | None:
+    """What ``arm.ik`` does when its compiled starts fail: the solution of ``ik_all`` nearest q0 (the first
+    without q0), or why none exists (no loop: out of reach; ψ outside :func:`psi_intervals`). None when
+    the search does not take this arm or this pose (the Python solver then tries)."""
+    from .intervals import feasible_psi, merge_intervals
+
+    try:
+        chain, sew = kernel_data(arm)
+        loops = trace_loops(chain, sew, target, GRID, MAX_STEP)
+    except (ModelNotSupported, IncompleteSearch):
+        return None
+    inf3 = (np.inf, np.inf, np.inf)
+    if not loops:
+        return None, inf3, "no configuration has this pose (every-solution search: no self-motion loop)"
+    psi_w = float(wrap_angles(psi))
+    Q = solutions_at(arm, loops, target, psi_w, tol)
+    if len(Q):
+        k = 0 if q0 is None else int(np.argmin(np.abs(wrap_angles(Q - q0)).max(axis=1)))
+        q = Q[k]
+        T = arm.fk(q)
+        R = target[:3, :3].T @ T[:3, :3]
+        ori = float(0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]))
+        pos = float(np.linalg.norm(T[:3, 3] - target[:3, 3]))
+        return q, (pos, ori, abs(float(wrap_angles(arm.elbow_angle(q) - psi_w)))), "converged"
+    limits = JointLimits.of(arm)
+    intervals = merge_intervals([p for lp in loops for p in feasible_psi(chain, sew, target, lp, limits)])
+    if not intervals:
+        return None, inf3, "no configuration of this pose lies inside the joint limits"
+    shown = ", ".join(f"[{lo:.6f}, {hi:.6f}]" for lo, hi in intervals)
+    return (
+        None,
+        inf3,
+        f"ψ = {psi_w:.6f} rad is outside the feasible range of this pose inside the joint limits: {shown}",
+    )
