@@ -207,6 +207,17 @@ def test_ik_all_empty_out_of_reach_and_bad_input():
         arm.self_motion_loops(np.eye(4), grid=3)
 
 
+def test_pose_with_psi_undefined_everywhere_is_refused():
+    """W straight above S: ψ is undefined on the whole self-motion, so no loop list can claim completeness."""
+    from k1207.exceptions import IncompleteSearch
+
+    arm = K1207()
+    T = np.eye(4)
+    T[:3, 3] = (0.0, 0.0, 0.9)
+    with pytest.raises(IncompleteSearch, match="undefined"):
+        arm.self_motion_loops(T)
+
+
 def test_unsupported_arm_says_why(tmp_path):
     """A 7R chain whose axes 1 and 3 do not meet is refused with the reason."""
     from tests.test_kernels import _random_chain_urdf

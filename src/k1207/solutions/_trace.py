@@ -17,7 +17,19 @@ from ..angles import wrap_angle
 from ..ik.compiled import evaluate_task, lu_solve
 from ._search import COL, ROW, boundary_point, dip, edge_point, grid_residuals
 
-__all__ = ["BAD_START", "CAP", "CLOSED", "SEED_TOL", "STUCK", "TOL", "TURN_COS", "find_loops", "segment_root", "trace"]
+__all__ = [
+    "BAD_START",
+    "CAP",
+    "CLOSED",
+    "UNDEFINED",
+    "SEED_TOL",
+    "STUCK",
+    "TOL",
+    "TURN_COS",
+    "find_loops",
+    "segment_root",
+    "trace",
+]
 
 TOL = 1e-13  # pose residual (rad, m) of every traced point (Newton reaches ~1e-15)
 TURN_COS = 0.95  # a step whose null direction turns by more than acos(0.95) ≈ 18° is halved
@@ -26,7 +38,7 @@ H_MIN = 1e-9  # rad: a loop whose step falls below this is reported stuck (a sin
 NEWTON_ITER = 8
 NEIGHBOURS = 40  # rows of the same loop next to a row (steps may shrink near sharp turns)
 PROJECT_ITER = 40  # Newton steps of a safety-net start onto the pose
-CLOSED, CAP, STUCK, BAD_START = 0, 1, 2, 3
+CLOSED, CAP, STUCK, BAD_START, UNDEFINED = 0, 1, 2, 3, 4
 
 
 @inline
@@ -94,14 +106,17 @@ def trace(chain, sew, Tt, q0, h_max, P, PSI, G, TAN, S):  # type: ignore[no-unty
 
     Starts along increasing ψ (or along any null direction at a fold). Returns (n, status):
     CLOSED (the segment from P[n − 1] back to P[0] closes it), CAP (K rows were not enough), STUCK
-    (steps fell below H_MIN: a singular pose), BAD_START (q0 not on the pose, or ψ undefined).
+    (steps fell below H_MIN: a singular pose), BAD_START (q0 not on the pose), UNDEFINED (ψ undefined
+    at q0).
     """
     T, JA, M, e, rv, W, piv, dq, jpsi = _scratch()
     t, tn, rhs = np.empty(7), np.empty(7), np.empty(7)
     q = q0.copy()
     # the first direction: J^A t = e7 (ψ increasing), else any of the unit rows that works
     ok, _f, ori, pos, _dpsi = evaluate_task(chain, sew, q, Tt, 0.0, T, JA, M, e, rv)
-    if not ok or ori > SEED_TOL or pos > SEED_TOL:  # not a point of this pose's self-motion
+    if not ok:  # q is not 7 finite numbers, or ψ is undefined there
+        return 0, UNDEFINED
+    if ori > SEED_TOL or pos > SEED_TOL:  # not a point of this pose's self-motion
         return 0, BAD_START
     for j in range(7):
         rhs[j] = 0.0
@@ -283,6 +298,8 @@ def _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt,
     for attempt in range(3):
         n, st = trace(chain, sew, Tt, q, h, P[rows:], PSI[rows:], G[rows:], TAN[rows:], S[rows:])
         if n == 0:
+            if st == UNDEFINED:  # a point of the pose where ψ is undefined: its loop cannot be traced
+                status[status.shape[0] - 1] += 1
             return loops, rows
         clean = True
         for k in range(rows, rows + n):
@@ -313,8 +330,9 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
     grid cannot see (inside one cell next to a branch's domain edge, near a singular pose, where axes
     5, 7 turn parallel), each row of ``starts_q`` (S, 7) projected onto the pose by Newton. A seed on
     a traced loop is skipped. Loops go one after another into P, PSI, G, TAN, S (rows starts[k] …
-    starts[k + 1] − 1, status of loop k in status[k]). Returns (loops, rows, seeds tried); loops is
-    −1 when the arrays filled up.
+    starts[k + 1] − 1, status of loop k in status[k]; the last entry of status counts seeds on the
+    pose where ψ is undefined, whose loops could not be traced). Returns (loops, rows, seeds tried);
+    loops is −1 when the arrays filled up.
     """
     n2 = n6 = n_grid
     E = np.empty((n2, n6, 4))
@@ -325,6 +343,7 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
     Tsc, JA, M, e, rv, W, piv, dq, _ = _scratch()
     loops, rows, seen = 0, 0, 0
     starts[0] = 0
+    status[status.shape[0] - 1] = 0
     reach = int(np.ceil(h_max * n2 / (2.0 * np.pi)))
     for sweep in range(2):  # edges (sign changes, then domain edges), then dips at nodes
         for i in range(n2):

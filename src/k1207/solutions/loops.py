@@ -147,10 +147,15 @@ def trace_loops(chain: Array, sew: Array, Tt: Array, grid: int, max_step: float)
     """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm."""
     P, PSI, G = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY), np.empty(_CAPACITY)
     TAN, S = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY)
-    starts, status = np.empty(257, dtype=np.int64), np.empty(256, dtype=np.int64)
+    starts, status = np.empty(257, dtype=np.int64), np.empty(257, dtype=np.int64)
     n_loops, _, _ = _trace.find_loops(chain, sew, Tt, grid, max_step, _STARTS, P, PSI, G, TAN, S, starts, status)
     if n_loops < 0:
         raise IncompleteSearch(f"this pose's loops need more than {_CAPACITY} rows or 256 loops")
+    if status[-1] > 0:
+        raise IncompleteSearch(
+            "ψ is undefined at points of this pose's self-motion (W on the line through S along V̂, or E "
+            "on the line SW), so its loops cannot be traced by ψ"
+        )
     loops = []
     for k in range(n_loops):
         a, b = starts[k], starts[k + 1]
