@@ -18,7 +18,7 @@ from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, trace_loops
+from .loops import GRID, MAX_STEP, SelfMotionLoop, check_psi_defined, kernel_data, trace_loops
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -139,6 +139,7 @@ def ik_all(
     if not (isinstance(tol, (int, float)) and 0 < tol < 1e-3):
         raise ValueError(f"tol must be in (0, 1e-3), got {tol!r}")
     chain, sew = kernel_data(arm)
+    check_psi_defined(arm, chain, Tt)
     loops = trace_loops(chain, sew, Tt, int(grid), float(max_step))
     return solutions_at(arm, loops, Tt, float(wrap_angles(psi_t)), float(tol))
 
@@ -153,6 +154,7 @@ def complete_ik(
 
     try:
         chain, sew = kernel_data(arm)
+        check_psi_defined(arm, chain, target)
         loops = trace_loops(chain, sew, target, GRID, MAX_STEP)
     except (ModelNotSupported, IncompleteSearch):
         return None

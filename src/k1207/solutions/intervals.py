@@ -19,7 +19,7 @@ from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
 from .every import LIMIT_TOL, inside_limits
-from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, trace_loops
+from .loops import GRID, MAX_STEP, SelfMotionLoop, check_psi_defined, kernel_data, trace_loops
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -152,6 +152,7 @@ def psi_intervals(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: float =
     chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
     pieces: list[tuple[float, float]] = []
+    check_psi_defined(arm, chain, Tt)
     for loop in trace_loops(chain, sew, Tt, int(grid), float(max_step)):
         pieces += feasible_psi(chain, sew, Tt, loop, limits)
     return merge_intervals(pieces)

@@ -19,12 +19,22 @@ from ..chain import FRAME_ROW, HEADER, JOINT_ROW
 from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.native import compiled_data
 from ..ik.task import rigid_transform
+from ..sew import sew_geometry
+from ..sew.base import CASES
 from . import _trace
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
 
-__all__ = ["GRID", "MAX_STEP", "SelfMotionLoop", "kernel_data", "self_motion_loops", "trace_loops"]
+__all__ = [
+    "GRID",
+    "MAX_STEP",
+    "SelfMotionLoop",
+    "check_psi_defined",
+    "kernel_data",
+    "self_motion_loops",
+    "trace_loops",
+]
 
 Array = NDArray[np.float64]
 
@@ -105,6 +115,41 @@ def _check_structure(arm: SEWArm, chain: Array) -> None:
     object.__setattr__(arm, "_every_solution_checked", True)
 
 
+def _frame(chain: Array, f: int) -> tuple[int, Array]:
+    """(parent joint, X_f (4, 4)) of chain frame f."""
+    b = HEADER + 7 * JOINT_ROW + f * FRAME_ROW
+    X = np.eye(4)
+    X[:3, :3] = chain[b + 1 : b + 10].reshape(3, 3)
+    X[:3, 3] = chain[b + 10 : b + 13]
+    return int(chain[b]), X
+
+
+def check_psi_defined(arm: SEWArm, chain: Array, Tt: Array) -> None:
+    """Raise IncompleteSearch when ψ is undefined on the whole self-motion of Tt: S and W are fixed by
+    the pose (W on the last link, S on axis 1) and lie where the convention has no ψ (W on the line
+    through S along V̂ for the conventional angle, or W at S). The search traces loops by ψ."""
+    n_frames = int(chain[0])
+    p_s, X_s = _frame(chain, int(chain[1]))
+    p_w, X_w = _frame(chain, int(chain[3]))
+    p_e, X_e = _frame(chain, n_frames - 1)
+    if p_w != 7 or p_e != 7 or p_s > 1 or np.hypot(X_s[0, 3], X_s[1, 3]) > 1e-12:
+        return  # S or W moves during the self-motion: ψ's definedness varies along it
+    b = HEADER
+    P1 = np.eye(4)
+    P1[:3, :3] = chain[b : b + 9].reshape(3, 3)
+    P1[:3, 3] = chain[b + 9 : b + 12]
+    S = (P1 @ X_s if p_s == 1 else X_s)[:3, 3]
+    W = (Tt @ np.linalg.inv(X_e) @ X_w)[:3, 3]
+    d = W - S
+    E = S + np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 * np.linalg.norm(d) else [0.0, 1.0, 0.0])
+    g = sew_geometry(arm.sew, S, E, W, arm.tolerances)
+    if not bool(g.defined) and CASES[int(g.case)] == "margin":  # the convention's reference singularity
+        raise IncompleteSearch(
+            f"ψ is undefined on this whole self-motion (S = {np.round(S, 6).tolist()} and "
+            f"W = {np.round(W, 6).tolist()} are fixed by the pose), so its loops cannot be traced by ψ"
+        )
+
+
 def _folds(chain: Array, sew: Array, T: Array, q: Array, g: Array, tan: Array, s: Array, length: float):  # type: ignore[no-untyped-def]
     """ψ and q at every sign change of dψ/ds along the loop (bisected by _trace.segment_root)."""
     K = len(q)
@@ -140,6 +185,7 @@ def self_motion_loops(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: flo
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
         raise ValueError(f"max_step must be in [0.001, 0.5] rad, got {max_step!r}")
     chain, sew = kernel_data(arm)
+    check_psi_defined(arm, chain, Tt)
     return trace_loops(chain, sew, Tt, int(grid), float(max_step))
 
 
