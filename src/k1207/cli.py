@@ -38,6 +38,7 @@ __all__ = [
     "parse_numbers",
     "parse_pose",
     "parse_q",
+    "pose_arguments",
     "register_subcommand",
     "subcommand",
 ]
@@ -184,6 +185,22 @@ def parse_pose(args: argparse.Namespace) -> np.ndarray:
             raise CLIError(f"--quat expects a unit quaternion W,X,Y,Z; |q| = {norm:.6g}")
         T[:3, :3] = matrix_from_quaternion(quat / norm)
     return T
+
+
+def pose_arguments(p: argparse.ArgumentParser, title: str = "pose (one form)") -> None:
+    """The pose options :func:`parse_pose` reads: --T, or --xyz with --rpy or --quat."""
+    pose = p.add_argument_group(title)
+    pose.add_argument(
+        "--T",
+        metavar="r11,…,1",
+        help="0T7 as 16 comma-separated numbers, row-major 4x4, metres (fk's 6-decimal print is accepted: a "
+        f"rotation within {ROTATION_PROJECT_TOL:g} of orthonormal is projected onto SO(3), with a note)",
+    )
+    pose.add_argument("--xyz", metavar="X,Y,Z", help="position of the end effector in F_0 (m)")
+    pose.add_argument(
+        "--rpy", metavar="R,P,Y", help="orientation as URDF roll, pitch, yaw: Rz(Y)·Ry(P)·Rx(R) (rad unless --deg)"
+    )
+    pose.add_argument("--quat", metavar="W,X,Y,Z", help="orientation as a unit quaternion")
 
 
 # -- numeric option types: argparse names the option in their errors ------------------------------
@@ -411,6 +428,10 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     psi = _wrap_psi(float(np.deg2rad(args.psi)) if args.deg else args.psi, args)
     q0 = None if args.q0 is None else parse_q(args.q0, args.deg, "--q0", args)
     arm = arm_from_args(args)
+    if args.all:
+        from .cli_solutions import print_ik_all
+
+        return print_ik_all(args, arm, T, psi)
     r = arm.ik(T, psi, q0=q0, tol=args.tol)
     if args.json:
         print(_dumps({"arm": repr(arm), **r.as_dict()}))
@@ -445,12 +466,13 @@ def _cmd_self_motion(args: argparse.Namespace) -> int:
     reached = np.flatnonzero(np.all(np.isfinite(sweep.q), axis=1))
     if len(reached) < 2:
         raise ValueError("self-motion cannot leave --q: " + ("; ".join(reasons) or "no other ψ reached"))
+    plotted = ""
     if plot is not None:
-        from .plot import plot_self_motion
+        from .cli_solutions import plot_loops
 
-        title = f"{arm!r}\nself-motion of 0T7(q), q = ({', '.join(f'{v:.2f}' for v in q)}) rad"
+        title = f"{arm!r}\nevery self-motion loop of 0T7(q), q = ({', '.join(f'{v:.3f}' for v in q)}) rad"
         try:
-            plot_self_motion(sweep, plot, title=title)
+            plotted = plot_loops(args, arm, q, sweep, plot, title)
         except OSError as exc:
             raise OSError(exc.errno, _write_error(exc, str(plot))) from None
     if args.json:
@@ -472,8 +494,8 @@ def _cmd_self_motion(args: argparse.Namespace) -> int:
         print(f"{scale(sweep.psis[k]):+9.4f}  {row}  {measures}")
     for message in reasons:
         print(message)
-    if plot is not None:
-        print(f"plot written to {plot}")
+    if plotted:
+        print(plotted)
     return 0
 
 
@@ -726,20 +748,15 @@ def build_parser() -> argparse.ArgumentParser:
         "The pose is --T (16 numbers), or --xyz with --rpy or --quat. Exit status 1 when no solution is found "
         "(the reason is printed).",
     )
-    pose = p.add_argument_group("pose (one form)")
-    pose.add_argument(
-        "--T",
-        metavar="r11,…,1",
-        help="0T7 as 16 comma-separated numbers, row-major 4x4, metres (fk's 6-decimal print is accepted: a "
-        f"rotation within {ROTATION_PROJECT_TOL:g} of orthonormal is projected onto SO(3), with a note)",
-    )
-    pose.add_argument("--xyz", metavar="X,Y,Z", help="position of the end effector in F_0 (m)")
-    pose.add_argument(
-        "--rpy", metavar="R,P,Y", help="orientation as URDF roll, pitch, yaw: Rz(Y)·Ry(P)·Rx(R) (rad unless --deg)"
-    )
-    pose.add_argument("--quat", metavar="W,X,Y,Z", help="orientation as a unit quaternion")
+    pose_arguments(p)
     p.add_argument("--psi", required=True, type=_finite, help="elbow angle (radians unless --deg; wrapped to (−π, π])")
     p.add_argument("--q0", metavar="q1,…,q7", help="initial guess (default: deterministic seeds)")
+    p.add_argument(
+        "--all",
+        action="store_true",
+        help="every configuration inside the joint limits (k1207.solutions.ik_all), one row each with its "
+        "residual; exit status 1 when there is none",
+    )
     p.add_argument(
         "--tol", type=_float_in(0.0, 1.0, low_open=True), default=1e-12, help="success threshold per residual (m, rad)"
     )
@@ -751,7 +768,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = subcommand(
         sub,
         "self-motion",
-        "sweep psi over the self-motion manifold of 0T7(q); optional plot",
+        "sweep psi over the self-motion manifold of 0T7(q); optional plot of every loop",
         "psi runs over linspace(-pi, pi, n), continued up and down from psi(q) on the branch of q. "
         "The table shows about 13 of the n samples, psi and q in radians (degrees with --deg); --json has all.",
     )
@@ -763,7 +780,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="psi samples on [-pi, pi] (2 … 100000, default 181)",
     )
     p.add_argument(
-        "--plot", metavar="FILE.png", help="plot joint angles, manipulability, smin(J^A) vs psi (extra 'plot')"
+        "--plot",
+        metavar="FILE.png",
+        help="plot every self-motion loop of the pose in the (psi, joint angle) plane: folds marked, the loop of "
+        "--q highlighted, feasible psi shaded, smin(J^A) along each loop (extra 'plot')",
     )
     p.add_argument("--json", action="store_true", help="JSON instead of a table (unreached samples are null)")
     add_arm_arguments(p)
@@ -967,9 +987,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 2  # not reached: sub.error exits
 
 
-from .cli_track import add_track_command  # noqa: E402  (it imports this module's helpers)
+from .cli_solutions import add_psi_range_command  # noqa: E402  (they import this module's helpers)
+from .cli_track import add_track_command  # noqa: E402
 
 register_subcommand(add_track_command)
+register_subcommand(add_psi_range_command)
 
 if __name__ == "__main__":
     sys.exit(main())
