@@ -3,7 +3,8 @@
 * :mod:`.loops` — :func:`self_motion_loops` and :class:`SelfMotionLoop` (global (q2, q6) search, loops traced whole);
 * :mod:`.every` — :func:`ik_all`: every configuration of (T, ψ) inside the joint limits;
 * :mod:`.intervals` — :func:`psi_intervals`: every ψ reachable at T inside the joint limits;
-* :mod:`.maps` — batch forms over many poses (both cores) for maps of solution counts and feasible ψ;
+* :mod:`.maps` — :func:`count_map`, :func:`feasible_fraction_map`, :func:`psi_intervals_batch`: batch
+  forms over many poses (both cores) for maps of solution counts and of the feasible ψ fraction;
 * ``_search``, ``_trace`` — the compiled grid search and loop tracer.
 """
 
@@ -12,5 +13,14 @@ from __future__ import annotations
 from .every import ik_all
 from .intervals import psi_intervals
 from .loops import SelfMotionLoop, self_motion_loops
+from .maps import count_map, feasible_fraction_map, psi_intervals_batch
 
-__all__ = ["SelfMotionLoop", "ik_all", "psi_intervals", "self_motion_loops"]
+__all__ = [
+    "SelfMotionLoop",
+    "count_map",
+    "feasible_fraction_map",
+    "ik_all",
+    "psi_intervals",
+    "psi_intervals_batch",
+    "self_motion_loops",
+]
