@@ -36,6 +36,7 @@ from .._numba import inline, jit, jit_nogil
 from ..angles import wrap_angle
 from ..kernels import OK, task_jacobian
 from ..kernels._chain import cos_sin_q, joint_frames, sew_geometry
+from ..sew._formula import EVERYTHING
 from ..sew.base import G_P_NORM, G_SIZE
 
 __all__ = [
@@ -278,11 +279,11 @@ def _p_norm(chain, sew, q):  # type: ignore[no-untyped-def]
     """‖p‖ at q (m): the distance of E from the line SW, as ``arm.margins(q)["p_norm"]`` (NaN for a bad q)."""
     F = np.empty((8, 4, 3))
     G = np.empty(G_SIZE)
-    C, S = np.empty(7), np.empty(7)
-    if not cos_sin_q(q, C, S):
+    C, S, X = np.empty(7), np.empty(7), np.empty(7)
+    if not cos_sin_q(q, X, C, S):
         return np.nan
     joint_frames(chain, C, S, F)
-    sew_geometry(chain, sew, F, G)
+    sew_geometry(chain, sew, F, G, EVERYTHING)  # G[G_P_NORM] is written only with every part
     return G[G_P_NORM]
 
 
