@@ -110,10 +110,9 @@ def _folds(chain: Array, sew: Array, T: Array, q: Array, g: Array, tan: Array, s
     K = len(q)
     psi_f, q_f, s_f = [], [], []
     out = np.empty(7)
-    for k in range(K):
+    pos = g > 0.0
+    for k in np.flatnonzero(pos != np.roll(pos, -1)).tolist():  # only the rows where dψ/ds changes sign
         k2 = (k + 1) % K
-        if (g[k] > 0.0) == (g[k2] > 0.0):
-            continue
         hi = (s[k2] if k2 else length) - s[k]
         ok, sigma, psi = _trace.segment_root(chain, sew, T, q[k], tan[k], 0.0, hi, 0, 0, 0.0, g[k], g[k2], out)
         if ok:
