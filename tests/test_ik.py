@@ -9,6 +9,7 @@ Tolerances: IK and self-motion results must match to their tol, 1e-12 (measured 
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -210,10 +211,11 @@ def test_psi_outside_the_limited_self_motion_is_flagged():
     far = arm.ik(T, psi + np.pi)
     assert not far.success and far.q is not None
     assert np.all(far.q >= arm.model.lowerPositionLimit) and np.all(far.q <= arm.model.upperPositionLimit)
-    # the only self-motion component in the limits was walked end to end (both ends at joint limits)
-    assert far.reason.startswith("psi not reached: the pose is reached") and "(whole component)" in far.reason
-    low, high = (float(x) for x in far.reason.split("limits): [")[1].split("] rad")[0].split(", "))
-    assert low <= psi <= high and high - low < 1.0  # the range walked contains ψ(q*), not ψ(q*) + π
+    # the reason lists the feasible ψ of the pose inside the limits: a range around ψ(q*), not ψ(q*) + π
+    assert "outside the feasible psi range" in far.reason, far.reason
+    ranges = [(float(a), float(b)) for a, b in re.findall(r"\[(-?[0-9.]+), (-?[0-9.]+)\]", far.reason)]
+    low, high = next(((lo, hi) for lo, hi in ranges if lo <= psi <= hi), (np.nan, np.nan))
+    assert high - low < 1.0, far.reason
     # its ends are where a joint limit is met: ψ-continuation (self_motion) gets just inside, not outside
     for end, inward in ((low, 1.0), (high, -1.0)):
         assert self_motion(arm, q_star, [end + inward * 1e-3]).shape == (1, 7)

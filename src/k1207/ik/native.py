@@ -340,14 +340,13 @@ def _row_result(
     r = IKResult(q, False, int(res[3]), pos if q is not None else math.inf, ori if q is not None else math.inf,
                  dpsi if q is not None else math.inf, "no start converged", tol, target, psi, int(res[4]))  # fmt: skip
     start = None if q0 is None else joint_vector(q0, 7, name="q0").copy()
-    if COMPLETE_SEARCH:
+    if COMPLETE_SEARCH and restarts:  # full effort asked (restarts): the every-solution search decides
         found = COMPLETE_SEARCH[0](arm, target, psi, start, tol)
-        if found is not None:  # the every-solution search decided: a solution, or why there is none
+        if found is not None:  # a solution, or why there is none (with the nearest feasible configuration)
             q_all, (pos_a, ori_a, dpsi_a), why = found
-            if q_all is not None:
-                return IKResult.of(q_all, True, int(res[3]), pos_a, ori_a, dpsi_a, "converged", tol, target, psi,
-                                   int(res[4]))  # fmt: skip
-            return IKResult(None, False, int(res[3]), math.inf, math.inf, math.inf, why, tol, target, psi, int(res[4]))
+            if q_all is not None and why == "converged":
+                return IKResult.of(q_all, True, int(res[3]), pos_a, ori_a, dpsi_a, why, tol, target, psi, int(res[4]))
+            return IKResult(q_all, False, int(res[3]), pos_a, ori_a, dpsi_a, why, tol, target, psi, int(res[4]))
     return _python(arm, target, psi, start, tol, max_iter, seeds, restarts, r)
 
 

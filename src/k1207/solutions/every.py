@@ -160,24 +160,40 @@ def complete_ik(
         return None
     inf3 = (np.inf, np.inf, np.inf)
     if not loops:
-        return None, inf3, "no configuration has this pose (every-solution search: no self-motion loop)"
+        return None  # no loop found: let the Python solver say why (reach, orientation)
     psi_w = float(wrap_angles(psi))
     Q = solutions_at(arm, loops, target, psi_w, tol)
     if len(Q):
-        k = 0 if q0 is None else int(np.argmin(np.abs(wrap_angles(Q - q0)).max(axis=1)))
-        q = Q[k]
-        T = arm.fk(q)
-        R = target[:3, :3].T @ T[:3, :3]
-        ori = float(0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]))
-        pos = float(np.linalg.norm(T[:3, 3] - target[:3, 3]))
-        return q, (pos, ori, abs(float(wrap_angles(arm.elbow_angle(q) - psi_w)))), "converged"
+        q, res = _nearest(arm, Q, target, psi_w, q0)
+        return q, res, "converged"
     limits = JointLimits.of(arm)
     intervals = merge_intervals([p for lp in loops for p in feasible_psi(chain, sew, target, lp, limits)])
     if not intervals:
         return None, inf3, "no configuration of this pose lies inside the joint limits"
     shown = ", ".join(f"[{lo:.6f}, {hi:.6f}]" for lo, hi in intervals)
-    return (
-        None,
-        inf3,
-        f"ψ = {psi_w:.6f} rad is outside the feasible range of this pose inside the joint limits: {shown}",
-    )
+    why = f"psi = {psi_w:.6f} rad is outside the feasible psi range of this pose inside the joint limits: {shown}"
+    # the best configuration: one at the feasible ψ nearest the target ψ (just inside its interval end)
+    ends = [
+        (abs(float(wrap_angles(end - psi_w))), end + 1e-9 * into)
+        for lo, hi in intervals
+        for end, into in ((lo, 1), (hi, -1))
+    ]
+    for _, end in sorted(ends):
+        Q = solutions_at(arm, loops, target, float(wrap_angles(end)), 1e-9)
+        if len(Q):
+            q, (pos, ori, _) = _nearest(arm, Q, target, psi_w, q0)
+            return q, (pos, ori, abs(float(wrap_angles(arm.elbow_angle(q) - psi_w)))), why
+    return None, inf3, why
+
+
+def _nearest(
+    arm: SEWArm, Q: Array, target: Array, psi: float, q0: Array | None
+) -> tuple[Array, tuple[float, float, float]]:
+    """The row of Q nearest q0 (the first without q0) and its (position, orientation, ψ) residuals."""
+    k = 0 if q0 is None else int(np.argmin(np.abs(wrap_angles(Q - q0)).max(axis=1)))
+    q = Q[k]
+    T = arm.fk(q)
+    R = target[:3, :3].T @ T[:3, :3]
+    ori = float(0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]))
+    pos = float(np.linalg.norm(T[:3, 3] - target[:3, 3]))
+    return q, (pos, ori, abs(float(wrap_angles(arm.elbow_angle(q) - psi))))
