@@ -128,6 +128,42 @@ def test_loops_complete_against_brute_force(make):
         assert hits.sum() > 50
 
 
+# Configurations whose poses carry loops that hardly move q2 and q6 (q1, q3 turn while the S–W line nearly
+# lines up with axis 1): they lie on an island of a branch domain (two branches glued along its shore)
+# that contains no grid node, so no grid edge sees them; found among random configurations.
+ISLAND_POSES = {
+    "panda": [
+        [-0.8572, -1.3021, -1.0708, -1.8852, 2.3911, 0.4185, -2.398],
+        [1.1331, 0.2693, 1.0539, -1.9156, -0.9081, 2.1519, -0.1],
+    ],
+}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=panda_marker()) if n == "panda" else n for n in ISLAND_POSES])
+def test_grid_seeds_alone_find_loops_on_domain_islands(name):
+    """Without the safety net's starts, the grid's own seeds find every loop of these poses: each point of a
+    dense brute force (400 starts) lies on one of them."""
+    from k1207.solutions.loops import GRID, kernel_data, trace_loops
+
+    arm = _panda() if name == "panda" else K1207()
+    chain, sew = kernel_data(arm)
+    rng = np.random.default_rng(5)
+    for q_star in ISLAND_POSES[name]:
+        T = arm.fk(np.array(q_star))
+        loops = trace_loops(chain, sew, T, GRID, MAX_STEP, safety_starts=np.empty((0, 7)))
+        spans = [np.ptp(np.unwrap(lp.q[:, 1])) + np.ptp(np.unwrap(lp.q[:, 5])) for lp in loops]
+        assert min(spans) < 2 * np.pi / GRID  # a loop whose (q2, q6) projection fits in one cell is among them
+        hits = np.zeros(len(loops), dtype=int)
+        for _ in range(400):
+            q = _project(arm, T, rng.uniform(-np.pi, np.pi, 7))
+            if q is None:
+                continue
+            dist = [np.linalg.norm(_wrap(lp.q - q), axis=1).min() for lp in loops]
+            assert min(dist) < NEAR, f"a brute-force solution {np.round(q, 4)} is on no loop the grid found"
+            hits[int(np.argmin(dist))] += 1
+        assert hits.sum() > 100
+
+
 def test_folds_are_psi_extrema():
     """At every fold J^ψ is orthogonal to the null vector of J^ee (SVD) and J^A is singular, J^ee is not."""
     arm = K1207()

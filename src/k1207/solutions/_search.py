@@ -32,8 +32,11 @@ __all__ = [
     "e_at",
     "dip",
     "edge_point",
+    "domain_values",
     "grid_residuals",
+    "island",
     "node",
+    "ray_root",
     "row_data",
 ]
 
@@ -280,24 +283,59 @@ def node(r, c, Tt, s4, s13, full, q):  # type: ignore[no-untyped-def]
 
 
 @inline
-def _branch(r, c, Tt, c4, sn4, px, py, pz, s13, full, q):  # type: ignore[no-untyped-def]
-    """e and (when ``full``) q1, q3, q4, q5, q7 on one branch, given cos q4, sin q4 and p'."""
-    b4x, b4y, b4z = c[0], c[1], c[2]
-    # p = B − A at q1 = q3 = 0
-    p0, p1, p2 = _rotate_j4(r, c4, sn4, b4x, b4y, b4z)
-    p0, p1, p2 = p0 + r[18] - r[0], p1 + r[19] - r[1], p2 + r[20] - r[2]
-    # q1, q3: Rot(k1, q1) Rot(k3, q3) p = p' (subproblem 2: the middle vector v)
+def _middle(r, p0, p1, p2, px, py, pz):  # type: ignore[no-untyped-def]
+    """Subproblem 2 for Rot(k1, q1) Rot(k3, q3) p = p': (k1·k3, 1 − (k1·k3)², α, β, g²); the middle vector
+    is α k1 + β k3 ± √(g²/den) k1 × k3, real where g² ≥ 0 (g² NaN when the axes are parallel)."""
     k10, k11, k12, k30, k31, k32 = r[3], r[4], r[5], r[6], r[7], r[8]
     c13 = k10 * k30 + k11 * k31 + k12 * k32
     den = 1.0 - c13 * c13
     if den < _PARALLEL:
-        return False, np.nan
+        return c13, den, 0.0, 0.0, np.nan
     x1 = k10 * px + k11 * py + k12 * pz
     x3 = k30 * p0 + k31 * p1 + k32 * p2
     al = (x1 - c13 * x3) / den
     be = (x3 - c13 * x1) / den
-    g2 = (p0 * p0 + p1 * p1 + p2 * p2) - (al * al + be * be + 2.0 * al * be * c13)
-    if g2 < 0.0:
+    return c13, den, al, be, (p0 * p0 + p1 * p1 + p2 * p2) - (al * al + be * be + 2.0 * al * be * c13)
+
+
+@inline
+def _p_shoulder(r, c, c4, sn4):  # type: ignore[no-untyped-def]
+    """p = B − A at q1 = q3 = 0, for cos q4, sin q4."""
+    p0, p1, p2 = _rotate_j4(r, c4, sn4, c[0], c[1], c[2])
+    return p0 + r[18] - r[0], p1 + r[19] - r[1], p2 + r[20] - r[2]
+
+
+@inline
+def _g2_of(r, c, cb, sb, kappa, root, s4, px, py, pz):  # type: ignore[no-untyped-def]
+    """g² of the (q1, q3) subproblem on the q4 branch s4."""
+    c4, sn4 = cb * kappa - sb * s4 * root, sb * kappa + cb * s4 * root
+    p0, p1, p2 = _p_shoulder(r, c, c4, sn4)
+    return _middle(r, p0, p1, p2, px, py, pz)[4]
+
+
+@inline
+def domain_values(r, c, Tt):  # type: ignore[no-untyped-def]
+    """(1 − κ², g² for s4 = +1, g² for s4 = −1) at one (q2, q6): the branches exist where these are ≥ 0
+    (q4 real where the first is; (q1, q3) real where g² of its s4 is). NaN where a value is not defined."""
+    ok, kappa, cb, sb, px, py, pz = _q4_setup(r, c, Tt)
+    if not ok:
+        return (1.0 - kappa * kappa if abs(kappa) > 1.0 else np.nan), np.nan, np.nan
+    root = np.sqrt(max(0.0, 1.0 - kappa * kappa))
+    return (
+        1.0 - kappa * kappa,
+        _g2_of(r, c, cb, sb, kappa, root, 1.0, px, py, pz),
+        _g2_of(r, c, cb, sb, kappa, root, -1.0, px, py, pz),
+    )
+
+
+@inline
+def _branch(r, c, Tt, c4, sn4, px, py, pz, s13, full, q):  # type: ignore[no-untyped-def]
+    """e and (when ``full``) q1, q3, q4, q5, q7 on one branch, given cos q4, sin q4 and p'."""
+    p0, p1, p2 = _p_shoulder(r, c, c4, sn4)
+    # q1, q3: Rot(k1, q1) Rot(k3, q3) p = p' (subproblem 2: the middle vector v)
+    k10, k11, k12, k30, k31, k32 = r[3], r[4], r[5], r[6], r[7], r[8]
+    c13, den, al, be, g2 = _middle(r, p0, p1, p2, px, py, pz)  # noqa: RUF059 (c13 unused here)
+    if not g2 >= 0.0:  # also NaN: axes 1 and 3 parallel
         return False, np.nan
     ga = s13 * np.sqrt(g2 / den)
     n0, n1, n2 = k11 * k32 - k12 * k31, k12 * k30 - k10 * k32, k10 * k31 - k11 * k30
@@ -356,8 +394,9 @@ def _unrotate_j4(r, c4, s4, v0, v1, v2):  # type: ignore[no-untyped-def]
 
 
 @jit_nogil
-def grid_residuals(chain, Tt, n2, n6, E):  # type: ignore[no-untyped-def]
-    """e on the four branches at every node of the grid into E (n2, n6, 4); NaN where undefined.
+def grid_residuals(chain, Tt, n2, n6, E, D):  # type: ignore[no-untyped-def]
+    """e on the four branches at every node of the grid into E (n2, n6, 4), NaN where undefined, and
+    the branches' domain values (:func:`domain_values`) into D (n2, n6, 3).
 
     The grid is q = −π + (i + ½) 2π/n on both axes (off 0 and π, where axes 1, 3 or 5, 7 may turn
     parallel).
@@ -372,6 +411,7 @@ def grid_residuals(chain, Tt, n2, n6, E):  # type: ignore[no-untyped-def]
     for j in range(n6):
         cok[j] = col_data(chain, -np.pi + (j + 0.5) * h6, cols[j])
     E[:] = np.nan
+    D[:] = np.nan
     qn = np.empty(7)
     for i in range(n2):
         if not rok[i]:
@@ -379,6 +419,7 @@ def grid_residuals(chain, Tt, n2, n6, E):  # type: ignore[no-untyped-def]
         for j in range(n6):
             if not cok[j]:
                 continue
+            D[i, j, 0], D[i, j, 1], D[i, j, 2] = domain_values(rows[i], cols[j], Tt)
             ok, kappa, cb, sb, px, py, pz = _q4_setup(rows[i], cols[j], Tt)
             if not ok:
                 continue
@@ -519,44 +560,157 @@ def dip(chain, Tt, E, i, j, b, r, c, q):  # type: ignore[no-untyped-def]
 
 
 @inline
-def boundary_point(chain, Tt, E, i, j, along, b, r, c, q):  # type: ignore[no-untyped-def]
+def boundary_point(chain, Tt, E, D, i, j, along, b, r, c, q):  # type: ignore[no-untyped-def]
     """A root of e_b between the one defined end of an edge and where branch b ends on it, into q.
 
     A loop near the edge of a branch's domain (where q4 or (q1, q3) stops being real, the branch
     meeting its partner) may cross no edge with both ends defined; but then e_b changes sign between
-    the defined end and the domain's edge, found here by bisection on definedness (1e-4 of a step).
+    the defined end and the domain's edge (:func:`ray_root`). At that edge e_b equals e of the partner
+    branch it meets (b ^ 1 where (q1, q3), b ^ 2 where q4 stops being real), so on the path out on b and
+    back on the partner e changes sign an odd number of times exactly when e_b and e_partner differ in
+    sign at the defined end: only then is the ray searched (the even case, a small loop by the shore
+    crossing the path twice, is left to the other seeds and the safety net).
     """
     n2, n6 = E.shape[0], E.shape[1]
     h = 2.0 * np.pi / (n2 if along == 0 else n6)
     q2, q6 = -np.pi + (i + 0.5) * 2.0 * np.pi / n2, -np.pi + (j + 0.5) * 2.0 * np.pi / n6
     ea = E[i, j, b]
     eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
-    forward = np.isnan(eb)  # from node (i, j) forward, or from its neighbour backward
-    e_def = ea if forward else eb
-    # e_b near its domain's edge changes at most like √distance: a root there needs |e| at the defined
-    # end within a few times its change to the next node on the other side
-    ii, jj = (i, j) if forward else (((i + 1) % n2, j) if along == 0 else (i, (j + 1) % n6))
-    di, dj = (-1, 0) if along == 0 else (0, -1)
-    if not forward:
-        di, dj = -di, -dj
-    e_back = E[(ii + di) % n2, (jj + dj) % n6, b]
-    if not np.isnan(e_back) and abs(e_def) > 4.0 * abs(e_def - e_back):
+    forward = np.isnan(eb)
+    ia, ja = (i, j) if forward else (((i + 1) % n2, j) if along == 0 else (i, (j + 1) % n6))
+    fi, fj = (i, j) if not forward else (((i + 1) % n2, j) if along == 0 else (i, (j + 1) % n6))
+    pos = E[ia, ja, b] > 0.0
+    odd = (E[ia, ja, b ^ 1] > 0.0) != pos  # b ^ 1 is defined wherever b is (the same g²)
+    if not D[fi, fj, 0] >= 0.0:  # q4 is not real at the far end: b may meet its q4 partner
+        e2 = E[ia, ja, b ^ 2]
+        odd = odd or np.isnan(e2) or (e2 > 0.0) != pos
+    if not odd:
         return False
-    t_in, t_out = (0.0, h) if forward else (h, 0.0)
-    f_in = e_def
-    for _ in range(14):
-        t = 0.5 * (t_in + t_out)
-        f = e_at(chain, Tt, q2 + t if along == 0 else q2, q6 + t if along == 1 else q6, b, r, c, q)
-        if np.isnan(f):
-            t_out = t
-        else:
-            t_in, f_in = t, f
-    if (f_in > 0.0) == (e_def > 0.0):
+    if not np.isnan(eb):  # from the neighbour backward
+        q2, q6 = (q2 + h, q6) if along == 0 else (q2, q6 + h)
+        return ray_root(chain, Tt, q2, q6, along, -h, b, eb, r, c, q)
+    return ray_root(chain, Tt, q2, q6, along, h, b, ea, r, c, q)
+
+
+@inline
+def ray_root(chain, Tt, x2, x6, along, span, b, e0, r, c, q):  # type: ignore[no-untyped-def]
+    """A root of e_b on the ray from (x2, x6) (where e_b = e0) along q2 (0) or q6 (1) over the signed
+    ``span``, up to where branch b ends on it (bisected on definedness to 1e-4 of the span), into q."""
+    t_in, t_out, f_in = 0.0, span, e0
+    f_end = e_at(chain, Tt, x2 + span if along == 0 else x2, x6 + span if along == 1 else x6, b, r, c, q)
+    if np.isnan(f_end):
+        for _ in range(14):
+            t = 0.5 * (t_in + t_out)
+            f = e_at(chain, Tt, x2 + t if along == 0 else x2, x6 + t if along == 1 else x6, b, r, c, q)
+            if np.isnan(f):
+                t_out = t
+            else:
+                t_in, f_in = t, f
+    else:
+        t_in, f_in = span, f_end
+    if (f_in > 0.0) == (e0 > 0.0):
         return False
-    lo, hi = (0.0, t_in) if forward else (t_in, h)
-    flo, fhi = (e_def, f_in) if forward else (f_in, e_def)
-    a2, a6 = (q2 + lo, q6) if along == 0 else (q2, q6 + lo)
-    return _edge_root(chain, Tt, a2, a6, along, hi - lo, b, flo, fhi, True, r, c, q)
+    # the segment in increasing q: from the lower end over |t_in|
+    lo = min(0.0, t_in)
+    flo, fhi = (e0, f_in) if t_in > 0.0 else (f_in, e0)
+    a2, a6 = (x2 + lo, x6) if along == 0 else (x2, x6 + lo)
+    return _edge_root(chain, Tt, a2, a6, along, abs(t_in), b, flo, fhi, True, r, c, q)
+
+
+ISLAND_ITER = 16  # Newton steps on the gradient of a domain value toward its maximum
+ISLAND_GATE = 0.5  # a crest whose parabola stays below −0.5 |value at the node| is not followed
+
+
+@inline
+def _domain_at(chain, Tt, x2, x6, kind, r, c):  # type: ignore[no-untyped-def]
+    """Domain value ``kind`` (:func:`domain_values`) at any (q2, q6); NaN where undefined."""
+    if not (row_data(chain, x2, r) and col_data(chain, x6, c)):
+        return np.nan
+    d4, gp, gm = domain_values(r, c, Tt)
+    return d4 if kind == 0 else (gp if kind == 1 else gm)
+
+
+@inline
+def island(chain, Tt, D, i, j, along, kind, r, c):  # type: ignore[no-untyped-def]
+    """(found, q2, q6): the top of an island of domain value ``kind`` that no grid node sees, climbed to
+    from a crest of the value through node (i, j) along q2 (0) or q6 (1).
+
+    A branch pair's domain (q4 real, or (q1, q3) real for one q4 branch) can be an island smaller than
+    a cell, often a thin ridge along one axis: its value is < 0 at every node, but a crest crosses the
+    grid lines. Such an island carries loops that cross no grid edge (the pair's two branches glued
+    along its shore). The node must be a maximum of the value along the line, with a parabola
+    vertex not far below 0; Newton on the gradient (central differences) climbs from the vertex to
+    the top. Found when the top is ≥ 0 and none of its cell's nodes is (else the grid sees it).
+    """
+    n2, n6 = D.shape[0], D.shape[1]
+    v = D[i, j, kind]
+    if not v < 0.0 or (kind > 0 and not D[i, j, 0] >= 0.0):
+        return False, 0.0, 0.0
+    if along == 0:
+        em, ep = D[(i - 1) % n2, j, kind], D[(i + 1) % n2, j, kind]
+    else:
+        em, ep = D[i, (j - 1) % n6, kind], D[i, (j + 1) % n6, kind]
+    if not (em <= v and ep <= v):  # also NaN
+        return False, 0.0, 0.0
+    h2, h6 = 2.0 * np.pi / n2, 2.0 * np.pi / n6
+    h = h2 if along == 0 else h6
+    c2 = em - 2.0 * v + ep
+    if not c2 < 0.0 or v - (ep - em) ** 2 / (8.0 * c2) < -ISLAND_GATE * abs(v):
+        return False, 0.0, 0.0
+    t = 0.5 * h * (em - ep) / c2
+    x2, x6 = -np.pi + (i + 0.5) * h2, -np.pi + (j + 0.5) * h6
+    o2, o6 = x2, x6
+    if along == 0:
+        x2 += t
+    else:
+        x6 += t
+    s = 0.125 * min(h2, h6)
+    f0 = _domain_at(chain, Tt, x2, x6, kind, r, c)
+    if np.isnan(f0):
+        return False, 0.0, 0.0
+    for _ in range(ISLAND_ITER):
+        fp2, fm2 = _domain_at(chain, Tt, x2 + s, x6, kind, r, c), _domain_at(chain, Tt, x2 - s, x6, kind, r, c)
+        fp6, fm6 = _domain_at(chain, Tt, x2, x6 + s, kind, r, c), _domain_at(chain, Tt, x2, x6 - s, kind, r, c)
+        fpp, fmm = _domain_at(chain, Tt, x2 + s, x6 + s, kind, r, c), _domain_at(chain, Tt, x2 - s, x6 - s, kind, r, c)
+        fpm, fmp = _domain_at(chain, Tt, x2 + s, x6 - s, kind, r, c), _domain_at(chain, Tt, x2 - s, x6 + s, kind, r, c)
+        if np.isnan(fp2 + fm2 + fp6 + fm6 + fpp + fmm + fpm + fmp):
+            break
+        g2, g6 = (fp2 - fm2) / (2.0 * s), (fp6 - fm6) / (2.0 * s)
+        H22, H66 = (fp2 - 2.0 * f0 + fm2) / (s * s), (fp6 - 2.0 * f0 + fm6) / (s * s)
+        H26 = (fpp - fpm - fmp + fmm) / (4.0 * s * s)
+        det = H22 * H66 - H26 * H26
+        if H22 < 0.0 and det > 0.0:  # concave: the Newton step to the top
+            d2, d6 = -(H66 * g2 - H26 * g6) / det, -(-H26 * g2 + H22 * g6) / det
+        else:  # otherwise uphill by one difference step
+            gn = np.hypot(g2, g6)
+            if not gn > 0.0:
+                break
+            d2, d6 = s * g2 / gn, s * g6 / gn
+        dn = np.hypot(d2, d6)
+        if dn > 0.5 * h:
+            d2, d6 = 0.5 * h * d2 / dn, 0.5 * h * d6 / dn
+        f1 = _domain_at(chain, Tt, x2 + d2, x6 + d6, kind, r, c)
+        if not f1 >= f0:  # not uphill (or undefined): the top is reached to the step's resolution
+            if s <= 1e-6:
+                break
+            s *= 0.25
+            continue
+        x2, x6, f0 = x2 + d2, x6 + d6, f1
+        if abs(x2 - o2) > 2.0 * h2 or abs(x6 - o6) > 2.0 * h6:
+            return False, 0.0, 0.0
+        if dn < 1e-9:
+            break
+        s = max(min(s, 2.0 * dn), 1e-6)
+    if not f0 >= 0.0:
+        return False, 0.0, 0.0
+    # the grid sees the domain when a node of the top's cell is inside it
+    ci = int(np.floor((x2 + np.pi) / h2 - 0.5)) % n2
+    cj = int(np.floor((x6 + np.pi) / h6 - 0.5)) % n6
+    for di in range(2):
+        for dj in range(2):
+            if D[(ci + di) % n2, (cj + dj) % n6, kind] >= 0.0:
+                return False, 0.0, 0.0
+    return True, x2, x6
 
 
 @inline

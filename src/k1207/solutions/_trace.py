@@ -15,7 +15,7 @@ import numpy as np
 from .._numba import inline, jit_nogil
 from ..angles import wrap_angle
 from ..ik.compiled import evaluate_task, lu_solve
-from ._search import COL, ROW, boundary_point, dip, edge_point, grid_residuals
+from ._search import COL, ROW, boundary_point, col_data, dip, edge_point, grid_residuals, island, node, row_data
 
 __all__ = [
     "BAD_START",
@@ -328,7 +328,8 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
     Seeds, in order: sign changes of e on grid edges; roots between a defined node and the edge of its
     branch's domain; dips of e at nodes (loops crossing no edge); then, as a safety net for loops the
     grid cannot see (inside one cell next to a branch's domain edge, near a singular pose, where axes
-    5, 7 turn parallel), each row of ``starts_q`` (S, 7) projected onto the pose by Newton. A seed on
+    5, 7 turn parallel) — after rays from the top of every island of a branch domain that no node
+    sees (:func:`~._search.island`) —, each row of ``starts_q`` (S, 7) projected onto the pose by Newton. A seed on
     a traced loop is skipped. Loops go one after another into P, PSI, G, TAN, S (rows starts[k] …
     starts[k + 1] − 1, status of loop k in status[k]; the last entry of status counts seeds on the
     pose where ψ is undefined, whose loops could not be traced). Returns (loops, rows, seeds tried);
@@ -336,7 +337,8 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
     """
     n2 = n6 = n_grid
     E = np.empty((n2, n6, 4))
-    grid_residuals(chain, Tt, n2, n6, E)
+    D = np.empty((n2, n6, 3))
+    grid_residuals(chain, Tt, n2, n6, E, D)
     head = np.full(n2 * n6, -1, dtype=np.int64)
     nxt = np.full(P.shape[0], -1, dtype=np.int64)
     r, c, q = np.empty(ROW), np.empty(COL), np.empty(7)
@@ -359,7 +361,7 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
                             if np.isnan(ea) and np.isnan(eb):
                                 continue
                             if np.isnan(ea) or np.isnan(eb):
-                                if not boundary_point(chain, Tt, E, i, j, along, b, r, c, q):
+                                if not boundary_point(chain, Tt, E, D, i, j, along, b, r, c, q):
                                     continue
                             else:
                                 if (ea > 0.0) == (eb > 0.0):
@@ -370,6 +372,29 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
                                     continue
                                 if not edge_point(chain, Tt, E, i, j, along, b, True, r, c, q):
                                     continue
+                        seen += 1
+                        loops, rows = _add(
+                            chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, n2, n6, loops, rows
+                        )
+                        if loops < 0:
+                            return loops, rows, seen
+    # islands of a branch domain between the nodes: a loop there lies where e is small on the pair of
+    # branches glued along the island's shore; each branch's configuration at the island's top (on
+    # the pose but for e) is projected onto the pose by Newton, which lands on such a loop
+    for i in range(n2):
+        for j in range(n6):
+            for kind in range(3):
+                for along in range(2):
+                    found, x2, x6 = island(chain, Tt, D, i, j, along, kind, r, c)
+                    if not found or not (row_data(chain, x2, r) and col_data(chain, x6, c)):
+                        continue
+                    for b in range(4):
+                        if (kind == 1 and b >= 2) or (kind == 2 and b < 2):
+                            continue  # (q1, q3) islands belong to one q4 branch
+                        ok, _e = node(r, c, Tt, 1.0 - 2.0 * (b >> 1), 1.0 - 2.0 * (b & 1), True, q)
+                        q[1], q[5] = x2, x6
+                        if not ok or not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq):
+                            continue
                         seen += 1
                         loops, rows = _add(
                             chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, n2, n6, loops, rows

@@ -188,12 +188,20 @@ def self_motion_loops(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: flo
     return trace_loops(chain, sew, Tt, int(grid), float(max_step))
 
 
-def trace_loops(chain: Array, sew: Array, Tt: Array, grid: int, max_step: float) -> list[SelfMotionLoop]:
-    """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm."""
+def trace_loops(
+    chain: Array, sew: Array, Tt: Array, grid: int, max_step: float, safety_starts: Array = _STARTS
+) -> list[SelfMotionLoop]:
+    """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm.
+
+    ``safety_starts`` (S, 7): the safety net's configurations (tests pass none to check the grid's
+    own seeds)."""
     P, PSI, G = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY), np.empty(_CAPACITY)
     TAN, S = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY)
     starts, status = np.empty(257, dtype=np.int64), np.empty(257, dtype=np.int64)
-    n_loops, _, _ = _trace.find_loops(chain, sew, Tt, grid, max_step, _STARTS, P, PSI, G, TAN, S, starts, status)
+    n_loops, _, _ = _trace.find_loops(
+        chain, sew, Tt, grid, max_step, np.ascontiguousarray(safety_starts, dtype=np.float64), P, PSI, G, TAN, S,
+        starts, status,
+    )  # fmt: skip
     if n_loops < 0:
         raise IncompleteSearch(f"this pose's loops need more than {_CAPACITY} rows or 256 loops")
     if status[-1] > 0:
