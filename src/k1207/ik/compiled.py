@@ -16,8 +16,10 @@ solves J_e dq = e with J_e = J^A whose ω rows are mapped by the right Jacobian 
 * the step capped at :data:`MAX_STEP` rad per joint, then **projected onto the joint limits**
   (joints whose range spans ≥ 2π wrapped into [lower, lower + 2π), the others clamped);
 * success only when every residual (orientation rad, position m, ψ rad) ≤ tol, evaluated at the
-  returned q after its last step; one polishing Newton step after convergence is kept only if it
-  lowers ‖e‖².
+  returned q after its last step; one polishing Newton step after convergence, tried only while
+  some residual exceeds ``polish`` (:data:`POLISH` · tol: below that the margin under tol is
+  already a hundredfold, far above the rounding of an independent forward kinematics), is kept
+  only if it lowers ‖e‖².
 
 :func:`solve_many` runs the loop from several starts (stopping at the first success).
 :func:`solve_rows`, the one entry point called from Python (numba loads one compiled library on the
@@ -44,6 +46,7 @@ __all__ = [
     "MAX_STEP",
     "NOT_CONVERGED",
     "OUT_SIZE",
+    "POLISH",
     "STALLED",
     "UNDEFINED_AT_START",
     "evaluate_task",
@@ -57,14 +60,15 @@ __all__ = [
 
 MAX_STEP = 0.5  # rad: largest joint step of one iteration (as the Python path)
 SLOW_WINDOW = 10  # a run stops when ‖e‖² has not halved over this many iterations
+POLISH = 0.01  # the polishing step runs only while a residual exceeds POLISH · tol (1e-14 at the default tol)
 CONVERGED, NOT_CONVERGED, STALLED, UNDEFINED_AT_START = 0, 1, 2, 3
 BAD_Q0 = 6  # solve_rows' row code for a q0 that is not 7 finite numbers (prepare's codes are 0–5)
 
 # one output row of solve_rows: [code, q (7), ori, pos, |dψ|, iterations, starts tried, loop code,
-# ‖p‖ at q, info (3), target (4×4 row-major)]
+# ‖p‖ at q, info (3; for a feasible target: distance of p and of W, task evaluations), target (4×4 row-major)]
 O_CODE, O_Q, O_RES, O_P_NORM, O_INFO, O_TARGET, OUT_SIZE = 0, 1, 8, 14, 15, 18, 34
 # per-call options of solve_rows
-OPT_USE_Q0, OPT_RESTARTS, OPT_K_NEAR, OPT_TOL, OPT_MAX_ITER, OPT_FILL, OPT_K_WIDE, OPT_SIZE = 0, 1, 2, 3, 4, 5, 6, 7
+OPT_USE_Q0, OPT_RESTARTS, OPT_K_NEAR, OPT_TOL, OPT_MAX_ITER, OPT_FILL, OPT_K_WIDE, OPT_POLISH, OPT_SIZE = range(9)
 TABLE_COLUMNS = 20  # seed table row: q (7), then the features [p (3), R row-major (9), ψ] of 0T_ee(q)
 
 _inline = inline
@@ -321,15 +325,18 @@ def _project(q, lower, upper, wrap):  # type: ignore[no-untyped-def]
 
 
 @_plain
-def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S):  # type: ignore[no-untyped-def]
-    """The loop from q (changed in place to the best q); res ← [ori, pos, |dψ|, iterations]; returns a code."""
+def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, polish, res, S):  # type: ignore[no-untyped-def]
+    """The loop from q (changed in place to the best q); res ← [ori, pos, |dψ|, iterations, evaluations]; a code.
+
+    After convergence the polishing Newton step is tried only while a residual exceeds ``polish``.
+    """
     T, JA, JT, M, W = S[0], S[1], S[2], S[3], S[4]
     e, et, rv, dq, qt, g = S[5, 0], S[5, 1], S[5, 2], S[5, 3], S[5, 4], S[5, 5]
     piv = np.empty(7, dtype=np.int64)
     history = np.empty(max_iter + 1)
     _project(q, lower, upper, wrap)
     ok, f, ori, pos, dpsi = evaluate_task(chain, sew, q, Tt, psi_t, T, JA, M, e, rv)
-    res[0], res[1], res[2], res[3] = ori, pos, dpsi, 0.0
+    res[0], res[1], res[2], res[3], res[4] = ori, pos, dpsi, 0.0, 1.0
     if not ok:
         return UNDEFINED_AT_START
     history[0] = f
@@ -338,7 +345,7 @@ def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S):  #
     for it in range(1, max_iter + 1):
         res[3] = it - 1
         if ori <= tol and pos <= tol and dpsi <= tol:
-            if polished:
+            if polished or max(ori, max(pos, dpsi)) <= polish:
                 return CONVERGED
             polished = True  # one more Newton step, kept only if it lowers ‖e‖² (to rounding level)
             if lu_solve(JA, e, dq, W, piv):
@@ -346,6 +353,7 @@ def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S):  #
                     qt[j] = q[j] + dq[j]
                 _project(qt, lower, upper, wrap)
                 ok2, f2, o2, p2, d2 = evaluate_task(chain, sew, qt, Tt, psi_t, T, JT, M, et, rv)
+                res[4] += 1.0
                 if ok2 and f2 < f and o2 <= tol and p2 <= tol and d2 <= tol:
                     for j in range(7):
                         q[j] = qt[j]
@@ -379,6 +387,7 @@ def _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S):  #
                     qt[j] = q[j] + dq[j]
                 _project(qt, lower, upper, wrap)
                 ok2, f2, o2, p2, d2 = evaluate_task(chain, sew, qt, Tt, psi_t, T, JT, M, et, rv)
+                res[4] += 1.0
             if ok2 and f2 < f:
                 accepted = True
                 for j in range(7):
@@ -425,21 +434,23 @@ def _better(code, res, best_code, best):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def solve_many(chain, sew, Tt, psi_t, starts, lower, upper, wrap, tol, max_iter, q_out, res_out):  # type: ignore[no-untyped-def]
-    """Runs from each row of ``starts`` (K, 7) in order until one converges.
+def solve_many(chain, sew, Tt, psi_t, starts, lower, upper, wrap, tol, max_iter, polish, q_out, res_out, evals):  # type: ignore[no-untyped-def]
+    """Runs from each row of ``starts`` (K, 7) in order until one converges (``polish``: :func:`_lm`).
 
-    q_out (7,) ← the best q; res_out (6,) ← [ori, pos, |dψ|, total iterations, starts tried, code].
+    q_out (7,) ← the best q; res_out (6,) ← [ori, pos, |dψ|, total iterations, starts tried, code];
+    evals[0] += the evaluations of the task (what a solve costs: one each).
     """
     S = _scratch()
     q = np.empty(7)
-    res = np.empty(4)
+    res = np.empty(5)
     best_code = -1
     total = 0.0
     tried = 0
     for k in range(starts.shape[0]):
         for j in range(7):
             q[j] = starts[k, j]
-        code = _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, res, S)
+        code = _lm(chain, sew, Tt, psi_t, q, lower, upper, wrap, tol, max_iter, polish, res, S)
+        evals[0] += res[4]
         tried += 1
         total += res[3]
         if code != UNDEFINED_AT_START and _better(code, res, best_code, res_out):
@@ -574,7 +585,7 @@ def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-u
 
     P: the arm (:func:`pack_arm`); table (K, 20): seed configurations and their features; Ts (N, 4, 4),
     psis (N,), q0s (N, 7) (unused without ``use_q0``); opts (:data:`OPT_SIZE`,) = [use_q0, restarts,
-    k_near, tol, max_iter, fill, k_wide]; out (N, :data:`OUT_SIZE`) ← per row [code, q, ori, pos, |dψ|,
+    k_near, tol, max_iter, fill, k_wide, polish (× tol)]; out (N, :data:`OUT_SIZE`) ← per row [code, q, ori, pos, |dψ|,
     iterations, starts tried, loop code, ‖p‖ at q, info (3), target (16)]. When the ``k_near``
     nearest entries all fail, the loop tries the next ones up to the ``k_wide`` nearest.
 
@@ -587,6 +598,8 @@ def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-u
     use_q0, restarts = opts[OPT_USE_Q0] != 0.0, opts[OPT_RESTARTS] != 0.0
     k_near, tol, max_iter = int(opts[OPT_K_NEAR]), opts[OPT_TOL], int(opts[OPT_MAX_ITER])
     k_wide = max(k_near, int(opts[OPT_K_WIDE]))
+    polish = opts[OPT_POLISH] * tol
+    evals = np.zeros(1)
     if opts[OPT_FILL] != 0.0:
         _fill_table(chain, sew, table)
     feat = table[:, 7:]
@@ -620,12 +633,13 @@ def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-u
             res_out[5] = -1.0
             continue
         psi_t = psis[n]
+        evals[0] = 0.0
         first = False
         done = False
         if use_q0:
             for j in range(7):
                 one[0, j] = q0s[n, j]
-            solve_many(chain, sew, target, psi_t, one, lower, upper, wrap, tol, max_iter, q1, r1)
+            solve_many(chain, sew, target, psi_t, one, lower, upper, wrap, tol, max_iter, polish, q1, r1, evals)
             if r1[5] == CONVERGED or not restarts:
                 for j in range(7):
                     q_out[j] = q1[j]
@@ -638,7 +652,9 @@ def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-u
             for k in range(k_near):
                 for j in range(7):
                     starts[k, j] = table[idx[k], j]
-            solve_many(chain, sew, target, psi_t, starts, lower, upper, wrap, tol, max_iter, q_out, res_out)
+            solve_many(
+                chain, sew, target, psi_t, starts, lower, upper, wrap, tol, max_iter, polish, q_out, res_out, evals
+            )
             if res_out[5] != CONVERGED and k_wide > k_near:  # the next nearest entries, before any Python
                 wide = np.zeros(k_wide, dtype=np.int64)
                 nearest(feat, target, psi_t, weights[0], weights[1], wide)
@@ -646,7 +662,7 @@ def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-u
                 for k in range(k_near, k_wide):
                     for j in range(7):
                         more[k - k_near, j] = table[wide[k], j]
-                solve_many(chain, sew, target, psi_t, more, lower, upper, wrap, tol, max_iter, q2, r2)
+                solve_many(chain, sew, target, psi_t, more, lower, upper, wrap, tol, max_iter, polish, q2, r2, evals)
                 total, tried = res_out[3] + r2[3], res_out[4] + r2[4]
                 if r2[5] >= 0 and _better(r2[5], r2, res_out[5], res_out):
                     for j in range(7):
@@ -670,5 +686,6 @@ def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-u
                     for j in range(6):
                         res_out[j] = r1[j]
                 res_out[3], res_out[4] = total, tried
+        row[O_INFO + 2] = evals[0]
         if res_out[5] >= 0:
             row[O_P_NORM] = _p_norm(chain, sew, q_out)

@@ -6,11 +6,14 @@ Per arm, built once and kept in memory (weakly keyed by the arm, thread-safe):
   packed into one vector for the compiled call (:func:`k1207.ik.compiled.pack_arm`);
 * a cheap rigorous reach check (:func:`~k1207.ik.reach.wrist_interval` on a coarse grid, 5–10 ms
   compiled): the target position against the end effector's interval (**unreachable**), and the
-  wrist point W = p_t − R_t t it implies against W's interval (**orientation not reachable**);
+  wrist point W = p_t − R_t t it implies against W's interval (**orientation not reachable**).
+  It is built at the first solve whose compiled starts all fail (a converged q needs no bound),
+  which is then solved again with it; until then the kernel's reach interval is (−∞, ∞);
 * a seed table (:data:`TABLE_SIZE` configurations uniform inside the limits with their 0T_ee and ψ,
   filled by the solve kernel in 2–5 ms) built at the first call that needs it (no q0, or a q0 that
   failed): the starts are its entries nearest to the target in (position / reach, ‖R − R_t‖_F, ψ)
-  — a start on the right IK branch and near the right ψ.
+  — a start on the right IK branch and near the right ψ (reach: the loose
+  :func:`~k1207.ik.reach.reach_bound`, a scale only).
 
 A solve runs the loop from q0 (then, with ``restarts``, the table's nearest entries) or from the
 ``seeds`` nearest entries, then the next ones up to the :data:`WIDE`·``seeds`` nearest, all inside
@@ -39,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._checks import joint_vector
 from .limits import JointLimits
-from .reach import FAST_DIRECTIONS, FAST_GRID, wrist_interval
+from .reach import FAST_DIRECTIONS, FAST_GRID, reach_bound, wrist_interval
 from .solve import N_SEEDS, IKResult, solve_ik
 from .task import RIGID_TOL, flag, positive_int, positive_real, psi_certification, psi_value, rigid_transform
 
@@ -80,12 +83,40 @@ def compiled_data(arm: SEWArm) -> tuple[Array, Array] | None:
 @dataclass
 class _ArmIK:
     P: Array  # the arm for the compiled call (k1207.ik.compiled.pack_arm)
-    w_lo: float
-    w_hi: float
-    delta: float
+    arm: weakref.ref[Any]  # the arm itself, for the reach bounds built later
+    w_lo: float = -math.inf  # the wrist interval (m, with _MARGIN), (−∞, ∞) until bounded()
+    w_hi: float = math.inf
+    delta: float = 0.0
+    bounded_: bool = False
     table_array: Array | None = None  # (TABLE_SIZE, 20): q, then 0T_ee and ψ (k1207.ik.compiled.TABLE_COLUMNS)
     table_seconds: float = math.nan
     lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def bounded(self) -> bool:
+        """Put the rigorous reach bounds into P (once; :func:`wrist_interval` on the coarse grid).
+
+        Returns False when they were there already (a failed solve then stands), True when they
+        were just added (the failed solve is run again, now checked against them).
+        """
+        if self.bounded_:
+            return False
+        with self.lock:
+            if self.bounded_:
+                return False
+            arm = self.arm()
+            if arm is None:  # pragma: no cover (a solve holds its arm)
+                return False
+            origin, w_lo, w_hi, offset = wrist_interval(arm, FAST_GRID, FAST_DIRECTIONS)
+            delta = float(np.linalg.norm(offset)) if offset is not None else 0.0
+            P = self.P.copy()
+            b = _limits_at(P) + 21  # [O (3), w_lo, w_hi, δ, t (3)] (k1207.ik.compiled.pack_arm)
+            P[b : b + 3] = origin
+            P[b + 3 : b + 6] = w_lo - _MARGIN, w_hi + _MARGIN, delta
+            P[b + 6 : b + 9] = np.zeros(3) if offset is None else offset
+            self.w_lo, self.w_hi, self.delta = w_lo - _MARGIN, w_hi + _MARGIN, delta
+            self.P = P  # one assignment: a concurrent solve reads the old or the new vector, both valid
+            self.bounded_ = True
+        return True
 
     def table(self) -> Array:
         """The seed table, built at the first call that needs it (features computed by the solve kernel)."""
@@ -128,9 +159,8 @@ def _arm_ik(arm: SEWArm) -> _ArmIK | None:
             from .compiled import pack_arm
 
             limits = JointLimits.of(arm)
-            origin, w_lo, w_hi, offset = wrist_interval(arm, FAST_GRID, FAST_DIRECTIONS)
-            delta = float(np.linalg.norm(offset)) if offset is not None else 0.0
-            reach = max(w_hi + delta, 1e-3)
+            origin, reach = reach_bound(arm)
+            reach = max(reach, 1e-3)
             P = pack_arm(
                 kernel_data[0],
                 kernel_data[1],
@@ -138,21 +168,22 @@ def _arm_ik(arm: SEWArm) -> _ArmIK | None:
                 limits.upper,
                 limits.wrap,
                 origin,
-                w_lo - _MARGIN,
-                w_hi + _MARGIN,
-                delta,
-                np.zeros(3) if offset is None else offset,
+                -math.inf,  # no reach interval before the first failure (_ArmIK.bounded)
+                math.inf,
+                0.0,
+                np.zeros(3),
                 1.0 / reach**2,
                 W_PSI,
                 RIGID_TOL,
             )
-            data = _ArmIK(P, w_lo - _MARGIN, w_hi + _MARGIN, delta)
+            data = _ArmIK(P, weakref.ref(arm))
             _ARMS[arm] = data
     return data
 
 
 _OUT_SIZE = 34  # k1207.ik.compiled.OUT_SIZE (checked when the kernel module is first imported)
 _KERNEL: list[Any] = []
+_LOCAL = threading.local()  # per thread: the (1,) ψ array of a single solve (read by the kernel, never kept)
 
 
 def _kernel() -> Any:
@@ -163,6 +194,33 @@ def _kernel() -> Any:
         assert OUT_SIZE == _OUT_SIZE
         _KERNEL.append(solve_rows)
     return _KERNEL[0]
+
+
+def _entry() -> Any:
+    """The compiled solve_rows for the only argument types :func:`solve` passes (C-contiguous writeable
+    float64 arrays, two int64), called without the dispatcher's type resolution (about 1 µs per call).
+
+    Only :func:`solve` calls it, after checking every array it did not make itself.
+    """
+    if len(_KERNEL) < 2:
+        from numba import types
+
+        c1, c2, c3 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
+        entry = _kernel().compile((c1, c2, c3, c1, c2, c1, c2, types.int64, types.int64))
+        with _ARMS_LOCK:
+            if len(_KERNEL) < 2:
+                _KERNEL.append(entry)
+    return _KERNEL[1]
+
+
+def _psi_array(psi: float) -> Array:
+    """This thread's (1,) array holding psi (a fresh array would cost more than the rest of the call)."""
+    try:
+        a: Array = _LOCAL.psi
+    except AttributeError:
+        a = _LOCAL.psi = np.empty(1)
+    a[0] = psi
+    return a
 
 
 def _plain_array(a: Array) -> bool:
@@ -264,8 +322,10 @@ def _options(use_q0: bool, restarts: bool, k_near: int, tol: float, max_iter: in
     key = (use_q0, restarts, k_near, tol, max_iter)
     opts = _OPTIONS.get(key)
     if opts is None:
+        from .compiled import POLISH
+
         k_wide = min(TABLE_SIZE, WIDE * k_near)
-        opts = np.array((use_q0, restarts, k_near, tol, max_iter, 0.0, k_wide), dtype=np.float64)  # never written to
+        opts = np.array((use_q0, restarts, k_near, tol, max_iter, 0.0, k_wide, POLISH), dtype=np.float64)  # read only
         if len(_OPTIONS) >= 64:
             _OPTIONS.clear()
         _OPTIONS[key] = opts
@@ -317,7 +377,7 @@ def _row_result(
     name: str,
 ) -> IKResult:
     """The IKResult of one output row of :func:`k1207.ik.compiled.solve_rows` (the layout ``O_*`` there)."""
-    v = row.tolist()
+    v = row[:18].tolist()
     code = v[0]
     target = row[18:34].reshape(4, 4)
     if code != 0.0:
@@ -386,7 +446,7 @@ def solve(
         tol_f, max_iter_i, seeds_i, restarts_b = tol, max_iter, seeds, restarts
     else:
         tol_f, max_iter_i, seeds_i, restarts_b = _checked(tol, max_iter, seeds, restarts)
-    solve_rows = _kernel()
+    solve_rows = _KERNEL[1] if len(_KERNEL) > 1 else _entry()  # every array below is C-contiguous writeable float64
     if q0 is None:
         q0s = _NO_Q
     elif type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == (7,) and _plain_array(q0):
@@ -394,7 +454,7 @@ def solve(
     else:
         q0s = np.array(joint_vector(q0, 7, name="q0"))[None]  # a C-contiguous writeable copy
     out = np.empty((1, _OUT_SIZE))
-    Ts, psis = raw[None], np.array((psi_t,))
+    Ts, psis = raw[None], _psi_array(psi_t)
     if q0 is None:
         table = data.table()
         opts = _options(False, False, min(seeds_i, len(table)), tol_f, max_iter_i)
@@ -408,6 +468,8 @@ def solve(
         table = table_or_none
         opts = _options(True, restarts_b, min(seeds_i, len(table)), tol_f, max_iter_i)
     solve_rows(data.P, table, Ts, psis, q0s, opts, out, 0, 1)
+    if out[0, 0] == 0.0 and out[0, 13] != 0.0 and data.bounded():  # every start failed: first check the reach
+        return solve(arm, T, psi, q0, tol, max_iter, seeds, restarts)
     return _row_result(arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T")
 
 
@@ -493,6 +555,8 @@ def solve_batch(
     if psi_raw.shape != (n,):
         raise ValueError(f"psis must have shape ({n},) (one elbow angle per target, radians), got {psi_raw.shape}")
     data = _arm_ik(arm)
+    if data is not None:
+        data.bounded()  # the reach bounds up front (a single call adds them at its first failure: the same rows)
     psi_t = np.array([psi_value(psi_raw[k]) for k in range(n)], dtype=np.float64)
     tol_f, max_iter_i, seeds_i, restarts_b = _checked(tol, max_iter, seeds, restarts)
     starts0 = None if q0s is None else joint_vector(q0s, 7, batch=True, name="q0s").reshape(-1, 7)
