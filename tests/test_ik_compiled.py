@@ -239,3 +239,75 @@ def test_arm_ik_reduces_a_huge_psi_exactly(k1207):
         residue = float(mpmath.mpf(1e15) - 2 * mpmath.pi * mpmath.nint(mpmath.mpf(1e15) / (2 * mpmath.pi)))
     q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
     assert k1207.ik(k1207.fk(q), 1e15, q0=q).psi == residue
+
+
+# -- what a solve builds and evaluates -----------------------------------------------------------------
+
+
+def test_the_reach_bounds_wait_for_the_first_failed_solve():
+    # a converged q proves its target reachable: no bound is needed until every compiled start fails;
+    # the first such solve then builds the bounds and gives the same answer as any later one
+    arm = K1207()
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    assert arm.ik(arm.fk(q), arm.elbow_angle(q)).success
+    assert arm.ik(arm.fk(q + 0.1), arm.elbow_angle(q + 0.1), q0=q).success
+    data = native._arm_ik(arm)
+    assert data is not None and not data.bounded_ and math.isinf(data.w_hi)
+    T = arm.fk(q)
+    T[:3, 3] = [0.9, 0.0, 1.2]  # 1.5 m from the base
+    first, second = arm.ik(T, 0.3, q0=q), arm.ik(T, 0.3, q0=q)
+    assert data.bounded_ and 1.0 < data.w_hi + data.delta < 1.5
+    for r in (first, second):
+        assert not r.success and r.q is None and r.iterations == 0
+        assert r.reason.startswith("unreachable") and "reach_interval" in r.reason
+    assert first.reason == second.reason
+
+
+def test_a_batch_equals_single_calls_on_a_new_arm_that_has_no_bounds_yet():
+    # the batch builds the bounds first, a single call only at its first failure: the same rows
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    single, batch = K1207(), K1207()
+    Ts = np.stack([single.fk(q), single.fk(q)])
+    Ts[1, :3, 3] = [0.9, 0.0, 1.2]
+    psis = np.array([single.elbow_angle(q), 0.3])
+    rows = batch.ik(Ts, psis)
+    for n in range(2):
+        r = single.ik(Ts[n], psis[n])
+        assert r.reason == rows.reasons[n] and r.success == rows.success[n] and r.iterations == rows.iterations[n]
+        assert (r.q is None and np.all(np.isnan(rows.q[n]))) or np.array_equal(r.q, rows.q[n])
+
+
+def test_the_polishing_step_is_tried_only_above_polish_times_tol(k1207):
+    # at q0 = q* the residuals are at rounding level (≤ 1e-15 here, below POLISH·tol = 1e-14):
+    # one evaluation of the task and no step; with POLISH = 0 the polishing step is tried (a second one)
+    from k1207.ik import compiled
+
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    T, psi = k1207.fk(q), float(k1207.elbow_angle(q))
+    data = native._arm_ik(k1207)
+    evaluations = []
+    for polish in (compiled.POLISH, 0.0):
+        opts = native._options(True, False, 0, TOL, 50).copy()
+        opts[compiled.OPT_POLISH] = polish
+        out = np.empty((1, compiled.OUT_SIZE))
+        compiled.solve_rows(data.P, native._NO_TABLE, T[None].copy(), np.array([psi]), q[None].copy(), opts, out, 0, 1)
+        assert out[0, compiled.O_CODE] == 0 and out[0, compiled.O_RES + 5] == compiled.CONVERGED
+        assert max(out[0, compiled.O_RES : compiled.O_RES + 3]) <= 1e-15
+        evaluations.append(out[0, compiled.O_INFO + 2])
+    assert evaluations == [1.0, 2.0]
+
+
+def test_arrays_the_fast_path_cannot_take_give_the_same_result(k1207):
+    # read-only, Fortran-ordered or strided T and q0 go through the checked copies, not the compiled
+    # entry point: the same solution as plain arrays (to 1e-9 rad: the copy of T is rebuilt by
+    # rigid_transform, which moves the target by rounding, and Newton converges to the nearby point)
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    T, psi = k1207.fk(q + 0.05), k1207.elbow_angle(q + 0.05)
+    plain = k1207.ik(T, psi, q0=q)
+    frozen_T, frozen_q = T.copy(), q.copy()
+    frozen_T.setflags(write=False)
+    frozen_q.setflags(write=False)
+    strided_q = np.repeat(q, 2)[::2]
+    for T_in, q_in in ((frozen_T, frozen_q), (np.asfortranarray(T), strided_q)):
+        r = k1207.ik(T_in, psi, q0=q_in)
+        assert r.success and np.max(np.abs(r.q - plain.q)) <= 1e-9
