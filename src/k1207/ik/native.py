@@ -183,6 +183,7 @@ def _arm_ik(arm: SEWArm) -> _ArmIK | None:
 
 _OUT_SIZE = 34  # k1207.ik.compiled.OUT_SIZE (checked when the kernel module is first imported)
 _KERNEL: list[Any] = []
+_ENTRY: list[Any] = []  # solve_rows' compiled entry point for solve's argument types (_entry)
 _LOCAL = threading.local()  # per thread: the (1,) ψ array of a single solve (read by the kernel, never kept)
 
 
@@ -202,15 +203,15 @@ def _entry() -> Any:
 
     Only :func:`solve` calls it, after checking every array it did not make itself.
     """
-    if len(_KERNEL) < 2:
+    if not _ENTRY:
         from numba import types
 
         c1, c2, c3 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
         entry = _kernel().compile((c1, c2, c3, c1, c2, c1, c2, types.int64, types.int64))
         with _ARMS_LOCK:
-            if len(_KERNEL) < 2:
-                _KERNEL.append(entry)
-    return _KERNEL[1]
+            if not _ENTRY:
+                _ENTRY.append(entry)
+    return _ENTRY[0]
 
 
 def _psi_array(psi: float) -> Array:
@@ -446,7 +447,7 @@ def solve(
         tol_f, max_iter_i, seeds_i, restarts_b = tol, max_iter, seeds, restarts
     else:
         tol_f, max_iter_i, seeds_i, restarts_b = _checked(tol, max_iter, seeds, restarts)
-    solve_rows = _KERNEL[1] if len(_KERNEL) > 1 else _entry()  # every array below is C-contiguous writeable float64
+    solve_rows = _ENTRY[0] if _ENTRY else _entry()  # every array below is C-contiguous writeable float64
     if q0 is None:
         q0s = _NO_Q
     elif type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == (7,) and _plain_array(q0):
