@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import kernels
 from .._checks import output_array
 from ..chain import Chain, chain_from_model
-from ..kernels import _api
+from ..kernels import _api, _structured
 from ..sew import SEWAngle, SEWGeometry, packed
 from ..sew.base import G_PSI, G_SIZE, ElbowTolerances
 from .base import ArmState, FrameSet, writable_q
@@ -83,6 +83,8 @@ class CompiledEvaluator:
         self._ee = self.chain_model.end_effector
         self._n_links = self.chain_model.n_links
         self._augmented1 = _entry(_api.augmented1)
+        # Table 1's structure (the K-1207): J^A batches and single ψ from the structured kernels
+        self._structured = _structured.fits(chain)
         for name, function in _single_calls(self).items():
             setattr(self, name, function)
 
@@ -114,9 +116,16 @@ class CompiledEvaluator:
             "jpsi": out(kernels.ELBOW_JACOBIAN, 7),
         }
         row, prm = self._row(a), self._prm
+        if what == kernels.AUGMENTED and r < 0 and self._structured and _structured.on_last_joint(self._c, row):
+            J = res["jac"]
 
-        def run(start: int, stop: int) -> None:
-            _api.batch(Q[start:stop], prm, row, r, what, *(v[start:stop] for v in res.values()))
+            def run(start: int, stop: int) -> None:
+                _structured.augmented_batch(Q[start:stop], prm, J[start:stop])
+
+        else:
+
+            def run(start: int, stop: int) -> None:
+                _api.batch(Q[start:stop], prm, row, r, what, *(v[start:stop] for v in res.values()))
 
         kernels.parallel_rows(run, n)
         return res
@@ -188,7 +197,8 @@ def _single_calls(ev: CompiledEvaluator) -> dict[str, Callable[..., Any]]:
     """
     prm, ee, n_links, slow = ev._prm, ev._ee, ev._n_links, ev._slow
     fk1, links1, jacobian1 = _entry(_api.fk1), _entry(_api.links1), _entry(_api.jacobian1)
-    psi1, elbow_jacobian1, augmented1 = _entry(_api.psi1), _entry(_api.elbow_jacobian1), _entry(_api.augmented1)
+    psi1 = _entry(_structured.psi1 if ev._structured else _api.psi1)
+    elbow_jacobian1, augmented1 = _entry(_api.elbow_jacobian1), _entry(_api.augmented1)
     into = ev._augmented_into
 
     def fk(q: Any) -> Array:

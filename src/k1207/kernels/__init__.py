@@ -65,6 +65,7 @@ _ARGS = f"float64[:], {_V1}"
 
 def _signatures() -> dict[Any, list[str]]:
     from ..sew import _formula
+    from . import _structured
 
     return {
         _api.fk1: [f"int64({_ARGS}, {_M2})"],
@@ -74,6 +75,8 @@ def _signatures() -> dict[Any, list[str]]:
         _api.elbow_jacobian1: [f"int64({_ARGS}, {_V1})"],
         _api.augmented1: [f"int64({_ARGS}, int64, int64, {_M2})"],
         _api.batch: [f"void({_M2}, {_V1}, int64, int64, int64, {_M4}, {_M3}, {_M3}, {_M2}, {_M2})"],
+        _structured.augmented_batch: [f"void({_M2}, {_V1}, {_M3})"],
+        _structured.psi1: [f"float64({_ARGS})"],
         _formula.geometry_rows: [f"void({_M3}, {_V1}, {_M2})"],
         _formula.psi_jacobian_rows: [f"void({_M2}, {_M4}, {_M2})"],
     }

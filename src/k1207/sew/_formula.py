@@ -40,12 +40,15 @@ from .base import (
 
 __all__ = [
     "EVERYTHING",
+    "FROM_PRM",
     "PSI",
     "ROWS",
     "geometry",
     "geometry_rows",
+    "geometry_values",
     "psi_jacobian",
     "psi_jacobian_column",
+    "psi_jacobian_entry",
     "psi_jacobian_rows",
 ]
 
@@ -72,14 +75,18 @@ def _eq6(h0, h1, h2, u0, u1, u2, p0, p1, p2):  # type: ignore[no-untyped-def]
     return psi
 
 
-@inline
-def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G, parts):  # type: ignore[no-untyped-def]
-    """Fill G (G_SIZE,) from S, E, W and the parameter vector; returns (ψ, defined).
+# The convention of :func:`geometry_values`: read from the parameter vector at run time, or fixed
+# by the caller (a literal, so that LLVM keeps one branch: a loop over rows then vectorises)
+FROM_PRM = -1
 
-    ``parts`` (:data:`PSI`, :data:`ROWS`, both, or :data:`EVERYTHING`) says what is computed and
-    written; ψ is NaN unless PSI is asked. ψ in (−π, π] (atan2's −π reported as +π); G's rows of
-    J^ψ are NaN-free only where defined. Every part is the same expression whatever else is
-    asked, so ψ and the rows agree bit for bit between calls that ask for different parts.
+
+@inline
+def geometry_values(prm, conv, S0, S1, S2, E0, E1, E2, W0, W1, W2, parts):  # type: ignore[no-untyped-def]
+    """Every entry of the geometry from S, E, W as values (nothing stored): the one formula.
+
+    ``conv``: :data:`FROM_PRM`, or the convention's code when the caller knows it. ``parts`` as in
+    :func:`geometry`; entries of parts not asked are never used, and LLVM drops them. Returns
+    (ψ, case, w, e, row_e, row_w, d, p, x, ŵ, p̂, x̂, ‖p‖, margin, ‖w‖), vectors as 3-tuples.
     """
     w0, w1, w2 = W0 - S0, W1 - S1, W2 - S2  # w = W − S
     e0, e1, e2 = E0 - S0, E1 - S1, E2 - S2  # e = E − S
@@ -89,39 +96,68 @@ def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G, parts):  # type: ignore
     d0, d1, d2 = h0 * we, h1 * we, h2 * we  # d = ŵ(ŵᵀe)
     p0, p1, p2 = e0 - d0, e1 - d1, e2 - d2  # p = (I − ŵŵᵀ)e
     p_norm = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-    if prm[P_CODE] == conventional.CODE:
+    if conv == conventional.CODE or (conv == FROM_PRM and prm[P_CODE] == conventional.CODE):
         x0, x1, x2, u0, u1, u2, margin, r0, r1, r2 = conventional.reference(prm, w0, w1, w2, w_norm, h0, h1, h2)
     else:
         x0, x1, x2, u0, u1, u2, margin, r0, r1, r2 = stereographic.reference(prm, w0, w1, w2, w_norm, h0, h1, h2)
     psi = _eq6(h0, h1, h2, u0, u1, u2, p0, p1, p2) if parts & PSI else np.nan
-    tol = prm[P_TOL_COLLINEAR]
-    if margin <= prm[P_TOL_MARGIN]:
+    # every parameter read unconditionally: a load inside a branch cannot become a select, which
+    # would keep a loop over rows from vectorising
+    tol_margin, tol_collinear, tol_wrist = prm[P_TOL_MARGIN], prm[P_TOL_COLLINEAR], prm[P_TOL_WRIST]
+    if margin <= tol_margin:
         case = MARGIN_CASE
-    elif p_norm <= tol or w_norm <= prm[P_TOL_WRIST]:
+    elif p_norm <= tol_collinear or w_norm <= tol_wrist:
         case = COLLINEAR_CASE
     else:
         case = DEFINED
+    q0, q1, q2 = p0 / p_norm, p1 / p_norm, p2 / p_norm  # p̂
+    a0, a1, a2 = cross(h0, h1, h2, q0, q1, q2)
+    a0, a1, a2 = a0 / p_norm, a1 / p_norm, a2 / p_norm  # (ŵ × p̂)/‖p‖, eq. 20's row for ė
+    g = we / w_norm  # eq. 20: ŵᵀe/‖w‖
+    return (
+        psi, case, (w0, w1, w2), (e0, e1, e2), (a0, a1, a2),
+        (r0 - a0 * g, r1 - a1 * g, r2 - a2 * g),  # eq. 20's row for ẇ
+        (d0, d1, d2), (p0, p1, p2), (x0, x1, x2), (h0, h1, h2), (q0, q1, q2),
+        (u0, u1, u2), p_norm, margin, w_norm,
+    )  # fmt: skip
+
+
+@inline
+def geometry(prm, S0, S1, S2, E0, E1, E2, W0, W1, W2, G, parts):  # type: ignore[no-untyped-def]
+    """Fill G (G_SIZE,) from S, E, W and the parameter vector; returns (ψ, defined).
+
+    ``parts`` (:data:`PSI`, :data:`ROWS`, both, or :data:`EVERYTHING`) says what is computed and
+    written; ψ is NaN unless PSI is asked. ψ in (−π, π] (atan2's −π reported as +π); G's rows of
+    J^ψ are NaN-free only where defined. Every part is the same expression whatever else is
+    asked (:func:`geometry_values`), so ψ and the rows agree bit for bit between calls that ask
+    for different parts.
+    """
+    psi, case, w, e, row_e, row_w, d, p, x, h, q, _, p_norm, margin, w_norm = geometry_values(
+        prm, FROM_PRM, S0, S1, S2, E0, E1, E2, W0, W1, W2, parts
+    )
     if parts & ROWS:
-        q0, q1, q2 = p0 / p_norm, p1 / p_norm, p2 / p_norm  # p̂
-        a0, a1, a2 = cross(h0, h1, h2, q0, q1, q2)
-        a0, a1, a2 = a0 / p_norm, a1 / p_norm, a2 / p_norm  # (ŵ × p̂)/‖p‖, eq. 20's row for ė
-        g = we / w_norm  # eq. 20: ŵᵀe/‖w‖
-        _put(G, G_W, w0, w1, w2)
-        _put(G, G_E, e0, e1, e2)
+        _put(G, G_W, w[0], w[1], w[2])
+        _put(G, G_E, e[0], e[1], e[2])
         G[G_DEFINED] = 1.0 if case == DEFINED else 0.0
-        _put(G, G_ROW_E, a0, a1, a2)
-        _put(G, G_ROW_W, r0 - a0 * g, r1 - a1 * g, r2 - a2 * g)  # eq. 20's row for ẇ
+        _put(G, G_ROW_E, row_e[0], row_e[1], row_e[2])
+        _put(G, G_ROW_W, row_w[0], row_w[1], row_w[2])
         if parts == EVERYTHING:
-            x_norm = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-            _put(G, G_D, d0, d1, d2)
-            _put(G, G_P, p0, p1, p2)
-            _put(G, G_X, x0, x1, x2)
-            _put(G, G_W_HAT, h0, h1, h2)
-            _put(G, G_P_HAT, q0, q1, q2)
-            _put(G, G_X_HAT, x0 / x_norm, x1 / x_norm, x2 / x_norm)
+            x_norm = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+            _put(G, G_D, d[0], d[1], d[2])
+            _put(G, G_P, p[0], p[1], p[2])
+            _put(G, G_X, x[0], x[1], x[2])
+            _put(G, G_W_HAT, h[0], h[1], h[2])
+            _put(G, G_P_HAT, q[0], q[1], q[2])
+            _put(G, G_X_HAT, x[0] / x_norm, x[1] / x_norm, x[2] / x_norm)
             G[G_PSI], G[G_P_NORM], G[G_MARGIN], G[G_W_NORM] = psi, p_norm, margin, w_norm
             G[G_CASE] = case
     return psi, case == DEFINED
+
+
+@inline
+def psi_jacobian_entry(row_e, row_w, dE0, dE1, dE2, dW0, dW1, dW2):  # type: ignore[no-untyped-def]
+    """One entry of J^ψ (eq. 20): ψ̇ = aᵀė + bᵀẇ for one joint at unit rate, a = row_e, b = row_w (3-tuples)."""
+    return (row_e[0] * dE0 + row_e[1] * dE1 + row_e[2] * dE2) + (row_w[0] * dW0 + row_w[1] * dW1 + row_w[2] * dW2)
 
 
 @inline
@@ -129,7 +165,7 @@ def psi_jacobian_column(G, dE0, dE1, dE2, dW0, dW1, dW2):  # type: ignore[no-unt
     """One entry of J^ψ (eq. 20): ψ̇ = aᵀė + bᵀẇ for one joint at unit rate, given that joint's
     ė = (J_E − J_S)_i and ẇ = (J_W − J_S)_i; a, b are G's rows. Valid only where ψ is defined."""
     a, b = G_ROW_E, G_ROW_W
-    return (G[a] * dE0 + G[a + 1] * dE1 + G[a + 2] * dE2) + (G[b] * dW0 + G[b + 1] * dW1 + G[b + 2] * dW2)
+    return psi_jacobian_entry((G[a], G[a + 1], G[a + 2]), (G[b], G[b + 1], G[b + 2]), dE0, dE1, dE2, dW0, dW1, dW2)
 
 
 @inline
