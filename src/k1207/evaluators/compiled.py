@@ -23,6 +23,7 @@ from .. import kernels
 from .._checks import output_array
 from ..chain import Chain, chain_from_model
 from ..kernels import _api, _structured
+from ..kernels._stream import populate
 from ..sew import SEWAngle, SEWGeometry, packed
 from ..sew.base import G_PSI, G_SIZE, ElbowTolerances
 from .base import ArmState, FrameSet, writable_q
@@ -117,17 +118,25 @@ class CompiledEvaluator:
         }
         row, prm = self._row(a), self._prm
         if what == kernels.AUGMENTED and r < 0 and self._structured and _structured.on_last_joint(self._c, row):
-            J = res["jac"]
+            J, stream = res["jac"], n >= _structured.STREAM_MIN_ROWS
 
             def run(start: int, stop: int) -> None:
-                _structured.augmented_batch(Q[start:stop], prm, J[start:stop])
+                _structured.augmented_batch(Q[start:stop], prm, J[start:stop], stream)
 
         else:
 
             def run(start: int, stop: int) -> None:
                 _api.batch(Q[start:stop], prm, row, r, what, *(v[start:stop] for v in res.values()))
 
-        kernels.parallel_rows(run, n)
+        fresh = [v for k, v in res.items() if v.size and not (k == "jac" and jac is not None)]
+        prepare = None
+        if n >= _structured.STREAM_MIN_ROWS:  # large fresh outputs: pages populated by one thread
+
+            def prepare() -> None:
+                for v in fresh:
+                    populate(v)
+
+        kernels.parallel_rows(run, n, prepare)
         return res
 
     def _slow(self, name: str, q: Any, a: int = -1, r: int = -1) -> Any:

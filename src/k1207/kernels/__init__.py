@@ -75,7 +75,7 @@ def _signatures() -> dict[Any, list[str]]:
         _api.elbow_jacobian1: [f"int64({_ARGS}, {_V1})"],
         _api.augmented1: [f"int64({_ARGS}, int64, int64, {_M2})"],
         _api.batch: [f"void({_M2}, {_V1}, int64, int64, int64, {_M4}, {_M3}, {_M3}, {_M2}, {_M2})"],
-        _structured.augmented_batch: [f"void({_M2}, {_V1}, {_M3})"],
+        _structured.augmented_batch: [f"void({_M2}, {_V1}, {_M3}, boolean)"],
         _structured.psi1: [f"float64({_ARGS})"],
         _formula.geometry_rows: [f"void({_M3}, {_V1}, {_M2})"],
         _formula.psi_jacobian_rows: [f"void({_M2}, {_M4}, {_M2})"],
@@ -159,17 +159,21 @@ def _workers() -> int:
     return max(1, min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
 
 
-def parallel_rows(run: Callable[[int, int], None], n: int) -> None:
+def parallel_rows(run: Callable[[int, int], None], n: int, prepare: Callable[[], None] | None = None) -> None:
     """Call run(start, stop) over [0, n) in chunks shared out between one thread per core; run must
     release the GIL.
 
     The threads take chunks as they finish the previous one, so a thread that the OS deschedules
     (a loaded machine) holds up only its current chunk. Every row is computed by the same code
-    whatever the split, so results do not depend on it.
+    whatever the split, so results do not depend on it. ``prepare`` (e.g. populating a fresh
+    output's pages, :func:`k1207.kernels._stream.populate`) runs first on the calling thread while
+    the others already take chunks; it must not change what run computes.
     """
     global _pool
     workers = _workers()
     if n < PARALLEL_MIN_ROWS or workers == 1:
+        if prepare is not None:
+            prepare()
         run(0, n)
         return
     if _pool is None:
@@ -186,6 +190,8 @@ def parallel_rows(run: Callable[[int, int], None], n: int) -> None:
             run(start, min(n, start + chunk))
 
     futures = [_pool.submit(work) for _ in range(workers - 1)]
+    if prepare is not None:
+        prepare()
     work()
     for f in futures:
         f.result()

@@ -27,13 +27,18 @@ from ..sew._formula import FROM_PRM, PSI, ROWS, geometry_values, psi_jacobian_en
 from ..sew.base import DEFINED, P_CODE
 from ._chain import cos_sin_q
 from ._stack import stack_buffer
+from ._stream import store_fence, store_stream
 from ._trig import cos_sin_block
 
-__all__ = ["LANES", "augmented_batch", "fits", "on_last_joint", "psi1"]
+__all__ = ["LANES", "STREAM_MIN_ROWS", "augmented_batch", "fits", "on_last_joint", "psi1"]
 
 LANES = 32  # rows evaluated side by side (a multiple of the 4 AVX2 lanes, scratch 18 KB on the stack)
 _B = LANES
 _SCRATCH = 70 * LANES  # q, cos q, sin q (7 LANES each), J^A (49 LANES): a literal for stack_buffer
+# a J^A output of this many rows (8 MB) or more is written with streaming stores: it would
+# evict a quarter of a 32 MB last-level cache, and beyond the cache each ordinary store costs a
+# read of the line first (measured: 49 → 23 ns/row to write a touched 39 MB output)
+STREAM_MIN_ROWS = (8 << 20) // (49 * 8)
 _FRAMES0 = HEADER + 7 * JOINT_ROW
 _SHOULDER, _ELBOW, _WRIST, _LAST = 1, 4, 7, 7  # the joints that carry S, E, W and the end effector
 
@@ -187,15 +192,17 @@ def _sew_at(prm):  # type: ignore[no-untyped-def]
 
 
 @jit_nogil
-def augmented_batch(Q, prm, out):  # type: ignore[no-untyped-def]
+def augmented_batch(Q, prm, out, stream):  # type: ignore[no-untyped-def]
     """J^A = [^0J_7; J^ψ] (N, 7, 7) at the end effector in the world for validated Q (N, 7), ψ's
-    row NaN where ψ is undefined; prm is the arm vector of a chain that :func:`fits`."""
+    row NaN where ψ is undefined; prm is the arm vector of a chain that :func:`fits`. ``stream``:
+    write ``out`` with streaming stores (an output larger than the caches, k1207.kernels._stream)."""
     chain, sew = prm, prm[_sew_at(prm) :]
     t, g = _params(chain)
     conv = sew[P_CODE]
     W = numba.carray(stack_buffer(_SCRATCH), (_SCRATCH,))
     X, C, S, OUT = W[: 7 * _B], W[7 * _B : 14 * _B], W[14 * _B : 21 * _B], W[21 * _B :]
     n = Q.shape[0]
+    flat = out.reshape(-1)  # row-major (N, 7, 7): J^A of row n at 49 n … 49 n + 48
     for start in range(0, n, _B):
         m = min(_B, n - start)
         for j in range(7):  # joint-major, so that each step of _pass reads consecutive rows
@@ -209,10 +216,15 @@ def augmented_batch(Q, prm, out):  # type: ignore[no-untyped-def]
         else:
             _pass(C, S, OUT, t, g, sew, stereographic.CODE)
         for L in range(m):
-            J = out[start + L]
-            for r in range(7):
-                for c in range(7):
-                    J[r, c] = OUT[(7 * r + c) * _B + L]
+            row = (start + L) * 49
+            if stream:
+                for k in range(49):
+                    store_stream(flat, row + k, OUT[k * _B + L])
+            else:
+                for k in range(49):
+                    flat[row + k] = OUT[k * _B + L]
+    if stream:
+        store_fence()
 
 
 @jit
