@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from k1207 import K1207, SEWArm
+from k1207 import K1207, ElbowAngleUndefined, SEWArm
 
 from .conftest import REPO
 
@@ -79,6 +79,25 @@ def test_batch_rows_equal_single_calls_also_when_split_over_the_cores():
             arm.augmented_jacobian(Q[n]) if np.isfinite(batch[n]).all() else np.full((7, 7), np.nan)
         )  # an undefined ψ raises for one q; the batch row is NaN there
         assert np.array_equal(batch[n], single, equal_nan=True) or not np.isfinite(batch[n, 6]).all()
+
+
+@pytest.mark.parametrize("name", ["augmented_jacobian", "elbow_jacobian", "fk"])
+@pytest.mark.parametrize("which", ["K-1207", "Panda"])
+def test_large_batches_equal_single_calls(name, which):
+    """Batches past kernels._structured.STREAM_MIN_ROWS (fresh outputs populated while the other
+    thread computes; the K-1207's J^A streamed): sampled rows equal single calls bit for bit."""
+    from k1207 import arms
+    from k1207.kernels._structured import STREAM_MIN_ROWS
+
+    arm = K1207() if which == "K-1207" else arms.panda()
+    Q = np.random.default_rng(14).uniform(-np.pi, np.pi, (STREAM_MIN_ROWS + 7, 7))
+    batch = getattr(arm, name)(Q)
+    for n in range(0, len(Q), 997):
+        try:
+            single = getattr(arm, name)(Q[n])
+        except ElbowAngleUndefined:
+            continue
+        assert np.array_equal(batch[n], single)
 
 
 @pytest.mark.parametrize("backend", ["fast", "pinocchio"])

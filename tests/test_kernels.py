@@ -325,3 +325,100 @@ def test_batch_kernel_in_threads_gives_the_same_rows(offset_arm, random_q):
     with ThreadPoolExecutor(4) as pool:
         parts = list(pool.map(offset_arm.augmented_jacobian, chunks))
     assert np.array_equal(np.concatenate(parts), offset_arm.augmented_jacobian(random_q), equal_nan=True)
+
+
+# -- the structured kernels (Table 1's ±90° twists) ---------------------------------------------------
+
+
+def _generic_augmented(arm, Q: np.ndarray) -> np.ndarray:
+    """J^A rows from the generic batch kernel (k1207.kernels._api.batch), which reads the chain as data."""
+    from k1207 import kernels
+    from k1207.kernels import _api
+    from k1207.sew.base import G_SIZE
+
+    ev = arm.evaluator
+    out = np.empty((len(Q), 7, 7))
+    none = np.empty((0, 8, 4, 4)), np.empty((0, 4, 4)), np.empty((0, G_SIZE)), np.empty((0, 7))
+    _api.batch(Q, ev._prm, ev._ee, -1, kernels.AUGMENTED, none[0], none[1], out, none[2], none[3])
+    return out
+
+
+def test_structured_kernels_take_the_k1207_only():
+    from k1207 import arms
+
+    assert K1207().evaluator._structured
+    assert not arms.panda().evaluator._structured  # twists 0, ±90° in another order, S, E, W elsewhere
+
+
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+@pytest.mark.parametrize("stream", [False, True], ids=["stored", "streamed"])
+@pytest.mark.parametrize("zero_offset", [False, True], ids=["offset", "zero_offset"])
+def test_structured_batch_equals_the_generic_kernel_bit_for_bit(random_q, sew, stream, zero_offset):
+    """Every row, both conventions, ordinary and streaming stores, N not a multiple of the lanes,
+    an undefined ψ included: the same bits as the generic kernel (and so as single calls)."""
+    from k1207.kernels import _structured
+
+    arm = K1207(zero_offset=zero_offset, sew=sew)
+    assert arm.evaluator._structured
+    Q = np.vstack((random_q[: 3 * _structured.LANES + 5], np.zeros(7)))  # zero-offset q = 0: S, E, W collinear
+    assert arm.margins(Q)["defined"][-1] == (not zero_offset)
+    out = np.full((len(Q), 7, 7), 7.0)
+    _structured.augmented_batch(Q, arm.evaluator._prm, out, stream)
+    assert np.array_equal(out, _generic_augmented(arm, Q), equal_nan=True)
+    assert np.array_equal(np.isnan(out[:, 6]).all(axis=1), ~arm.margins(Q)["defined"])
+
+
+def test_structured_batch_matches_pinocchio_through_the_arm(random_q):
+    """augmented_jacobian(Q) takes the structured kernel for the K-1207 (large Q: streamed, split over
+    the cores); ≤ EXACT against the Pinocchio evaluator, J^ψ relative to the size of its terms."""
+    from k1207.kernels import _structured
+
+    fast, ref = K1207(), K1207(backend="pinocchio")
+    reps = -(-(_structured.STREAM_MIN_ROWS + 3) // len(random_q))
+    Q = np.tile(random_q, (reps, 1))
+    A = fast.augmented_jacobian(Q)
+    assert np.array_equal(A, _generic_augmented(fast, Q), equal_nan=True)
+    sample = np.arange(0, len(Q), 37)
+    A_ref = ref.augmented_jacobian(Q[sample])
+    _close(A[sample, :6], A_ref[:, :6])
+    _close(A[sample, 6], A_ref[:, 6], _jpsi_scale(ref, Q[sample]))
+
+
+@pytest.mark.parametrize("sew", ["conventional", "stereographic"])
+def test_structured_single_psi_equals_the_batch_and_pinocchio(random_q, sew):
+    fast, ref = K1207(sew=sew), K1207(sew=sew, backend="pinocchio")
+    q = random_q[:300]
+    batch = fast.elbow_angle(q)  # the generic batch kernel, every entry of the geometry
+    single = np.array([fast.elbow_angle(qi) for qi in q])
+    assert np.array_equal(single, batch)
+    _close(single, ref.elbow_angle(q))
+
+
+def test_structure_check_refuses_other_chains():
+    """fits() is what keeps other arms on the generic kernels: a twist that is not ±90°, an offset
+    shoulder frame, E on another joint."""
+    from k1207.chain import FRAME_ROW, HEADER, JOINT_ROW
+    from k1207.kernels import _structured
+
+    packed = K1207().evaluator._c
+    assert _structured.fits(packed)
+    frames0 = HEADER + 7 * JOINT_ROW
+    twist = packed.copy()
+    twist[HEADER + 2 * JOINT_ROW + 18] = twist[HEADER + 2 * JOINT_ROW + 17]  # joint 3: s_1 = s_2
+    offset = packed.copy()
+    offset[frames0 + int(packed[1]) * FRAME_ROW + 10] = 1e-3  # S moved off O_1
+    elbow_joint = packed.copy()
+    elbow_joint[frames0 + int(packed[2]) * FRAME_ROW] = 3.0  # E on joint 3
+    for bad in (twist, offset, elbow_joint):
+        assert not _structured.fits(bad)
+
+
+def test_populate_keeps_the_contents():
+    from k1207.kernels._stream import populate
+
+    a = np.arange(3 * 2**20, dtype=np.float64)
+    b = np.empty(2**20)
+    populate(a)
+    populate(b)
+    populate(np.empty(0))
+    assert np.array_equal(a, np.arange(3 * 2**20, dtype=np.float64))
