@@ -36,7 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from k1207 import K1207, SEWArm, arms, dh, kernels
-from k1207.kernels import _api, paper
+from k1207.kernels import _api, _structured, paper
 from k1207.sew.base import G_SIZE
 
 LWA = pin.LOCAL_WORLD_ALIGNED
@@ -288,14 +288,19 @@ def batches(s: Subject, n: int, repeat: int, results: dict[str, Any]) -> list[li
 
 
 def one_thread(s: Subject, n: int, repeat: int) -> float:
-    """ns/row of the batch J^A kernel on one thread into a touched buffer (no allocation, no split)."""
+    """ns/row of the batch J^A kernel that ``augmented_jacobian(Q)`` runs (the structured one for
+    the K-1207, streaming stores from STREAM_MIN_ROWS rows), on one thread into a touched buffer."""
     Q = np.random.default_rng(8).uniform(-np.pi, np.pi, (n, 7))
     ev = s.arm.evaluator
     out = np.zeros((n, 7, 7))
     none = np.empty((0, 8, 4, 4)), np.empty((0, 4, 4)), np.empty((0, G_SIZE)), np.empty((0, 7))
+    stream = n >= _structured.STREAM_MIN_ROWS
 
     def run() -> None:
-        _api.batch(Q, ev._prm, ev._ee, -1, kernels.AUGMENTED, none[0], none[1], out, none[2], none[3])
+        if ev._structured:
+            _structured.augmented_batch(Q, ev._prm, out, stream)
+        else:
+            _api.batch(Q, ev._prm, ev._ee, -1, kernels.AUGMENTED, none[0], none[1], out, none[2], none[3])
 
     run()
     return statistics.median(per_call(run, 1) for _ in range(repeat)) / n * 1e9
@@ -591,7 +596,8 @@ def main(argv: list[str] | None = None) -> None:
         f"{k_loop / floor_ns:.1f}× on this machine, whatever the kernel costs; `out=` into a reused buffer "
         "skips it.",
         "",
-        f"**Both cores**: the batch J^A kernel on one thread into a touched buffer, against "
+        "**Both cores**: the batch J^A kernel (structured for the K-1207) on one thread into a touched buffer, "
+        f"against "
         f"`augmented_jacobian(Q, out=buf)` split over {info['k1207_threads']} threads (N = {args.n})\n",
         table(["arm", "one thread ns/row", "split ns/row", "scaling"], threads_rows),
         "",
