@@ -5,6 +5,10 @@
 * :mod:`k1207.kernels._api`: entry points for one configuration and for batches, and the
   inlinable ``task_jacobian(chain, sew, q, T, JA) -> (status, ψ)`` and ``pose(chain, q, T)`` that
   compiled loops (IK, control) call per iteration.
+* :mod:`k1207.kernels._structured`: the same quantities for chains with Table 1's structure (the
+  K-1207: twists ±90°, S, E, W on joints 1, 4, 7), the structure fixed in the code: the J^A batch,
+  rows side by side in vector instructions, and a single ψ; bit for bit the generic kernels' rows.
+* :mod:`k1207.kernels._stream`: large outputs (pages populated ahead, streaming stores).
 * :mod:`k1207.kernels.paper`: the K-1207's ^3J_3 route (eqs. 11–16), for the paper's claim.
 
 :func:`load` compiles every entry point for its one signature (or loads it from numba's disk
