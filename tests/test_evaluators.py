@@ -84,8 +84,9 @@ def test_batch_rows_equal_single_calls_also_when_split_over_the_cores():
 @pytest.mark.parametrize("name", ["augmented_jacobian", "elbow_jacobian", "fk"])
 @pytest.mark.parametrize("which", ["K-1207", "Panda"])
 def test_large_batches_equal_single_calls(name, which):
-    """Batches past kernels._structured.STREAM_MIN_ROWS (fresh outputs populated while the other
-    thread computes; the K-1207's J^A streamed): sampled rows equal single calls bit for bit."""
+    """Batches past kernels._structured.STREAM_MIN_ROWS (the K-1207's J^A: streaming stores into a
+    fresh output populated while the other thread computes): sampled rows equal single calls bit
+    for bit."""
     from k1207 import arms
     from k1207.kernels._structured import STREAM_MIN_ROWS
 

@@ -117,24 +117,22 @@ class CompiledEvaluator:
             "jpsi": out(kernels.ELBOW_JACOBIAN, 7),
         }
         row, prm = self._row(a), self._prm
+        prepare = None
         if what == kernels.AUGMENTED and r < 0 and self._structured and _structured.on_last_joint(self._c, row):
             J, stream = res["jac"], n >= _structured.STREAM_MIN_ROWS
 
             def run(start: int, stop: int) -> None:
                 _structured.augmented_batch(Q[start:stop], prm, J[start:stop], stream)
 
+            if stream and jac is None:  # a large fresh output: its pages populated by one thread
+
+                def prepare() -> None:
+                    populate(J)
+
         else:
 
             def run(start: int, stop: int) -> None:
                 _api.batch(Q[start:stop], prm, row, r, what, *(v[start:stop] for v in res.values()))
-
-        fresh = [v for k, v in res.items() if v.size and not (k == "jac" and jac is not None)]
-        prepare = None
-        if n >= _structured.STREAM_MIN_ROWS:  # large fresh outputs: pages populated by one thread
-
-            def prepare() -> None:
-                for v in fresh:
-                    populate(v)
 
         kernels.parallel_rows(run, n, prepare)
         return res
