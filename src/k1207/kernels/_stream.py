@@ -17,6 +17,7 @@ does next (the pool's hand-back of the result).
 from __future__ import annotations
 
 import ctypes
+import platform
 import sys
 from typing import Any
 
@@ -81,13 +82,20 @@ def store_stream(typingctx: Any, arr: Any, index: Any, value: Any) -> Any:
     return types.void(arr, index, value), codegen
 
 
+_X86 = platform.machine().lower() in ("x86_64", "amd64", "i386", "i686")
+
+
 @intrinsic
 def store_fence(typingctx: Any) -> Any:
-    """sfence: every streaming store before it is visible before any store after it."""
+    """Every streaming store before it is visible before any store after it: sfence on x86 (the
+    fence that orders them there), LLVM's sequentially consistent fence elsewhere."""
 
     def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), []), "llvm.x86.sse.sfence")
-        builder.call(fn, [])
+        if _X86:
+            fnty = ir.FunctionType(ir.VoidType(), [])
+            builder.call(cgutils.get_or_insert_function(builder.module, fnty, "llvm.x86.sse.sfence"), [])
+        else:
+            builder.fence("seq_cst")
         return context.get_dummy_value()
 
     return types.void(), codegen
