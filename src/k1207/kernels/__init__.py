@@ -5,6 +5,10 @@
 * :mod:`k1207.kernels._api`: entry points for one configuration and for batches, and the
   inlinable ``task_jacobian(chain, sew, q, T, JA) -> (status, ψ)`` and ``pose(chain, q, T)`` that
   compiled loops (IK, control) call per iteration.
+* :mod:`k1207.kernels._structured`: the same quantities for chains with Table 1's structure (the
+  K-1207: twists ±90°, S, E, W on joints 1, 4, 7), the structure fixed in the code: the J^A batch,
+  rows side by side in vector instructions, and a single ψ; bit for bit the generic kernels' rows.
+* :mod:`k1207.kernels._stream`: large outputs (pages populated ahead, streaming stores).
 * :mod:`k1207.kernels.paper`: the K-1207's ^3J_3 route (eqs. 11–16), for the paper's claim.
 
 :func:`load` compiles every entry point for its one signature (or loads it from numba's disk
@@ -65,6 +69,7 @@ _ARGS = f"float64[:], {_V1}"
 
 def _signatures() -> dict[Any, list[str]]:
     from ..sew import _formula
+    from . import _structured
 
     return {
         _api.fk1: [f"int64({_ARGS}, {_M2})"],
@@ -74,6 +79,8 @@ def _signatures() -> dict[Any, list[str]]:
         _api.elbow_jacobian1: [f"int64({_ARGS}, {_V1})"],
         _api.augmented1: [f"int64({_ARGS}, int64, int64, {_M2})"],
         _api.batch: [f"void({_M2}, {_V1}, int64, int64, int64, {_M4}, {_M3}, {_M3}, {_M2}, {_M2})"],
+        _structured.augmented_batch: [f"void({_M2}, {_V1}, {_M3}, boolean)"],
+        _structured.psi1: [f"float64({_ARGS})"],
         _formula.geometry_rows: [f"void({_M3}, {_V1}, {_M2})"],
         _formula.psi_jacobian_rows: [f"void({_M2}, {_M4}, {_M2})"],
     }
@@ -156,17 +163,21 @@ def _workers() -> int:
     return max(1, min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
 
 
-def parallel_rows(run: Callable[[int, int], None], n: int) -> None:
+def parallel_rows(run: Callable[[int, int], None], n: int, prepare: Callable[[], None] | None = None) -> None:
     """Call run(start, stop) over [0, n) in chunks shared out between one thread per core; run must
     release the GIL.
 
     The threads take chunks as they finish the previous one, so a thread that the OS deschedules
     (a loaded machine) holds up only its current chunk. Every row is computed by the same code
-    whatever the split, so results do not depend on it.
+    whatever the split, so results do not depend on it. ``prepare`` (e.g. populating a fresh
+    output's pages, :func:`k1207.kernels._stream.populate`) runs first on the calling thread while
+    the others already take chunks; it must not change what run computes.
     """
     global _pool
     workers = _workers()
     if n < PARALLEL_MIN_ROWS or workers == 1:
+        if prepare is not None:
+            prepare()
         run(0, n)
         return
     if _pool is None:
@@ -183,6 +194,8 @@ def parallel_rows(run: Callable[[int, int], None], n: int) -> None:
             run(start, min(n, start + chunk))
 
     futures = [_pool.submit(work) for _ in range(workers - 1)]
+    if prepare is not None:
+        prepare()
     work()
     for f in futures:
         f.result()
