@@ -248,14 +248,19 @@ def run_arm(bench: Bench, n: int, seed: int, baselines: bool = True) -> dict[str
             fallbacks = native.FALLBACKS[0]
             for i in range(len(Ts)):  # the solves back to back; checked afterwards (see CHECK_BETWEEN)
                 q0 = seeds[i] if mode == "seeded" else None
-                c0 = time.thread_time()
                 t0 = time.perf_counter()
                 q = solve(Ts[i], float(psis[i]), q0)
                 times.append(time.perf_counter() - t0)
-                cpu.append(time.thread_time() - c0)
                 found.append(q)
                 if CHECK_BETWEEN:
                     bench.errors(q, Ts[i], float(psis[i]))
+            # CPU time in a pass of its own: reading the thread clock is a system call, which leaves the
+            # caches and branch predictors cold for the solve after it (+10–20 µs on a 20 µs solve here)
+            for i in range(len(Ts)):
+                q0 = seeds[i] if mode == "seeded" else None
+                c0 = time.thread_time()
+                solve(Ts[i], float(psis[i]), q0)
+                cpu.append(time.thread_time() - c0)
             errs = [bench.errors(q, Ts[i], float(psis[i]) if with_psi else None) for i, q in enumerate(found)]
             rows[name] = _stats(times, cpu, errs, tol) | {"tol": tol}
             if name.startswith("ours"):
