@@ -214,6 +214,14 @@ def _pose_only(f: Callable[[Array, Array | None], Array | None]) -> Solver:
     return lambda T, psi, q0: f(T, q0)
 
 
+def _warm_up(seconds: float = 0.3) -> None:
+    """Keep the core busy before a timed pass: after an idle moment (file reading, a sleep) this VM's
+    core runs the next few thousand short calls up to 2× slower (20 µs solves measured at 40–50 µs)."""
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        pass
+
+
 def run_arm(bench: Bench, n: int, seed: int, baselines: bool = True) -> dict[str, Any]:
     _, Ts, psis, seeds = bench.targets(n, seed)
     arm = bench.arm
@@ -246,6 +254,7 @@ def run_arm(bench: Bench, n: int, seed: int, baselines: bool = True) -> dict[str
         for name, (solve, with_psi, tol) in solvers.items():
             times, cpu, found = [], [], []
             fallbacks = native.FALLBACKS[0]
+            _warm_up()
             for i in range(len(Ts)):  # the solves back to back; checked afterwards (see CHECK_BETWEEN)
                 q0 = seeds[i] if mode == "seeded" else None
                 t0 = time.perf_counter()
