@@ -211,10 +211,12 @@ def augmented_batch(Q, prm, out, stream):  # type: ignore[no-untyped-def]
             for L in range(m, _B):
                 X[j * _B + L] = 0.0
         cos_sin_block(X, C, S)  # elementwise: the same bits as a single call's
-        if conv == conventional.CODE:
+        if conv == conventional.CODE:  # each known convention fixed in its own pass (it vectorises)
             _pass(C, S, OUT, t, g, sew, conventional.CODE)
-        else:
+        elif conv == stereographic.CODE:
             _pass(C, S, OUT, t, g, sew, stereographic.CODE)
+        else:  # any other: the formula's own switch on the parameter vector
+            _pass(C, S, OUT, t, g, sew, FROM_PRM)
         for L in range(m):
             row = (start + L) * 49
             if stream:
