@@ -77,6 +77,20 @@ def _project(arm, T, q, iters=80):
     return None
 
 
+def _brute_force_hits(arm, T, loops, rng, starts) -> int:
+    """Project ``starts`` random configurations onto T (the brute force); each must lie on one of ``loops``.
+    Returns how many converged."""
+    hits = 0
+    for _ in range(starts):
+        q = _project(arm, T, rng.uniform(-np.pi, np.pi, 7))
+        if q is None:
+            continue
+        dist = min(np.linalg.norm(_wrap(lp.q - q), axis=1).min() for lp in loops)
+        assert dist < NEAR, f"a brute-force solution {np.round(q, 4)} is on no found loop"
+        hits += 1
+    return hits
+
+
 def _random_pose(arm, rng, inside_limits=False):
     lim = JointLimits.of(arm)
     lo, hi = (lim.lower, lim.upper) if inside_limits else (-np.pi * np.ones(7), np.pi * np.ones(7))
@@ -117,15 +131,7 @@ def test_loops_complete_against_brute_force(make):
             for b in range(a + 1, len(loops)):
                 d = np.linalg.norm(_wrap(loops[a].q[::5, None, :] - loops[b].q[None, ::5, :]), axis=2)
                 assert d.min() > NEAR / 2
-        hits = np.zeros(len(loops), dtype=int)
-        for _ in range(150):
-            q = _project(arm, T, rng.uniform(-np.pi, np.pi, 7))
-            if q is None:
-                continue
-            dist = [np.linalg.norm(_wrap(lp.q - q), axis=1).min() for lp in loops]
-            assert min(dist) < NEAR, f"a brute-force solution {np.round(q, 4)} is on no found loop"
-            hits[int(np.argmin(dist))] += 1
-        assert hits.sum() > 50
+        assert _brute_force_hits(arm, T, loops, rng, 150) > 50
 
 
 # Configurations whose poses carry loops that hardly move q2 and q6 (q1, q3 turn while the S–W line nearly
@@ -153,15 +159,7 @@ def test_grid_seeds_alone_find_loops_on_domain_islands(name):
         loops = trace_loops(chain, sew, T, GRID, MAX_STEP, safety_starts=np.empty((0, 7)))
         spans = [np.ptp(np.unwrap(lp.q[:, 1])) + np.ptp(np.unwrap(lp.q[:, 5])) for lp in loops]
         assert min(spans) < 2 * np.pi / GRID  # a loop whose (q2, q6) projection fits in one cell is among them
-        hits = np.zeros(len(loops), dtype=int)
-        for _ in range(400):
-            q = _project(arm, T, rng.uniform(-np.pi, np.pi, 7))
-            if q is None:
-                continue
-            dist = [np.linalg.norm(_wrap(lp.q - q), axis=1).min() for lp in loops]
-            assert min(dist) < NEAR, f"a brute-force solution {np.round(q, 4)} is on no loop the grid found"
-            hits[int(np.argmin(dist))] += 1
-        assert hits.sum() > 100
+        assert _brute_force_hits(arm, T, loops, rng, 400) > 100
 
 
 def test_folds_are_psi_extrema():
