@@ -438,7 +438,7 @@ def table_distance(bench: Bench, q_star: Array) -> float:
     from k1207.ik import native
 
     data = native._arm_ik(bench.arm)
-    table = data.table()[:, :7]
+    table = data.table()[:7].T
     best = math.inf
     for chunk in np.array_split(q_star, max(1, len(q_star) // 50)):
         d = np.abs(chunk[:, None, :] - table[None, :, :])

@@ -311,3 +311,26 @@ def test_arrays_the_fast_path_cannot_take_give_the_same_result(k1207):
     for T_in, q_in in ((frozen_T, frozen_q), (np.asfortranarray(T), strided_q)):
         r = k1207.ik(T_in, psi, q0=q_in)
         assert r.success and np.max(np.abs(r.q - plain.q)) <= 1e-9
+
+
+@pytest.mark.parametrize("k", [1, 24, 192])
+def test_the_seed_table_nearest_entries_match_a_full_sort(k1207, k):
+    # the compiled scan stops a row's distance early; a full numpy distance and a stable sort must give
+    # the same rows in the same order (random targets: ties between distinct rows have probability 0)
+    from k1207.ik import compiled
+
+    data = native._arm_ik(k1207)
+    table = data.table()
+    w_pos, w_psi = data.P[-3], data.P[-2]  # pack_arm's weights: [1/reach², W_PSI, rigid tol]
+    assert w_psi == native.W_PSI
+    feat = table[7:].T
+    rng = np.random.default_rng(5)
+    for q in rng.uniform(-np.pi, np.pi, (20, 7)):
+        T, psi = k1207.fk(q), float(k1207.elbow_angle(q))
+        dpsi = np.remainder(feat[:, 12] - psi + np.pi, 2 * np.pi) - np.pi
+        rot = feat[:, 3:12] - T[:3, :3].reshape(9)
+        dist = w_pos * np.sum((feat[:, :3] - T[:3, 3]) ** 2, axis=1) + np.sum(rot**2, axis=1) / 8 + w_psi * dpsi**2
+        dist[np.isnan(dist)] = np.inf
+        out = np.zeros(k, dtype=np.int64)
+        compiled.nearest(table[7:], T, psi, w_pos, w_psi, out)
+        np.testing.assert_array_equal(out, np.argsort(dist, kind="stable")[:k])

@@ -69,7 +69,7 @@ BAD_Q0 = 6  # solve_rows' row code for a q0 that is not 7 finite numbers (prepar
 O_CODE, O_Q, O_RES, O_P_NORM, O_INFO, O_TARGET, OUT_SIZE = 0, 1, 8, 14, 15, 18, 34
 # per-call options of solve_rows
 OPT_USE_Q0, OPT_RESTARTS, OPT_K_NEAR, OPT_TOL, OPT_MAX_ITER, OPT_FILL, OPT_K_WIDE, OPT_POLISH, OPT_SIZE = range(9)
-TABLE_COLUMNS = 20  # seed table row: q (7), then the features [p (3), R row-major (9), ψ] of 0T_ee(q)
+TABLE_COLUMNS = 20  # seed table entry (a column): q (7), then the features [p (3), R row-major (9), ψ] of 0T_ee(q)
 
 _inline = inline
 _plain = jit  # called, not inlined: compiled once per library, not at every call site
@@ -466,37 +466,51 @@ def solve_many(chain, sew, Tt, psi_t, starts, lower, upper, wrap, tol, max_iter,
 
 @_plain
 def _fill_table(chain, sew, table):  # type: ignore[no-untyped-def]
-    """table[n, 7:] ← [p (3), R row-major (9), ψ] of 0T_ee(table[n, :7]) (ψ NaN where undefined)."""
+    """table[7:, n] ← [p (3), R row-major (9), ψ] of 0T_ee(table[:7, n]) (ψ NaN where undefined)."""
     T = np.empty((4, 4))
     JA = np.empty((7, 7))
-    for n in range(table.shape[0]):
-        status, psi = _task(chain, sew, table[n, :7], T, JA)
+    q = np.empty(7)
+    for n in range(table.shape[1]):
+        for j in range(7):
+            q[j] = table[j, n]
+        status, psi = _task(chain, sew, q, T, JA)
         for i in range(3):
-            table[n, 7 + i] = T[i, 3]
+            table[7 + i, n] = T[i, 3]
             for j in range(3):
-                table[n, 10 + 3 * i + j] = T[i, j]
-        table[n, 19] = psi if status == OK else np.nan
+                table[10 + 3 * i + j, n] = T[i, j]
+        table[19, n] = psi if status == OK else np.nan
 
 
 @_kernel
 def nearest(feat, Tt, psi_t, w_pos, w_psi, out):  # type: ignore[no-untyped-def]
-    """out (K,) ← indices of the K table rows nearest to (T_t, ψ_t), nearest first.
+    """out (K,) ← indices of the K table entries nearest to (T_t, ψ_t), nearest first; feat (13, N).
 
-    Distance² = w_pos ‖p − p_t‖² + ‖R − R_t‖²_F / 8 + w_psi wrap(ψ − ψ_t)² (rows with NaN ψ last).
+    Distance² = w_pos ‖p − p_t‖² + ‖R − R_t‖²_F / 8 + w_psi wrap(ψ − ψ_t)² (entries with NaN ψ never chosen).
+    One feature at a time over all entries (contiguous, so the loops vectorise), then one selection pass:
+    a row-by-row scan took ~70 µs, a solve's worth, on the 4096 entries.
     """
-    K = out.shape[0]
+    N, K = feat.shape[1], out.shape[0]
+    dist = np.empty(N)
+    p0, p1, p2 = Tt[0, 3], Tt[1, 3], Tt[2, 3]
+    for n in range(N):
+        a0, a1, a2 = feat[0, n] - p0, feat[1, n] - p1, feat[2, n] - p2
+        dist[n] = w_pos * (a0 * a0 + a1 * a1 + a2 * a2)
+    for i in range(3):
+        for j in range(3):
+            r, row = Tt[i, j], 3 + 3 * i + j
+            for n in range(N):
+                b = feat[row, n] - r
+                dist[n] += 0.125 * b * b
+    two_pi = 2.0 * np.pi
+    for n in range(N):
+        a = feat[12, n] - psi_t  # both in [−π, π]: one turn at most wraps it (NaN ψ stays NaN)
+        a = a - two_pi if a > np.pi else a
+        a = a + two_pi if a < -np.pi else a
+        dist[n] += w_psi * a * a
     d = np.full(K, np.inf)
-    for n in range(feat.shape[0]):
-        s = 0.0
-        for i in range(3):
-            a = feat[n, i] - Tt[i, 3]
-            s += w_pos * a * a
-            for j in range(3):
-                b = feat[n, 3 + 3 * i + j] - Tt[i, j]
-                s += 0.125 * b * b
-        a = wrap_angle(feat[n, 12] - psi_t)
-        s += w_psi * a * a
-        if not s < d[K - 1]:
+    for n in range(N):
+        s = dist[n]
+        if not s < d[K - 1]:  # also for NaN
             continue
         k = K - 1
         while k > 0 and d[k - 1] > s:
@@ -583,7 +597,7 @@ def prepare(T, out, origin, w_lo, w_hi, offset, delta, rigid_tol, info):  # type
 def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-untyped-def]
     """Rows lo … hi−1 of a solve: the single call is the row of a batch of one (the same bits).
 
-    P: the arm (:func:`pack_arm`); table (K, 20): seed configurations and their features; Ts (N, 4, 4),
+    P: the arm (:func:`pack_arm`); table (20, K): seed configurations and their features, one per column; Ts (N, 4, 4),
     psis (N,), q0s (N, 7) (unused without ``use_q0``); opts (:data:`OPT_SIZE`,) = [use_q0, restarts,
     k_near, tol, max_iter, fill, k_wide, polish (× tol)]; out (N, :data:`OUT_SIZE`) ← per row [code, q, ori, pos, |dψ|,
     iterations, starts tried, loop code, ‖p‖ at q, info (3), target (16)]. When the ``k_near``
@@ -602,7 +616,7 @@ def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-u
     evals = np.zeros(1)
     if opts[OPT_FILL] != 0.0:
         _fill_table(chain, sew, table)
-    feat = table[:, 7:]
+    feat = table[7:]
     origin = bounds[:3]
     idx = np.zeros(k_near, dtype=np.int64)
     starts = np.empty((k_near, 7))
@@ -651,7 +665,7 @@ def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-u
             nearest(feat, target, psi_t, weights[0], weights[1], idx)
             for k in range(k_near):
                 for j in range(7):
-                    starts[k, j] = table[idx[k], j]
+                    starts[k, j] = table[j, idx[k]]
             solve_many(
                 chain, sew, target, psi_t, starts, lower, upper, wrap, tol, max_iter, polish, q_out, res_out, evals
             )
@@ -661,7 +675,7 @@ def solve_rows(P, table, Ts, psis, q0s, opts, out, lo, hi):  # type: ignore[no-u
                 more = np.empty((k_wide - k_near, 7))
                 for k in range(k_near, k_wide):
                     for j in range(7):
-                        more[k - k_near, j] = table[wide[k], j]
+                        more[k - k_near, j] = table[j, wide[k]]
                 solve_many(chain, sew, target, psi_t, more, lower, upper, wrap, tol, max_iter, polish, q2, r2, evals)
                 total, tried = res_out[3] + r2[3], res_out[4] + r2[4]
                 if r2[5] >= 0 and _better(r2[5], r2, res_out[5], res_out):

@@ -88,7 +88,7 @@ class _ArmIK:
     w_hi: float = math.inf
     delta: float = 0.0
     bounded_: bool = False
-    table_array: Array | None = None  # (TABLE_SIZE, 20): q, then 0T_ee and ψ (k1207.ik.compiled.TABLE_COLUMNS)
+    table_array: Array | None = None  # (20, TABLE_SIZE): per column q, then 0T_ee and ψ (compiled.TABLE_COLUMNS)
     table_seconds: float = math.nan
     lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -130,8 +130,8 @@ class _ArmIK:
                     lower, upper = limits[:7], limits[7:]
                     lo = np.where(np.isfinite(lower), lower, -np.pi)
                     hi = np.where(np.isfinite(upper), upper, np.pi)
-                    table = np.full((TABLE_SIZE, TABLE_COLUMNS), np.nan)
-                    table[:, :7] = np.random.default_rng(TABLE_SEED).uniform(lo, hi, (TABLE_SIZE, 7))
+                    table = np.full((TABLE_COLUMNS, TABLE_SIZE), np.nan)
+                    table[:7] = np.random.default_rng(TABLE_SEED).uniform(lo, hi, (TABLE_SIZE, 7)).T
                     opts = np.zeros(OPT_SIZE)
                     opts[OPT_FILL] = 1.0
                     solve_rows(self.P, table, _NO_T, _NO_PSI, _NO_Q, opts, np.empty((0, OUT_SIZE)), 0, 0)
@@ -143,7 +143,7 @@ class _ArmIK:
 _ARMS: weakref.WeakKeyDictionary[Any, _ArmIK] = weakref.WeakKeyDictionary()
 _ARMS_LOCK = threading.Lock()
 _NO_T, _NO_PSI, _NO_Q = np.zeros((0, 4, 4)), np.zeros(0), np.zeros((1, 7))
-_NO_TABLE = np.zeros((1, 20))
+_NO_TABLE = np.zeros((20, 1))
 
 
 def _arm_ik(arm: SEWArm) -> _ArmIK | None:
@@ -348,7 +348,7 @@ def _rows(
     solve_rows = _kernel()
     n = len(Ts)
     table = data.table() if q0s is None or restarts else _NO_TABLE
-    opts = _options(q0s is not None, restarts, min(seeds, len(table)), tol, max_iter)
+    opts = _options(q0s is not None, restarts, min(seeds, table.shape[1]), tol, max_iter)
     out = np.empty((n, _OUT_SIZE))
     q0 = _NO_Q if q0s is None else q0s
 
@@ -458,7 +458,7 @@ def solve(
     Ts, psis = raw[None], _psi_array(psi_t)
     if q0 is None:
         table = data.table()
-        opts = _options(False, False, min(seeds_i, len(table)), tol_f, max_iter_i)
+        opts = _options(False, False, min(seeds_i, table.shape[1]), tol_f, max_iter_i)
     else:
         table_or_none = data.table_array if restarts_b else _NO_TABLE
         if table_or_none is None:  # restarts allowed but no table yet: q0 alone first, the table only if needed
@@ -467,7 +467,7 @@ def solve(
                 return _row_result(arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T")
             table_or_none = data.table()
         table = table_or_none
-        opts = _options(True, restarts_b, min(seeds_i, len(table)), tol_f, max_iter_i)
+        opts = _options(True, restarts_b, min(seeds_i, table.shape[1]), tol_f, max_iter_i)
     solve_rows(data.P, table, Ts, psis, q0s, opts, out, 0, 1)
     if out[0, 0] == 0.0 and out[0, 13] != 0.0 and data.bounded():  # every start failed: first check the reach
         return solve(arm, T, psi, q0, tol, max_iter, seeds, restarts)
