@@ -244,18 +244,30 @@ def _cell(q, n2, n6):  # type: ignore[no-untyped-def]
 
 
 @inline
+def _within(q, P, k, near2):  # type: ignore[no-untyped-def]
+    """Whether row k of P lies within √near2 of q (each joint difference wrapped), stopping at the first
+    joint that is too far: these checks run for every bucketed row near every seed and traced row."""
+    d2 = 0.0
+    for m in (0, 2, 4, 6, 3, 1, 5):  # the bucket already matches q2, q6 (joints 1, 5) to a few cells
+        d = q[m] - P[k, m]
+        if not -np.pi <= d < np.pi:  # rows are not wrapped: a loop may turn a joint through 2π
+            d = wrap_angle(d)
+        d2 += d * d
+        if d2 > near2:
+            return False
+    return True
+
+
+@inline
 def _known(q, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def]
     """Whether a traced point lies within ``near`` of q (wrapped), looking ``reach`` cells around."""
     i, j = _cell(q, n2, n6)
+    near2 = near * near
     for di in range(-reach, reach + 1):
         for dj in range(-reach, reach + 1):
             k = head[((i + di) % n2) * n6 + (j + dj) % n6]
             while k >= 0:
-                d2 = 0.0
-                for m in range(7):
-                    d = wrap_angle(q[m] - P[k, m])
-                    d2 += d * d
-                if d2 <= near * near:
+                if _within(q, P, k, near2):
                     return True
                 k = nxt[k]
     return False
@@ -265,18 +277,14 @@ def _known(q, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def
 def _crowded(q, k, first, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def]
     """Whether a bucketed row other than row k's neighbours on its own loop (rows first …) lies within near."""
     i, j = _cell(q, n2, n6)
+    near2 = near * near
     for di in range(-reach, reach + 1):
         for dj in range(-reach, reach + 1):
             m = head[((i + di) % n2) * n6 + (j + dj) % n6]
             while m >= 0:
                 own = m >= first
-                if not (own and (k - m < NEIGHBOURS or m - first < NEIGHBOURS)):
-                    d2 = 0.0
-                    for x in range(7):
-                        d = wrap_angle(q[x] - P[m, x])
-                        d2 += d * d
-                    if d2 <= near * near:
-                        return True
+                if not (own and (k - m < NEIGHBOURS or m - first < NEIGHBOURS)) and _within(q, P, m, near2):
+                    return True
                 m = nxt[m]
     return False
 
