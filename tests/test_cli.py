@@ -21,6 +21,15 @@ def test_urdf_to_stdout_and_file(capsys, tmp_path):
     assert out.read_text() == urdf_text(zero_offset=True)
 
 
+def test_urdf_limits_option(capsys):
+    assert main(["urdf", "--limit", "joint_2=-1.5,1.5", "--limit", "joint_4=-2.2,0"]) == 0
+    assert capsys.readouterr().out == urdf_text(limits={"joint_2": (-1.5, 1.5), "joint_4": (-2.2, 0.0)})
+    for bad, said in (("joint_2=1.5", "expected JOINT=LO,HI"), ("joint_9=0,1", "unknown joint 'joint_9'")):
+        with pytest.raises(SystemExit) as exc:
+            main(["urdf", "--limit", bad])
+        assert exc.value.code == 2 and said in capsys.readouterr().err
+
+
 def test_fk_json_matches_api(capsys):
     q = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
     assert main(["fk", "--q", ",".join(map(str, q)), "--json"]) == 0

@@ -18,6 +18,7 @@ from k1207 import K1207, SEWArm
 from k1207.exceptions import ModelNotSupported
 from k1207.ik.limits import JointLimits
 from k1207.solutions.loops import MAX_STEP
+from k1207.urdf import write_urdf
 from tests.helpers import panda_marker
 
 NEAR = 0.6 * MAX_STEP  # a point on a traced loop is within half a step of one of its rows (+ chord sag)
@@ -35,19 +36,8 @@ def _panda():
 
 def _k1207_limited(tmp_path) -> SEWArm:
     """The K-1207 with joint limits set in its URDF (tighter than the placeholder ±π on joints 1, 2, 4, 6)."""
-    arm = K1207()
-    text = arm.urdf
     limits = {"joint_1": (-2.0, 2.0), "joint_2": (-1.5, 1.5), "joint_4": (-2.2, 0.0), "joint_6": (-1.2, 1.2)}
-    lines = text.splitlines()
-    current = None
-    for i, line in enumerate(lines):
-        if "<joint " in line:
-            current = line.split('name="')[1].split('"')[0]
-        if "<limit " in line and current in limits:
-            lo, hi = limits[current]
-            lines[i] = f'    <limit lower="{lo}" upper="{hi}" effort="100.0" velocity="1.0" />'
-    path = tmp_path / "k1207_limited.urdf"
-    path.write_text("\n".join(lines))
+    path = write_urdf(tmp_path / "k1207_limited.urdf", limits=limits)
     limited = SEWArm.from_urdf(path, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7")
     assert np.allclose(JointLimits.of(limited).upper[[0, 1, 3, 5]], [2.0, 1.5, 0.0, 1.2])
     return limited

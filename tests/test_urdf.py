@@ -83,3 +83,33 @@ def test_inertia_estimate_of_the_base_is_a_solid_cylinder():
 
 def test_urdf_says_inertials_are_estimates():
     assert "ESTIMATES" in urdf_text() and "not manufacturer data" in urdf_text()
+
+
+def test_limits_given_by_name_reach_the_model(tmp_path):
+    # read back by Pinocchio (not by our parser): the named joints get the ranges, the others ±π
+    import pinocchio as pin
+
+    from k1207.urdf import JOINT_LIMIT, write_urdf
+
+    limits = {"joint_2": (-1.5, 1.5), "joint_4": (-2.2, 0.0)}
+    model = pin.buildModelFromUrdf(str(write_urdf(tmp_path / "limited.urdf", limits=limits)))
+    lower, upper = np.full(7, -JOINT_LIMIT), np.full(7, JOINT_LIMIT)
+    lower[[1, 3]], upper[[1, 3]] = (-1.5, -2.2), (1.5, 0.0)
+    assert np.array_equal(model.lowerPositionLimit, lower) and np.array_equal(model.upperPositionLimit, upper)
+    assert "Joint limits set for joint_2, joint_4" in urdf_text(limits=limits)
+    assert urdf_text(limits={}) == urdf_text()  # no limits given: the committed file
+
+
+@pytest.mark.parametrize(
+    "limits, message",
+    [
+        ({"joint_8": (0.0, 1.0)}, "unknown joint 'joint_8'"),
+        ({"joint_1": (1.0, -1.0)}, "lower <= upper"),
+        ({"joint_1": (float("nan"), 1.0)}, "finite"),
+        ({"joint_1": 1.0}, "(lower, upper)"),
+        ([("joint_1", (0.0, 1.0))], "must map joint names"),
+    ],
+)
+def test_bad_limits_are_refused_by_name(limits, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        urdf_text(limits=limits)

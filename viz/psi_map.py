@@ -3,7 +3,7 @@ number of solutions at ψ = 0, hand pointing straight down.
 
     python viz/psi_map.py           # writes viz/psi_map.png (25 × 25 poses, under 2 min on 2 cores)
 
-The joint limits are set in a copy of the URDF (joints 1, 2, 4, 6; the others turn fully), as a
+The joint limits are set in the generated URDF (joints 1, 2, 4, 6; the others turn fully), as a
 user would for a real arm. Each grid point is the wrist (= end-effector) position in the x–z plane
 of the base; white cells are out of reach, grey cells are poses whose loops could not be traced
 whole (singular poses).
@@ -22,8 +22,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from k1207 import K1207, SEWArm
+from k1207 import SEWArm
 from k1207.solutions import count_map, feasible_fraction_map
+from k1207.urdf import write_urdf
 
 HERE = Path(__file__).resolve().parent
 LIMITS = {"joint_1": (-2.0, 2.0), "joint_2": (-1.5, 1.5), "joint_4": (-2.2, 0.0), "joint_6": (-1.2, 1.2)}  # rad
@@ -32,17 +33,8 @@ DOWN = np.diag([1.0, -1.0, -1.0])  # end-effector z axis along −z of the base
 
 
 def limited_k1207(directory: Path) -> SEWArm:
-    """The K-1207 loaded from a copy of its URDF with LIMITS written into the <limit> tags."""
-    lines = K1207().urdf.splitlines()
-    current = None
-    for i, line in enumerate(lines):
-        if "<joint " in line:
-            current = line.split('name="')[1].split('"')[0]
-        if "<limit " in line and current in LIMITS:
-            lo, hi = LIMITS[current]
-            lines[i] = f'    <limit lower="{lo}" upper="{hi}" effort="100.0" velocity="1.0" />'
-    path = directory / "k1207_limited.urdf"
-    path.write_text("\n".join(lines))
+    """The K-1207 loaded from its URDF generated with LIMITS."""
+    path = write_urdf(directory / "k1207_limited.urdf", limits=LIMITS)
     return SEWArm.from_urdf(path, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7")
 
 

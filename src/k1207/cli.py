@@ -275,8 +275,27 @@ def _write_error(exc: OSError, what: str) -> str:
     return f"cannot write {what}: {exc.strerror or exc}"
 
 
+def _joint_limits(specs: list[str]) -> dict[str, tuple[float, float]]:
+    """--limit JOINT=LO,HI options (rad) as urdf_text's ``limits``."""
+    limits: dict[str, tuple[float, float]] = {}
+    for spec in specs:
+        name, sep, values = spec.partition("=")
+        parts = values.split(",")
+        try:
+            if not sep or len(parts) != 2:
+                raise ValueError
+            limits[name.strip()] = (float(parts[0]), float(parts[1]))
+        except ValueError:
+            raise CLIError(f"--limit {spec!r}: expected JOINT=LO,HI in rad, e.g. joint_2=-1.5,1.5") from None
+    return limits
+
+
 def _cmd_urdf(args: argparse.Namespace) -> int:
-    text = urdf_text(zero_offset=args.zero_offset)
+    limits = _joint_limits(args.limit)
+    try:
+        text = urdf_text(zero_offset=args.zero_offset, limits=limits)
+    except ValueError as exc:
+        raise CLIError(f"--limit: {exc}") from None
     if args.output:
         out = _output(args.output, "-o/--output")
         try:
@@ -723,6 +742,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = subcommand(sub, "urdf", "print or write the URDF generated from Table 1", "Link frame link_i is D-H frame F_i.")
     p.add_argument("--zero-offset", action="store_true", help="the zero-offset arm (a1 … a6 = 0)")
+    p.add_argument(
+        "--limit",
+        action="append",
+        default=[],
+        metavar="JOINT=LO,HI",
+        help="joint range in rad, e.g. joint_2=-1.5,1.5 (repeatable; the others keep the placeholder ±π)",
+    )
     p.add_argument(
         "-o", "--output", metavar="FILE", help="write to FILE instead of standard output (its directory must exist)"
     )
