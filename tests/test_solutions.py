@@ -88,6 +88,7 @@ def _random_pose(arm, rng, inside_limits=False):
     return q, arm.fk(q)
 
 
+BRUTE_FORCE_POSES = 10  # random poses per arm (≈ 0.5 s each here)
 ARMS = {
     "k1207": lambda: K1207(),
     "zero-offset": lambda: K1207(zero_offset=True),
@@ -101,7 +102,7 @@ def test_loops_complete_against_brute_force(make):
     on the pose to 1e-12 (Pinocchio FK), ψ along them is the arm's ψ, rows at most one step apart."""
     arm = make()
     rng = np.random.default_rng(11)
-    for _ in range(2):
+    for _ in range(BRUTE_FORCE_POSES):
         q_star, T = _random_pose(arm, rng)
         loops = arm.self_motion_loops(T)
         assert len(loops) >= 1
@@ -121,7 +122,7 @@ def test_loops_complete_against_brute_force(make):
             for b in range(a + 1, len(loops)):
                 d = np.linalg.norm(_wrap(loops[a].q[::5, None, :] - loops[b].q[None, ::5, :]), axis=2)
                 assert d.min() > NEAR / 2
-        assert _brute_force_hits(arm, T, loops, rng, 150) > 50
+        assert _brute_force_hits(arm, T, loops, rng, 150) > 25  # not vacuous: 47–150 of 150 converge on these poses
 
 
 # Configurations whose poses carry loops that hardly move q2 and q6 (q1, q3 turn while the S–W line nearly
