@@ -101,6 +101,19 @@ def run(n: int, seed: int) -> None:
                 [name, call + note, ms(med), ms(p90), f"{med / fk:,.0f}", f"{med / ik:,.0f}",
                  "—" if call == "self_motion_loops" else "met" if med * 1e3 <= TARGET_MS else "not met"]
             )  # fmt: skip
+        # another ψ at a pose whose loops are known (a ψ sweep): the loops traced once, outside the timing
+        reuse = []
+        for _, T, psi in cases:
+            try:
+                loops = arm.self_motion_loops(T)
+            except IncompleteSearch:
+                continue
+            t = time.perf_counter()
+            arm.ik_all(T, psi, loops=loops)
+            reuse.append(time.perf_counter() - t)
+        med = statistics.median(reuse)
+        rows.append([name, "ik_all, loops given (one more ψ)", ms(med), ms(float(np.percentile(reuse, 90))),
+                     f"{med / fk:,.0f}", f"{med / ik:,.0f}", "—"])  # fmt: skip
         Ts = np.array([T for _, T, _ in cases])
         rates = []
         for threads in (False, True):

@@ -302,3 +302,33 @@ def test_psi_intervals_k1207_limits_from_urdf(tmp_path):
         proper += intervals != [(-np.pi, np.pi)]
         _check_intervals(arm, T, intervals, rng)
     assert proper >= 1  # the limits do cut ψ somewhere
+
+
+def test_loops_given_once_serve_every_psi_of_the_pose(tmp_path):
+    # the loops of arm.self_motion_loops(T) passed back give exactly what the call finds by itself
+    arm = _k1207_limited(tmp_path)
+    q, T = _random_pose(arm, np.random.default_rng(3), inside_limits=True)
+    loops = arm.self_motion_loops(T)
+    assert arm.psi_intervals(T, loops=loops) == arm.psi_intervals(T)
+    for psi in (arm.elbow_angle(q), -2.0, 0.5, 3.0):
+        np.testing.assert_array_equal(arm.ik_all(T, psi, loops=loops), arm.ik_all(T, psi))
+
+
+def test_loops_of_another_pose_are_refused():
+    arm = K1207()
+    q = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    other = arm.self_motion_loops(arm.fk(q + 0.01))
+    with pytest.raises(ValueError, match=r"loops\[0\] is not a loop of this pose"):
+        arm.ik_all(arm.fk(q), 0.1, loops=other)
+    with pytest.raises(ValueError, match=r"loops\[0\] is a ndarray, expected a SelfMotionLoop"):
+        arm.psi_intervals(arm.fk(q), loops=[other[0].q])
+
+
+def test_the_scalar_wrap_of_crossings_is_wrap_angles_bit_for_bit():
+    # crossings brackets ψ with a per-angle wrap; it must be the array function's (the same bracket values)
+    from k1207.angles import wrap_angles
+    from k1207.solutions.every import _wrap
+
+    x = np.concatenate((np.random.default_rng(0).uniform(-20, 20, 20_000), [np.pi, -np.pi, 3 * np.pi, -3 * np.pi, 0.0]))
+    w = np.array([_wrap(float(v)) for v in x])
+    assert np.array_equal(w, wrap_angles(x)) and np.array_equal(np.signbit(w), np.signbit(wrap_angles(x)))

@@ -8,6 +8,8 @@ lies in one segment and is found there by the tracer's own corrector (Illinois o
 from __future__ import annotations
 
 import itertools
+import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -18,7 +20,7 @@ from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .loops import GRID, MAX_STEP, SelfMotionLoop, check_psi_defined, kernel_data, trace_loops
+from .loops import GRID, MAX_STEP, SelfMotionLoop, check_psi_defined, kernel_data, pose_loops, trace_loops
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -31,6 +33,7 @@ __all__ = [
     "ik_all",
     "in_limits",
     "inside_limits",
+    "into_limits",
     "solutions_at",
 ]
 
@@ -40,20 +43,22 @@ DUPLICATE_TOL = 1e-9  # rad: two solutions closer than this (modulo 2π per join
 LIMIT_TOL = 1e-12  # rad: a joint this far past a limit (rounding of a bisected end) counts as at it
 
 
-def _fold_rows(loop: SelfMotionLoop) -> NDArray[np.bool_]:
-    mask = np.zeros(len(loop.q), dtype=bool)
-    mask[list(loop.fold_segments())] = True
-    return mask
+def _wrap(a: float) -> float:
+    """One angle wrapped into (−π, π] as :func:`~k1207.angles.wrap_angles` does (the same operations:
+    Python's float % is numpy's remainder), without an array per call."""
+    w = (a + math.pi) % (2 * math.pi) - math.pi
+    return math.pi if w == -math.pi else w
 
 
-def _pieces(loop: SelfMotionLoop, rows: ArrayLike) -> list[tuple[int, float, float, float, float]]:
-    """(row k, σ_a, σ_b, ψ_a, ψ_b) of the monotone pieces of ψ in the segments from ``rows``."""
+def _pieces(
+    loop: SelfMotionLoop, rows: ArrayLike, folds: dict[int, list[tuple[float, float]]]
+) -> list[tuple[int, float, float, float, float]]:
+    """(row k, σ_a, σ_b, ψ_a, ψ_b) of the monotone pieces of ψ in the segments from ``rows``
+    (``folds``: the loop's :meth:`~.loops.SelfMotionLoop.fold_segments`)."""
     K = len(loop.q)
     h = np.append(loop.s[1:], loop.length) - loop.s
-    folds = loop.fold_segments()
     out = []
-    for k in np.asarray(rows, dtype=np.int64):
-        k = int(k)
+    for k in np.asarray(rows, dtype=np.int64).tolist():
         cuts = [(0.0, float(loop.psi[k])), *sorted(folds.get(k, [])), (float(h[k]), float(loop.psi[(k + 1) % K]))]
         for (sa, pa), (sb, pb) in itertools.pairwise(cuts):
             out.append((k, sa, sb, pa, pb))
@@ -63,13 +68,14 @@ def _pieces(loop: SelfMotionLoop, rows: ArrayLike) -> list[tuple[int, float, flo
 def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: float) -> list[Array]:
     """Every configuration of the loop with ψ = psi (any joint values; limits not applied)."""
     f = wrap_angles(loop.psi - psi)
-    f_next = np.roll(f, -1)
+    f_next = np.concatenate((f[1:], f[:1]))
     change = ((f > 0.0) != (f_next > 0.0)) & (np.abs(f - f_next) < np.pi)  # not at the ±π seam
-    folded = _fold_rows(loop)
+    folds = loop.fold_segments()
+    change[list(folds)] = True  # a segment with a fold: ψ may cross and come back inside it
     out = [loop.q[k].copy() for k in np.flatnonzero(f == 0.0)]
     q = np.empty(7)
-    for k, sa, sb, pa, pb in _pieces(loop, np.flatnonzero(change | folded)):
-        fa, fb = float(wrap_angles(pa - psi)), float(wrap_angles(pb - psi))
+    for k, sa, sb, pa, pb in _pieces(loop, np.flatnonzero(change), folds):
+        fa, fb = _wrap(pa - psi), _wrap(pb - psi)
         if (fa > 0.0) == (fb > 0.0) or fa == 0.0 or fb == 0.0 or abs(fa - fb) > np.pi:
             continue
         ok, _, _ = _trace.segment_root(chain, sew, Tt, loop.q[k], loop.tangent[k], sa, sb, 2, 0, psi, fa, fb, q)
@@ -85,52 +91,70 @@ def inside_limits(Q: Array, limits: JointLimits) -> NDArray[np.bool_]:
     return np.all(~bounded | (rep <= limits.upper + LIMIT_TOL), axis=-1)
 
 
+def into_limits(Q: Array, limits: JointLimits) -> Array:
+    """Each row of Q (…, 7) with every joint moved by a multiple of 2π into its limits (rows that
+    :func:`inside_limits` accepts; unlimited joints wrapped into (−π, π])."""
+    bounded = limits.wrap | limits.clamp
+    rep = limits.lower + np.remainder(Q - limits.lower, 2 * np.pi)
+    return np.where(bounded, np.minimum(rep, limits.upper), wrap_angles(Q))
+
+
 def in_limits(q: Array, limits: JointLimits) -> Array | None:
     """q with each joint moved by a multiple of 2π into the limits, or None when some joint cannot be."""
-    if not inside_limits(q, limits):
-        return None
-    bounded = limits.wrap | limits.clamp
-    rep = limits.lower + np.remainder(q - limits.lower, 2 * np.pi)
-    return np.where(bounded, np.minimum(rep, limits.upper), wrap_angles(q))
+    return into_limits(q, limits) if inside_limits(q, limits) else None
 
 
 def solutions_at(arm: SEWArm, loops: list[SelfMotionLoop], Tt: Array, psi: float, tol: float) -> Array:
     """Distinct configurations in the joint limits with ψ = psi over ``loops``, sorted, (M, 7)."""
     chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
-    found: list[Array] = []
-    for loop in loops:
-        for q in crossings(chain, sew, Tt, loop, psi):
-            qq = in_limits(q, limits)
-            if qq is None or _residual(arm, qq, Tt, psi) > tol:
-                continue
-            if all(np.max(np.abs(wrap_angles(qq - f))) > DUPLICATE_TOL for f in found):
-                found.append(qq)
+    found = [q for loop in loops for q in crossings(chain, sew, Tt, loop, psi)]
     if not found:
         return np.empty((0, 7))
     Q = np.array(found)
+    Q = into_limits(Q[inside_limits(Q, limits)], limits)
+    Q = Q[_residuals(arm, Q, Tt, psi) <= tol]
+    # distinct modulo 2π: a row is kept unless an earlier kept row lies within DUPLICATE_TOL of it
+    near = np.max(np.abs(wrap_angles(Q[:, None, :] - Q[None, :, :])), axis=2) <= DUPLICATE_TOL
+    keep = np.zeros(len(Q), dtype=bool)
+    for i in range(len(Q)):
+        keep[i] = not np.any(near[i, :i] & keep[:i])
+    Q = Q[keep]
     return Q[np.lexsort(Q.T[::-1])]
 
 
-def _residual(arm: SEWArm, q: Array, Tt: Array, psi: float) -> float:
-    """max(orientation rad, position m, |Δψ| rad) of q against (Tt, ψ), evaluated by the arm."""
-    T = arm.fk(q)
-    R = Tt[:3, :3].T @ T[:3, :3]
-    ori = float(np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)))
-    if ori < 1e-6:  # arccos loses digits near 0: the skew part is exact there
-        ori = float(0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]))
-    pos = float(np.linalg.norm(T[:3, 3] - Tt[:3, 3]))
-    return max(ori, pos, abs(float(wrap_angles(arm.elbow_angle(q) - psi))))
+def _residuals(arm: SEWArm, Q: Array, Tt: Array, psi: float) -> Array:
+    """max(orientation rad, position m, |Δψ| rad) of each row of Q (M, 7) against (Tt, ψ), evaluated by the arm."""
+    if not len(Q):
+        return np.empty(0)
+    T = arm.fk(Q).reshape(-1, 4, 4)
+    R = np.einsum("ji,mjk->mik", Tt[:3, :3], T[:, :3, :3])  # R_tᵀ R
+    ori = np.arccos(np.clip(0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0), -1.0, 1.0))
+    skew = 0.5 * np.linalg.norm(
+        np.stack((R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]), axis=1), axis=1
+    )
+    ori = np.where(ori < 1e-6, skew, ori)  # arccos loses digits near 0: the skew part is exact there
+    pos = np.linalg.norm(T[:, :3, 3] - Tt[:3, 3], axis=1)
+    dpsi = np.abs(wrap_angles(np.asarray(arm.elbow_angle(Q), dtype=np.float64).reshape(-1) - psi))
+    return np.maximum(np.maximum(ori, pos), dpsi)
 
 
 def ik_all(
-    arm: SEWArm, T: ArrayLike, psi: float, tol: float = 1e-12, grid: int = GRID, max_step: float = MAX_STEP
+    arm: SEWArm,
+    T: ArrayLike,
+    psi: float,
+    tol: float = 1e-12,
+    grid: int = GRID,
+    max_step: float = MAX_STEP,
+    loops: Sequence[SelfMotionLoop] | None = None,
 ) -> Array:
     """Every distinct configuration inside the joint limits with pose T and elbow angle ψ, (M, 7).
 
     Each row's residuals (orientation, position, ψ) are ≤ ``tol``; rows are sorted
     lexicographically; joints are given inside their limits (full-turn joints in [lower, lower + 2π),
     unlimited joints in (−π, π]); solutions equal modulo 2π per joint appear once. M = 0 when none.
+    ``loops``: the pose's loops from ``arm.self_motion_loops(T)``, to reuse over many ψ at one pose
+    (the search is most of a call); all of them, or the solutions on the others are not returned.
     """
     Tt = rigid_transform(T)
     psi_t = float(psi)
@@ -138,10 +162,8 @@ def ik_all(
         raise ValueError(f"psi must be a finite angle in radians, got {psi!r}")
     if not (isinstance(tol, (int, float)) and 0 < tol < 1e-3):
         raise ValueError(f"tol must be in (0, 1e-3), got {tol!r}")
-    chain, sew = kernel_data(arm)
-    check_psi_defined(arm, chain, Tt)
-    loops = trace_loops(chain, sew, Tt, int(grid), float(max_step))
-    return solutions_at(arm, loops, Tt, float(wrap_angles(psi_t)), float(tol))
+    found = pose_loops(arm, Tt, grid, max_step, loops)
+    return solutions_at(arm, found, Tt, float(wrap_angles(psi_t)), float(tol))
 
 
 def complete_ik(

@@ -9,6 +9,7 @@ is every ψ with a configuration of the pose inside the limits.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -19,7 +20,7 @@ from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
 from .every import LIMIT_TOL, inside_limits
-from .loops import GRID, MAX_STEP, SelfMotionLoop, check_psi_defined, kernel_data, trace_loops
+from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, pose_loops
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -144,15 +145,21 @@ def merge_intervals(pieces: list[tuple[float, float]]) -> list[tuple[float, floa
     return merged
 
 
-def psi_intervals(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: float = MAX_STEP) -> list[tuple[float, float]]:
+def psi_intervals(
+    arm: SEWArm,
+    T: ArrayLike,
+    grid: int = GRID,
+    max_step: float = MAX_STEP,
+    loops: Sequence[SelfMotionLoop] | None = None,
+) -> list[tuple[float, float]]:
     """Every ψ for which a configuration of pose T inside the joint limits exists: sorted, merged
     (lo, hi) with −π ≤ lo < hi ≤ π (an interval across ±π is split in two); ends exact to 1e-9 rad
-    (joint-limit crossings and folds bisected on the loop). Empty when T is out of reach."""
+    (joint-limit crossings and folds bisected on the loop). Empty when T is out of reach.
+    ``loops``: the pose's loops from ``arm.self_motion_loops(T)``, not traced again (as in :func:`ik_all`)."""
     Tt = rigid_transform(T)
     chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
     pieces: list[tuple[float, float]] = []
-    check_psi_defined(arm, chain, Tt)
-    for loop in trace_loops(chain, sew, Tt, int(grid), float(max_step)):
+    for loop in pose_loops(arm, Tt, grid, max_step, loops):
         pieces += feasible_psi(chain, sew, Tt, loop, limits)
     return merge_intervals(pieces)

@@ -9,6 +9,7 @@ projection crosses a grid line — and traces each whole by arc-length continuat
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -27,11 +28,13 @@ if TYPE_CHECKING:
     from ..arm import SEWArm
 
 __all__ = [
+    "GIVEN_LOOP_TOL",
     "GRID",
     "MAX_STEP",
     "SelfMotionLoop",
     "check_psi_defined",
     "kernel_data",
+    "pose_loops",
     "self_motion_loops",
     "trace_loops",
 ]
@@ -178,14 +181,40 @@ def self_motion_loops(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: flo
     cannot be traced whole (T at a singular pose, or ψ undefined somewhere on the loop), and
     :class:`~k1207.exceptions.ModelNotSupported` for an arm whose axes 1, 3 or 5, 7 do not meet.
     """
-    Tt = rigid_transform(T)
+    return pose_loops(arm, rigid_transform(T), grid, max_step)
+
+
+GIVEN_LOOP_TOL = 1e-9  # m, rad: a given loop's rows must lie on the pose to this (traced rows: ~1e-13)
+
+
+def pose_loops(
+    arm: SEWArm, Tt: Array, grid: int = GRID, max_step: float = MAX_STEP, loops: Sequence[SelfMotionLoop] | None = None
+) -> list[SelfMotionLoop]:
+    """The loops of the pose Tt (a rigid transform): ``loops`` when given, checked to be of this pose
+    (their first rows, by the arm's forward kinematics), else traced (:func:`self_motion_loops`)."""
     if not (isinstance(grid, (int, np.integer)) and 8 <= grid <= 1024):
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
         raise ValueError(f"max_step must be in [0.001, 0.5] rad, got {max_step!r}")
     chain, sew = kernel_data(arm)
     check_psi_defined(arm, chain, Tt)
-    return trace_loops(chain, sew, Tt, int(grid), float(max_step))
+    if loops is None:
+        return trace_loops(chain, sew, Tt, int(grid), float(max_step))
+    given = list(loops)
+    for k, loop in enumerate(given):
+        if not isinstance(loop, SelfMotionLoop):
+            raise ValueError(
+                f"loops[{k}] is a {type(loop).__name__}, expected a SelfMotionLoop of arm.self_motion_loops(T)"
+            )
+        T = arm.fk(loop.q[0])
+        pos = float(np.linalg.norm(T[:3, 3] - Tt[:3, 3]))
+        ori = float(np.linalg.norm(T[:3, :3] - Tt[:3, :3]))  # ≥ the angle's sine·√2: enough to tell poses apart
+        if not max(pos, ori) <= GIVEN_LOOP_TOL:
+            raise ValueError(
+                f"loops[{k}] is not a loop of this pose: its first row is {pos:.3g} m and {ori:.3g} (‖ΔR‖_F) "
+                "from T; pass the loops of arm.self_motion_loops(T) for the same T"
+            )
+    return given
 
 
 def trace_loops(
