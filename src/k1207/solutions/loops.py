@@ -196,24 +196,28 @@ def pose_loops(
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
         raise ValueError(f"max_step must be in [0.001, 0.5] rad, got {max_step!r}")
-    chain, sew = kernel_data(arm)
-    check_psi_defined(arm, chain, Tt)
     if loops is None:
+        chain, sew = kernel_data(arm)
+        check_psi_defined(arm, chain, Tt)
         return trace_loops(chain, sew, Tt, int(grid), float(max_step))
-    given = list(loops)
+    given = list(loops)  # traced for this pose (checked below), so its ψ and structure checks were passed then
     for k, loop in enumerate(given):
         if not isinstance(loop, SelfMotionLoop):
             raise ValueError(
                 f"loops[{k}] is a {type(loop).__name__}, expected a SelfMotionLoop of arm.self_motion_loops(T)"
             )
-        T = arm.fk(loop.q[0])
-        pos = float(np.linalg.norm(T[:3, 3] - Tt[:3, 3]))
-        ori = float(np.linalg.norm(T[:3, :3] - Tt[:3, :3]))  # ≥ the angle's sine·√2: enough to tell poses apart
-        if not max(pos, ori) <= GIVEN_LOOP_TOL:
-            raise ValueError(
-                f"loops[{k}] is not a loop of this pose: its first row is {pos:.3g} m and {ori:.3g} (‖ΔR‖_F) "
-                "from T; pass the loops of arm.self_motion_loops(T) for the same T"
-            )
+    if not given:
+        return given
+    T = np.asarray(arm.fk(np.array([loop.q[0] for loop in given]))).reshape(-1, 4, 4)
+    pos = np.linalg.norm(T[:, :3, 3] - Tt[:3, 3], axis=1)
+    ori = np.linalg.norm(T[:, :3, :3] - Tt[:3, :3], axis=(1, 2))  # ≥ √2·sin(angle): enough to tell poses apart
+    off = np.flatnonzero(~(np.maximum(pos, ori) <= GIVEN_LOOP_TOL))
+    if len(off):
+        k = int(off[0])
+        raise ValueError(
+            f"loops[{k}] is not a loop of this pose: its first row is {pos[k]:.3g} m and {ori[k]:.3g} (‖ΔR‖_F) "
+            "from T; pass the loops of arm.self_motion_loops(T) for the same T"
+        )
     return given
 
 
