@@ -36,8 +36,10 @@ __all__ = [
     "grid_residuals",
     "island",
     "node",
+    "down",
     "ray_root",
     "row_data",
+    "up",
 ]
 
 ROW = 24  # A (3), k1 (3), k3 (3), R of J4 at q1 = q3 = q4 = 0 (9), its origin (3), a0 = A in it (3)
@@ -433,6 +435,18 @@ def grid_residuals(chain, Tt, n2, n6, E, D):  # type: ignore[no-untyped-def]
 
 
 @inline
+def up(i, n):  # type: ignore[no-untyped-def]
+    """(i + 1) mod n for 0 ≤ i < n: the grid's next index without an integer division (a scan does many)."""
+    return i + 1 if i + 1 < n else 0
+
+
+@inline
+def down(i, n):  # type: ignore[no-untyped-def]
+    """(i − 1) mod n for 0 ≤ i < n."""
+    return i - 1 if i > 0 else n - 1
+
+
+@inline
 def edge_point(chain, Tt, E, i, j, along, b, exact, r, c, q):  # type: ignore[no-untyped-def]
     """The configuration where e = 0 on the edge from node (i, j) along q2 (0) or q6 (1), branch b.
 
@@ -444,7 +458,7 @@ def edge_point(chain, Tt, E, i, j, along, b, exact, r, c, q):  # type: ignore[no
     h = 2.0 * np.pi / (n2 if along == 0 else n6)
     q2, q6 = -np.pi + (i + 0.5) * 2.0 * np.pi / n2, -np.pi + (j + 0.5) * 2.0 * np.pi / n6
     ea = E[i, j, b]
-    eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
+    eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
     return _edge_root(chain, Tt, q2, q6, along, h, b, ea, eb, exact, r, c, q)
 
 
@@ -462,8 +476,8 @@ def _line(E, i, j, along, b):  # type: ignore[no-untyped-def]
     """e at the nodes before and after (i, j) along q2 (0) or q6 (1) on branch b."""
     n2, n6 = E.shape[0], E.shape[1]
     if along == 0:
-        return E[(i - 1) % n2, j, b], E[(i + 1) % n2, j, b]
-    return E[i, (j - 1) % n6, b], E[i, (j + 1) % n6, b]
+        return E[down(i, n2), j, b], E[up(i, n2), j, b]
+    return E[i, down(j, n6), b], E[i, up(j, n6), b]
 
 
 @inline
@@ -500,8 +514,8 @@ def dip(chain, Tt, E, i, j, b, r, c, q):  # type: ignore[no-untyped-def]
     # the 2-D stationary point of the stencil's quadratic
     g2, g6 = (a_p - a_m) / (2.0 * h2), (b_p - b_m) / (2.0 * h6)
     H22, H66 = (a_m - 2.0 * e0 + a_p) / (h2 * h2), (b_m - 2.0 * e0 + b_p) / (h6 * h6)
-    x1, x2 = E[(i + 1) % n2, (j + 1) % n6, b], E[(i + 1) % n2, (j - 1) % n6, b]
-    x3, x4 = E[(i - 1) % n2, (j + 1) % n6, b], E[(i - 1) % n2, (j - 1) % n6, b]
+    x1, x2 = E[up(i, n2), up(j, n6), b], E[up(i, n2), down(j, n6), b]
+    x3, x4 = E[down(i, n2), up(j, n6), b], E[down(i, n2), down(j, n6), b]
     d2c = d6c = vc = np.nan
     same = (x1 > 0.0) == pos and (x2 > 0.0) == pos and (x3 > 0.0) == pos and (x4 > 0.0) == pos
     one_sign = (a_m > 0.0) == pos and (a_p > 0.0) == pos and (b_m > 0.0) == pos and (b_p > 0.0) == pos
@@ -575,10 +589,10 @@ def boundary_point(chain, Tt, E, D, i, j, along, b, r, c, q):  # type: ignore[no
     h = 2.0 * np.pi / (n2 if along == 0 else n6)
     q2, q6 = -np.pi + (i + 0.5) * 2.0 * np.pi / n2, -np.pi + (j + 0.5) * 2.0 * np.pi / n6
     ea = E[i, j, b]
-    eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
+    eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
     forward = np.isnan(eb)
-    ia, ja = (i, j) if forward else (((i + 1) % n2, j) if along == 0 else (i, (j + 1) % n6))
-    fi, fj = (i, j) if not forward else (((i + 1) % n2, j) if along == 0 else (i, (j + 1) % n6))
+    ia, ja = (i, j) if forward else ((up(i, n2), j) if along == 0 else (i, up(j, n6)))
+    fi, fj = (i, j) if not forward else ((up(i, n2), j) if along == 0 else (i, up(j, n6)))
     pos = E[ia, ja, b] > 0.0
     odd = (E[ia, ja, b ^ 1] > 0.0) != pos  # b ^ 1 is defined wherever b is (the same g²)
     if not D[fi, fj, 0] >= 0.0:  # q4 is not real at the far end: b may meet its q4 partner
@@ -647,9 +661,9 @@ def island(chain, Tt, D, i, j, along, kind, r, c):  # type: ignore[no-untyped-de
     if not v < 0.0 or (kind > 0 and not D[i, j, 0] >= 0.0):
         return False, 0.0, 0.0
     if along == 0:
-        em, ep = D[(i - 1) % n2, j, kind], D[(i + 1) % n2, j, kind]
+        em, ep = D[down(i, n2), j, kind], D[up(i, n2), j, kind]
     else:
-        em, ep = D[i, (j - 1) % n6, kind], D[i, (j + 1) % n6, kind]
+        em, ep = D[i, down(j, n6), kind], D[i, up(j, n6), kind]
     if not (em <= v and ep <= v):  # also NaN
         return False, 0.0, 0.0
     h2, h6 = 2.0 * np.pi / n2, 2.0 * np.pi / n6

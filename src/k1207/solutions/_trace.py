@@ -15,7 +15,7 @@ import numpy as np
 from .._numba import inline, jit_nogil
 from ..angles import wrap_angle
 from ..ik.compiled import evaluate_task, lu_solve
-from ._search import COL, ROW, boundary_point, col_data, dip, edge_point, grid_residuals, island, node, row_data
+from ._search import COL, ROW, boundary_point, col_data, dip, edge_point, grid_residuals, island, node, row_data, up
 
 __all__ = [
     "BAD_START",
@@ -244,6 +244,12 @@ def _cell(q, n2, n6):  # type: ignore[no-untyped-def]
 
 
 @inline
+def _wrapped(i, n):  # type: ignore[no-untyped-def]
+    """i mod n for −n ≤ i < 2n (cells around a cell: reach < n) without an integer division."""
+    return i + n if i < 0 else (i - n if i >= n else i)
+
+
+@inline
 def _within(q, P, k, near2):  # type: ignore[no-untyped-def]
     """Whether row k of P lies within √near2 of q (each joint difference wrapped), stopping at the first
     joint that is too far: these checks run for every bucketed row near every seed and traced row."""
@@ -264,8 +270,9 @@ def _known(q, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def
     i, j = _cell(q, n2, n6)
     near2 = near * near
     for di in range(-reach, reach + 1):
+        row = _wrapped(i + di, n2) * n6
         for dj in range(-reach, reach + 1):
-            k = head[((i + di) % n2) * n6 + (j + dj) % n6]
+            k = head[row + _wrapped(j + dj, n6)]
             while k >= 0:
                 if _within(q, P, k, near2):
                     return True
@@ -279,8 +286,9 @@ def _crowded(q, k, first, P, head, nxt, n2, n6, reach, near):  # type: ignore[no
     i, j = _cell(q, n2, n6)
     near2 = near * near
     for di in range(-reach, reach + 1):
+        row = _wrapped(i + di, n2) * n6
         for dj in range(-reach, reach + 1):
-            m = head[((i + di) % n2) * n6 + (j + dj) % n6]
+            m = head[row + _wrapped(j + dj, n6)]
             while m >= 0:
                 own = m >= first
                 if not (own and (k - m < NEIGHBOURS or m - first < NEIGHBOURS)) and _within(q, P, m, near2):
@@ -365,7 +373,7 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
                             if np.isnan(ea) or not dip(chain, Tt, E, i, j, b, r, c, q):
                                 continue
                         else:
-                            eb = E[(i + 1) % n2, j, b] if along == 0 else E[i, (j + 1) % n6, b]
+                            eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
                             if np.isnan(ea) and np.isnan(eb):
                                 continue
                             if np.isnan(ea) or np.isnan(eb):
