@@ -111,9 +111,10 @@ def run(n: int, seed: int) -> None:
             t = time.perf_counter()
             arm.ik_all(T, psi, loops=loops)
             reuse.append(time.perf_counter() - t)
-        med = statistics.median(reuse)
-        rows.append([name, "ik_all, loops given (one more ψ)", ms(med), ms(float(np.percentile(reuse, 90))),
-                     f"{med / fk:,.0f}", f"{med / ik:,.0f}", "—"])  # fmt: skip
+        if reuse:
+            med = statistics.median(reuse)
+            rows.append([name, "ik_all, loops given (one more ψ)", ms(med), ms(float(np.percentile(reuse, 90))),
+                         f"{med / fk:,.0f}", f"{med / ik:,.0f}", "—"])  # fmt: skip
         Ts = np.array([T for _, T, _ in cases])
         rates = []
         for threads in (False, True):

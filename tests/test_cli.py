@@ -24,9 +24,14 @@ def test_urdf_to_stdout_and_file(capsys, tmp_path):
 def test_urdf_limits_option(capsys):
     assert main(["urdf", "--limit", "joint_2=-1.5,1.5", "--limit", "joint_4=-2.2,0"]) == 0
     assert capsys.readouterr().out == urdf_text(limits={"joint_2": (-1.5, 1.5), "joint_4": (-2.2, 0.0)})
-    for bad, said in (("joint_2=1.5", "expected JOINT=LO,HI"), ("joint_9=0,1", "unknown joint 'joint_9'")):
+    for bad, said in (
+        (["joint_2=1.5"], "expected JOINT=LO,HI"),
+        (["joint_9=0,1"], "unknown joint 'joint_9'"),
+        (["joint_2=1,-1"], "joint_2: expected finite lower <= upper"),
+        (["joint_2=0,1", "joint_2=0,2"], "joint_2 is given twice"),
+    ):
         with pytest.raises(SystemExit) as exc:
-            main(["urdf", "--limit", bad])
+            main(["urdf", *(arg for spec in bad for arg in ("--limit", spec))])
         assert exc.value.code == 2 and said in capsys.readouterr().err
 
 

@@ -315,8 +315,8 @@ def test_arrays_the_fast_path_cannot_take_give_the_same_result(k1207):
 
 @pytest.mark.parametrize("k", [1, 24, 192])
 def test_the_seed_table_nearest_entries_match_a_full_sort(k1207, k):
-    # the compiled scan stops a row's distance early; a full numpy distance and a stable sort must give
-    # the same rows in the same order (random targets: ties between distinct rows have probability 0)
+    # the compiled scan sums the distance feature by feature over all entries; a full numpy distance and a
+    # stable sort must give the same rows in the same order (random targets: exact ties have probability 0)
     from k1207.ik import compiled
 
     data = native._arm_ik(k1207)

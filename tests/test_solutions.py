@@ -322,6 +322,8 @@ def test_loops_of_another_pose_are_refused():
         arm.ik_all(arm.fk(q), 0.1, loops=other)
     with pytest.raises(ValueError, match=r"loops\[0\] is a ndarray, expected a SelfMotionLoop"):
         arm.psi_intervals(arm.fk(q), loops=[other[0].q])
+    with pytest.raises(ValueError, match=r"loops must be the list of arm\.self_motion_loops"):
+        arm.ik_all(arm.fk(q), 0.1, loops=other[0])
 
 
 def test_the_scalar_wrap_of_crossings_is_wrap_angles_bit_for_bit():

@@ -96,15 +96,18 @@ def test_limits_given_by_name_reach_the_model(tmp_path):
     lower, upper = np.full(7, -JOINT_LIMIT), np.full(7, JOINT_LIMIT)
     lower[[1, 3]], upper[[1, 3]] = (-1.5, -2.2), (1.5, 0.0)
     assert np.array_equal(model.lowerPositionLimit, lower) and np.array_equal(model.upperPositionLimit, upper)
-    assert "Joint limits set for joint_2, joint_4" in urdf_text(limits=limits)
-    assert urdf_text(limits={}) == urdf_text()  # no limits given: the committed file
+    text = urdf_text(limits=limits)
+    assert "Joint limits set for joint_2, joint_4; +-pi placeholders elsewhere" in text
+    assert "regenerate with 'k1207 urdf' and the limit options joint_2=-1.5,1.5 joint_4=-2.2,0.0." in text
+    ET.fromstring(text)  # well-formed for strict parsers too (an XML comment may not hold "--")
+    assert urdf_text(limits={}) == urdf_text()  # an empty mapping sets no range
 
 
 @pytest.mark.parametrize(
     "limits, message",
     [
         ({"joint_8": (0.0, 1.0)}, "unknown joint 'joint_8'"),
-        ({"joint_1": (1.0, -1.0)}, "lower <= upper"),
+        ({"joint_1": (1.0, -1.0)}, "limits: joint_1: expected finite lower <= upper"),
         ({"joint_1": (float("nan"), 1.0)}, "finite"),
         ({"joint_1": 1.0}, "(lower, upper)"),
         ([("joint_1", (0.0, 1.0))], "must map joint names"),

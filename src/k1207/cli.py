@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .arm import SEWArm
-from .urdf import urdf_text
+from .urdf import joint_range, urdf_text
 
 __all__ = [
     "EXTRAS",
@@ -276,26 +276,24 @@ def _write_error(exc: OSError, what: str) -> str:
 
 
 def _joint_limits(specs: list[str]) -> dict[str, tuple[float, float]]:
-    """--limit JOINT=LO,HI options (rad) as urdf_text's ``limits``."""
+    """--limit JOINT=LO,HI options (rad) as urdf_text's ``limits``, each checked (CLIError naming it)."""
     limits: dict[str, tuple[float, float]] = {}
     for spec in specs:
-        name, sep, values = spec.partition("=")
+        name, sep, values = (part.strip() for part in spec.partition("="))
         parts = values.split(",")
+        if not sep or len(parts) != 2:
+            raise CLIError(f"--limit {spec!r}: expected JOINT=LO,HI in rad, e.g. joint_2=-1.5,1.5")
+        if name in limits:
+            raise CLIError(f"--limit {spec!r}: {name} is given twice")
         try:
-            if not sep or len(parts) != 2:
-                raise ValueError
-            limits[name.strip()] = (float(parts[0]), float(parts[1]))
-        except ValueError:
-            raise CLIError(f"--limit {spec!r}: expected JOINT=LO,HI in rad, e.g. joint_2=-1.5,1.5") from None
+            limits[name] = joint_range(name, parts)
+        except ValueError as exc:
+            raise CLIError(f"--limit {spec!r}: {exc}") from None
     return limits
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
-    limits = _joint_limits(args.limit)
-    try:
-        text = urdf_text(zero_offset=args.zero_offset, limits=limits)
-    except ValueError as exc:
-        raise CLIError(f"--limit: {exc}") from None
+    text = urdf_text(zero_offset=args.zero_offset, limits=_joint_limits(args.limit))
     if args.output:
         out = _output(args.output, "-o/--output")
         try:

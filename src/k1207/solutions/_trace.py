@@ -259,7 +259,7 @@ def _within(q, P, k, near2):  # type: ignore[no-untyped-def]
         if not -np.pi <= d < np.pi:  # rows are not wrapped: a loop may turn a joint through 2π
             d = wrap_angle(d)
         d2 += d * d
-        if d2 > near2:
+        if not d2 <= near2:  # also NaN
             return False
     return True
 

@@ -191,7 +191,8 @@ def pose_loops(
     arm: SEWArm, Tt: Array, grid: int = GRID, max_step: float = MAX_STEP, loops: Sequence[SelfMotionLoop] | None = None
 ) -> list[SelfMotionLoop]:
     """The loops of the pose Tt (a rigid transform): ``loops`` when given, checked to be of this pose
-    (their first rows, by the arm's forward kinematics), else traced (:func:`self_motion_loops`)."""
+    (their first rows, by the arm's forward kinematics; an empty list is the answer for a pose out of
+    reach), else traced (:func:`trace_loops`)."""
     if not (isinstance(grid, (int, np.integer)) and 8 <= grid <= 1024):
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
@@ -200,7 +201,10 @@ def pose_loops(
         chain, sew = kernel_data(arm)
         check_psi_defined(arm, chain, Tt)
         return trace_loops(chain, sew, Tt, int(grid), float(max_step))
-    given = list(loops)  # traced for this pose (checked below), so its ψ and structure checks were passed then
+    try:
+        given = list(loops)  # traced for this pose (checked below), so its ψ and structure checks were passed then
+    except TypeError:
+        raise ValueError(f"loops must be the list of arm.self_motion_loops(T), got a {type(loops).__name__}") from None
     for k, loop in enumerate(given):
         if not isinstance(loop, SelfMotionLoop):
             raise ValueError(
