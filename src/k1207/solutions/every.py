@@ -20,7 +20,7 @@ from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .loops import GRID, MAX_STEP, SelfMotionLoop, check_psi_defined, kernel_data, pose_loops, trace_loops
+from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, pose_loops
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -31,7 +31,6 @@ __all__ = [
     "complete_ik",
     "crossings",
     "ik_all",
-    "in_limits",
     "inside_limits",
     "into_limits",
     "solutions_at",
@@ -97,11 +96,6 @@ def into_limits(Q: Array, limits: JointLimits) -> Array:
     bounded = limits.wrap | limits.clamp
     rep = limits.lower + np.remainder(Q - limits.lower, 2 * np.pi)
     return np.where(bounded, np.minimum(rep, limits.upper), wrap_angles(Q))
-
-
-def in_limits(q: Array, limits: JointLimits) -> Array | None:
-    """q with each joint moved by a multiple of 2π into the limits, or None when some joint cannot be."""
-    return into_limits(q, limits) if inside_limits(q, limits) else None
 
 
 def solutions_at(arm: SEWArm, loops: list[SelfMotionLoop], Tt: Array, psi: float, tol: float) -> Array:
@@ -175,11 +169,10 @@ def complete_ik(
     from .intervals import feasible_psi, merge_intervals
 
     try:
-        chain, sew = kernel_data(arm)
-        check_psi_defined(arm, chain, target)
-        loops = trace_loops(chain, sew, target, GRID, MAX_STEP)
+        loops = pose_loops(arm, target)
     except (ModelNotSupported, IncompleteSearch):
         return None
+    chain, sew = kernel_data(arm)
     inf3 = (np.inf, np.inf, np.inf)
     if not loops:
         return None  # no loop found: let the Python solver say why (reach, orientation)
