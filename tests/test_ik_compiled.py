@@ -185,6 +185,22 @@ def test_a_psi_outside_the_limited_self_motion_says_so():
     assert np.all(r.q >= q_star - 0.3) and np.all(r.q <= q_star + 0.3)
 
 
+def test_the_wide_starts_give_way_to_the_every_solution_search(k1207, tmp_path):
+    # the search is complete, so where it follows a failed solve (restarts, an arm it takes) the
+    # compiled call stops after the near starts; elsewhere it tries the WIDE·seeds nearest entries
+    from k1207.ik.compiled import OPT_K_NEAR, OPT_K_WIDE
+    from tests.test_kernels import _random_chain_urdf
+
+    data = native._arm_ik(k1207)
+    assert not data.wide(True) and data.wide(False)
+    path = tmp_path / "random.urdf"
+    path.write_text(_random_chain_urdf(np.random.default_rng(2)))  # axes 1, 3 do not meet: no search
+    other = SEWArm.from_urdf(path, shoulder="l1", elbow="l4", wrist="l7", end_effector="l7")
+    assert native._arm_ik(other).wide(True)
+    narrow, wide = native._options(True, True, 24, TOL, 50, False), native._options(True, True, 24, TOL, 50, True)
+    assert narrow[OPT_K_WIDE] == narrow[OPT_K_NEAR] == 24 and wide[OPT_K_WIDE] == native.WIDE * 24
+
+
 # -- the log map of the task error -------------------------------------------------------------------
 
 
@@ -287,7 +303,7 @@ def test_the_polishing_step_is_tried_only_above_polish_times_tol(k1207):
     data = native._arm_ik(k1207)
     evaluations = []
     for polish in (compiled.POLISH, 0.0):
-        opts = native._options(True, False, 0, TOL, 50).copy()
+        opts = native._options(True, False, 0, TOL, 50, True).copy()
         opts[compiled.OPT_POLISH] = polish
         out = np.empty((1, compiled.OUT_SIZE))
         compiled.solve_rows(data.P, native._NO_TABLE, T[None].copy(), np.array([psi]), q[None].copy(), opts, out, 0, 1)

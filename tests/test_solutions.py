@@ -311,7 +311,89 @@ def test_loops_given_once_serve_every_psi_of_the_pose(tmp_path):
     loops = arm.self_motion_loops(T)
     assert arm.psi_intervals(T, loops=loops) == arm.psi_intervals(T)
     for psi in (arm.elbow_angle(q), -2.0, 0.5, 3.0):
-        np.testing.assert_array_equal(arm.ik_all(T, psi, loops=loops), arm.ik_all(T, psi))
+        # the call by itself traces only the loops through the limits' box, from other seeds: the same
+        # solutions to the corrector's rounding (each is Newton-converged to ~1e-15)
+        np.testing.assert_allclose(arm.ik_all(T, psi, loops=loops), arm.ik_all(T, psi), rtol=0, atol=1e-12)
+
+
+def _in_box(q, box):
+    """Rows of q (K, 7) whose q2 and q6 lie in the arcs of box (modulo 2π)."""
+    ok = np.ones(len(q), dtype=bool)
+    for j, arc in zip((1, 5), box, strict=True):
+        if arc is not None:
+            ok &= np.remainder(q[:, j] - arc[0], 2 * np.pi) <= arc[1] - arc[0]
+    return ok
+
+
+def _k1207_tight(tmp_path) -> SEWArm:
+    """The K-1207 with every joint limited to ±0.3 rad about a configuration (a box of 0.6 rad in q2, q6)."""
+    q = np.array([0.3, -0.6, 0.4, -1.2, -0.5, 1.7, 0.2])
+    limits = {f"joint_{j + 1}": (q[j] - 0.3, q[j] + 0.3) for j in range(7)}
+    path = write_urdf(tmp_path / "k1207_tight.urdf", limits=limits)
+    return SEWArm.from_urdf(path, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7")
+
+
+LIMITED = {
+    "k1207-urdf-limits": _k1207_limited,
+    "k1207-tight": _k1207_tight,
+    "panda": pytest.param(lambda tmp_path: _panda(), marks=panda_marker()),
+}
+
+
+@pytest.mark.parametrize("make", list(LIMITED.values()), ids=list(LIMITED))
+def test_the_search_over_the_limits_box_finds_every_loop_through_it(make, tmp_path):
+    """ik_all and psi_intervals search the (q2, q6) grid over the box of q2's and q6's limits only. Its own
+    seeds (no safety net) find every loop of the whole-torus search with a row in the box, its loops are
+    loops of the whole search, and ik_all / psi_intervals give what the whole search's loops give."""
+    from k1207.solutions.loops import GRID, kernel_data, limits_box, trace_loops
+
+    arm = make(tmp_path)
+    chain, sew = kernel_data(arm)
+    box = limits_box(arm)
+    assert box[0] is not None and box[1] is not None
+    rng = np.random.default_rng(17)
+    through_total = 0
+    for _ in range(6):
+        q, T = _random_pose(arm, rng, inside_limits=True)
+        full = arm.self_motion_loops(T)
+        found = trace_loops(chain, sew, T, GRID, MAX_STEP, safety_starts=np.empty((0, 7)), box=box)
+        for lp in full:
+            inside = lp.q[_in_box(lp.q, box)]
+            if len(inside):
+                through_total += 1
+                d = min(np.linalg.norm(_wrap(b.q - inside[0]), axis=1).min() for b in found)
+                assert d < NEAR, "a loop through the limits' box was not found by the box's grid"
+        for b in found:
+            assert min(np.linalg.norm(_wrap(lp.q - b.q[0]), axis=1).min() for lp in full) < NEAR
+        assert len(found) <= len(full)
+        intervals = arm.psi_intervals(T)
+        expected = arm.psi_intervals(T, loops=full)
+        assert len(intervals) == len(expected)
+        np.testing.assert_allclose(np.array(intervals), np.array(expected), rtol=0, atol=1e-12)
+        for psi in (arm.elbow_angle(q), rng.uniform(-np.pi, np.pi)):
+            np.testing.assert_allclose(arm.ik_all(T, psi), arm.ik_all(T, psi, loops=full), rtol=0, atol=1e-12)
+    assert through_total >= 6  # every pose made inside the limits has a loop through the box
+
+
+@pytest.mark.parametrize(
+    "arc", [(-1.7628, 1.7628), (-0.0175, 3.7525), (0.5, 0.6), (-1.0, 1.0), (-0.3, 0.3), (-3.0, 3.0), (-np.pi, np.pi)]
+)
+def test_grid_axes_cover_an_arc_with_cells_no_coarser_than_the_torus(arc):
+    from k1207.solutions.loops import grid_axes
+
+    gx, n2, n6 = grid_axes(64, (arc, None))
+    h_torus = 2 * np.pi / 64
+    np.testing.assert_allclose(gx[3:], (-np.pi + 0.5 * h_torus, h_torus, 1.0), rtol=0, atol=1e-15)
+    assert n6 == 64
+    lo, hi = arc
+    if hi - lo + 2 * h_torus >= 2 * np.pi:
+        assert gx[2] == 1.0 and n2 == 64  # as wide as the circle: the torus axis
+        return
+    first, h, periodic = gx[:3]
+    assert periodic == 0.0 and h <= h_torus * (1 + 1e-12)
+    nodes = first + h * np.arange(n2 - 1)  # the last node is the undefined pad
+    assert nodes[0] <= lo - h + 1e-12 and nodes[-1] >= hi + h - 1e-12  # a cell beyond each end
+    assert np.min(np.abs(np.remainder(nodes + np.pi / 2, np.pi) - np.pi / 2)) >= 0.1 * h  # off 0 and π
 
 
 def test_loops_of_another_pose_are_refused():

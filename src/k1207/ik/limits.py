@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,6 +17,18 @@ if TYPE_CHECKING:
 __all__ = ["JointLimits"]
 
 Array = NDArray[np.float64]
+_REVOLUTE: weakref.WeakKeyDictionary[Any, NDArray[np.bool_]] = weakref.WeakKeyDictionary()  # per arm: joint types
+
+
+def _revolute(model: Any) -> NDArray[np.bool_]:
+    """Which of the 7 joints are bounded revolute joints (Pinocchio's joint types)."""
+    revolute = np.zeros(7, dtype=bool)
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        name = joint.shortname()
+        if joint.nq == 1 and name.startswith("JointModelR") and "Unbounded" not in name:
+            revolute[joint.idx_q] = True
+    return revolute
 
 
 @dataclass(frozen=True)
@@ -31,12 +44,17 @@ class JointLimits:
         lo = np.array(model.lowerPositionLimit, dtype=np.float64)
         hi = np.array(model.upperPositionLimit, dtype=np.float64)
         finite = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e300)
-        revolute = np.zeros(7, dtype=bool)
-        for j in range(1, model.njoints):
-            joint = model.joints[j]
-            name = joint.shortname()
-            if joint.nq == 1 and name.startswith("JointModelR") and "Unbounded" not in name:
-                revolute[joint.idx_q] = True
+        # the joint types are read once per arm (most of the cost); the limits are read every time
+        try:
+            revolute = _REVOLUTE.get(arm)
+        except TypeError:  # not weakly referable
+            revolute = None
+        if revolute is None:
+            revolute = _revolute(model)
+            try:
+                _REVOLUTE[arm] = revolute
+            except TypeError:
+                pass
         wrap = finite & revolute & (hi - lo >= 2 * np.pi - 1e-3)  # ±π, also when written with few digits
         return cls(lo, hi, wrap, finite & ~wrap)
 

@@ -16,8 +16,10 @@ Per arm, built once and kept in memory (weakly keyed by the arm, thread-safe):
   :func:`~k1207.ik.reach.reach_bound`, a scale only).
 
 A solve runs the loop from q0 (then, with ``restarts``, the table's nearest entries) or from the
-``seeds`` nearest entries, then the next ones up to the :data:`WIDE`·``seeds`` nearest, all inside
-one compiled call. Only when every start fails does the Python solver
+``seeds`` nearest entries, then — for an arm the every-solution search does not take, or without
+``restarts`` — the next ones up to the :data:`WIDE`·``seeds`` nearest, all inside one compiled call.
+When every start fails, the every-solution search (complete, so it replaces the wide starts) gives
+a solution or the reason there is none. Only when it cannot take the arm or the pose does the Python solver
 (:func:`k1207.ik.solve.solve_ik`: self-motion walks, branch flips, the tight reach interval) take
 over, for a solution or a reason. Batches split their rows over a thread pool; the compiled call
 releases the GIL, and each row runs exactly the computation of the single call, so a batch row
@@ -59,9 +61,10 @@ TABLE_SEED = 0x7AB1E5
 W_PSI = 0.25  # weight of wrap(ψ − ψ_t)² in the table distance (orientation weighs ‖ΔR‖²_F / 8)
 WIDE = 8  # when the `seeds` nearest table entries fail, the compiled loop tries the next ones up to WIDE·seeds
 BATCH_CHUNK = 16  # rows per task of the batch thread pool
-# The every-solution search (k1207.solutions registers it; ik does not import it): called when the
-# compiled starts fail, returns (q or None, (pos, ori, dψ) residuals, reason) or None to fall back to Python.
-COMPLETE_SEARCH: list[Callable[..., Any]] = []
+# The every-solution search (k1207.solutions registers it; ik does not import it): (search, takes). search is
+# called when the compiled starts fail and returns (q or None, (pos, ori, dψ) residuals, reason) or None to
+# fall back to Python; takes(arm) tells whether it can take the arm at all.
+COMPLETE_SEARCH: list[tuple[Callable[..., Any], Callable[[Any], bool]]] = []
 FALLBACKS = [0]  # how many solves the Python solver finished (for benchmarks/ik.py)
 _MARGIN = 1e-9  # m added to the reach intervals for rounding in the distance itself
 
@@ -90,7 +93,18 @@ class _ArmIK:
     bounded_: bool = False
     table_array: Array | None = None  # (20, TABLE_SIZE): per column q, then 0T_ee and ψ (compiled.TABLE_COLUMNS)
     table_seconds: float = math.nan
+    searchable_: bool | None = None
     lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def wide(self, restarts: bool) -> bool:
+        """Whether the wide starts run: not when the every-solution search follows a failure (``restarts``
+        and an arm it takes). It is complete and, where a start fails, costs about what they cost."""
+        if not restarts or not COMPLETE_SEARCH:
+            return True
+        if self.searchable_ is None:
+            arm = self.arm()
+            self.searchable_ = arm is not None and COMPLETE_SEARCH[0][1](arm)
+        return not self.searchable_
 
     def bounded(self) -> bool:
         """Put the rigorous reach bounds into P (once; :func:`wrist_interval` on the coarse grid).
@@ -311,21 +325,21 @@ def _python(
     )
 
 
-_OPTIONS: dict[tuple[bool, bool, int, float, int], Array] = {}
+_OPTIONS: dict[tuple[bool, bool, int, float, int, bool], Array] = {}
 
 
-def _options(use_q0: bool, restarts: bool, k_near: int, tol: float, max_iter: int) -> Array:
+def _options(use_q0: bool, restarts: bool, k_near: int, tol: float, max_iter: int, wide: bool) -> Array:
     """The opts vector of :func:`k1207.ik.compiled.solve_rows` (the last 64 kept: no array per call).
 
     Writeable, as every array passed to the kernel: numba types a read-only array apart, so it would
     load (or compile) a second copy of the kernel for it.
     """
-    key = (use_q0, restarts, k_near, tol, max_iter)
+    key = (use_q0, restarts, k_near, tol, max_iter, wide)
     opts = _OPTIONS.get(key)
     if opts is None:
         from .compiled import POLISH
 
-        k_wide = min(TABLE_SIZE, WIDE * k_near)
+        k_wide = min(TABLE_SIZE, WIDE * k_near) if wide else k_near
         opts = np.array((use_q0, restarts, k_near, tol, max_iter, 0.0, k_wide, POLISH), dtype=np.float64)  # read only
         if len(_OPTIONS) >= 64:
             _OPTIONS.clear()
@@ -348,7 +362,7 @@ def _rows(
     solve_rows = _kernel()
     n = len(Ts)
     table = data.table() if q0s is None or restarts else _NO_TABLE
-    opts = _options(q0s is not None, restarts, min(seeds, table.shape[1]), tol, max_iter)
+    opts = _options(q0s is not None, restarts, min(seeds, table.shape[1]), tol, max_iter, data.wide(restarts))
     out = np.empty((n, _OUT_SIZE))
     q0 = _NO_Q if q0s is None else q0s
 
@@ -402,7 +416,7 @@ def _row_result(
                  dpsi if q is not None else math.inf, "no start converged", tol, target, psi, int(res[4]))  # fmt: skip
     start = None if q0 is None else joint_vector(q0, 7, name="q0").copy()
     if COMPLETE_SEARCH and restarts:  # full effort asked (restarts): the every-solution search decides
-        found = COMPLETE_SEARCH[0](arm, target, psi, start, tol)
+        found = COMPLETE_SEARCH[0][0](arm, target, psi, start, tol)
         if found is not None:  # a solution, or why there is none (with the nearest feasible configuration)
             q_all, (pos_a, ori_a, dpsi_a), why = found
             if q_all is not None and why == "converged":
@@ -458,16 +472,16 @@ def solve(
     Ts, psis = raw[None], _psi_array(psi_t)
     if q0 is None:
         table = data.table()
-        opts = _options(False, False, min(seeds_i, table.shape[1]), tol_f, max_iter_i)
+        opts = _options(False, False, min(seeds_i, table.shape[1]), tol_f, max_iter_i, data.wide(restarts_b))
     else:
         table_or_none = data.table_array if restarts_b else _NO_TABLE
         if table_or_none is None:  # restarts allowed but no table yet: q0 alone first, the table only if needed
-            solve_rows(data.P, _NO_TABLE, Ts, psis, q0s, _options(True, False, 0, tol_f, max_iter_i), out, 0, 1)
+            solve_rows(data.P, _NO_TABLE, Ts, psis, q0s, _options(True, False, 0, tol_f, max_iter_i, True), out, 0, 1)
             if out[0, 0] != 0.0 or out[0, 13] == 0.0:  # refused, or converged from q0: the same row as with it
                 return _row_result(arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T")
             table_or_none = data.table()
         table = table_or_none
-        opts = _options(True, restarts_b, min(seeds_i, table.shape[1]), tol_f, max_iter_i)
+        opts = _options(True, restarts_b, min(seeds_i, table.shape[1]), tol_f, max_iter_i, data.wide(restarts_b))
     solve_rows(data.P, table, Ts, psis, q0s, opts, out, 0, 1)
     if out[0, 0] == 0.0 and out[0, 13] != 0.0 and data.bounded():  # every start failed: first check the reach
         return solve(arm, T, psi, q0, tol, max_iter, seeds, restarts)

@@ -34,8 +34,10 @@ __all__ = [
     "edge_point",
     "domain_values",
     "grid_residuals",
+    "in_grid",
     "island",
     "node",
+    "node_at",
     "down",
     "ray_root",
     "row_data",
@@ -396,22 +398,28 @@ def _unrotate_j4(r, c4, s4, v0, v1, v2):  # type: ignore[no-untyped-def]
 
 
 @jit_nogil
-def grid_residuals(chain, Tt, n2, n6, E, D):  # type: ignore[no-untyped-def]
-    """e on the four branches at every node of the grid into E (n2, n6, 4), NaN where undefined, and
-    the branches' domain values (:func:`domain_values`) into D (n2, n6, 3).
+def grid_residuals(chain, Tt, gx, E, D):  # type: ignore[no-untyped-def]
+    """e on the four branches at every node of the grid ``gx`` into E (n2, n6, 4), NaN where undefined,
+    and the branches' domain values (:func:`domain_values`) into D (n2, n6, 3).
 
-    The grid is q = −π + (i + ½) 2π/n on both axes (off 0 and π, where axes 1, 3 or 5, 7 may turn
-    parallel).
+    ``gx`` = (first node, spacing, periodic) of q2, then of q6 (:func:`node_at`): a periodic axis
+    covers the circle, q = −π + (i + ½) 2π/n (off 0 and π, where axes 1, 3 or 5, 7 may turn parallel);
+    an axis that is not covers an arc, and its last node is a pad left undefined (NaN), so that
+    stepping from either end of the arc meets an undefined node, never the other end.
     """
-    h2, h6 = 2.0 * np.pi / n2, 2.0 * np.pi / n6
+    n2, n6 = E.shape[0], E.shape[1]
     rows = np.empty((n2, ROW))
     cols = np.empty((n6, COL))
     rok = np.empty(n2, dtype=np.bool_)
     cok = np.empty(n6, dtype=np.bool_)
     for i in range(n2):
-        rok[i] = row_data(chain, -np.pi + (i + 0.5) * h2, rows[i])
+        rok[i] = row_data(chain, node_at(gx, 0, i), rows[i])
     for j in range(n6):
-        cok[j] = col_data(chain, -np.pi + (j + 0.5) * h6, cols[j])
+        cok[j] = col_data(chain, node_at(gx, 1, j), cols[j])
+    if gx[2] == 0.0:
+        rok[n2 - 1] = False
+    if gx[5] == 0.0:
+        cok[n6 - 1] = False
     E[:] = np.nan
     D[:] = np.nan
     qn = np.empty(7)
@@ -435,6 +443,24 @@ def grid_residuals(chain, Tt, n2, n6, E, D):  # type: ignore[no-untyped-def]
 
 
 @inline
+def node_at(gx, axis, i):  # type: ignore[no-untyped-def]
+    """q2 (axis 0) or q6 (axis 1) at node i of the grid gx (:func:`grid_residuals`)."""
+    return gx[3 * axis] + i * gx[3 * axis + 1]
+
+
+@inline
+def in_grid(q, gx, n2, n6):  # type: ignore[no-untyped-def]
+    """Whether q's (q2, q6) lies within the grid's span (modulo 2π) on each axis that is not periodic."""
+    for axis in range(2):
+        if gx[3 * axis + 2] == 0.0:
+            n = n2 if axis == 0 else n6
+            d = np.remainder(q[1 if axis == 0 else 5] - gx[3 * axis], 2.0 * np.pi)
+            if not d <= (n - 2) * gx[3 * axis + 1]:  # the last node is the pad
+                return False
+    return True
+
+
+@inline
 def up(i, n):  # type: ignore[no-untyped-def]
     """(i + 1) mod n for 0 ≤ i < n: the grid's next index without an integer division (a scan does many)."""
     return i + 1 if i + 1 < n else 0
@@ -447,7 +473,7 @@ def down(i, n):  # type: ignore[no-untyped-def]
 
 
 @inline
-def edge_point(chain, Tt, E, i, j, along, b, exact, r, c, q):  # type: ignore[no-untyped-def]
+def edge_point(chain, Tt, E, gx, i, j, along, b, exact, r, c, q):  # type: ignore[no-untyped-def]
     """The configuration where e = 0 on the edge from node (i, j) along q2 (0) or q6 (1), branch b.
 
     ``exact``: Illinois regula falsi to the root (a point of the self-motion to rounding);
@@ -455,8 +481,8 @@ def edge_point(chain, Tt, E, i, j, along, b, exact, r, c, q):  # type: ignore[no
     Returns False when the branch is undefined somewhere on the way.
     """
     n2, n6 = E.shape[0], E.shape[1]
-    h = 2.0 * np.pi / (n2 if along == 0 else n6)
-    q2, q6 = -np.pi + (i + 0.5) * 2.0 * np.pi / n2, -np.pi + (j + 0.5) * 2.0 * np.pi / n6
+    h = gx[1] if along == 0 else gx[4]
+    q2, q6 = node_at(gx, 0, i), node_at(gx, 1, j)
     ea = E[i, j, b]
     eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
     return _edge_root(chain, Tt, q2, q6, along, h, b, ea, eb, exact, r, c, q)
@@ -494,16 +520,16 @@ def _vertex(em, e0, ep, h):  # type: ignore[no-untyped-def]
 
 
 @inline
-def dip(chain, Tt, E, i, j, b, r, c, q):  # type: ignore[no-untyped-def]
+def dip(chain, Tt, E, gx, i, j, b, r, c, q):  # type: ignore[no-untyped-def]
     """A point of a loop that crosses no grid edge near node (i, j): thin across a grid line, or small
     inside a cell. Such a loop bounds a region where e_b has the other sign, so e_b has an extremum
     there of the other sign: the parabolas along the two grid lines, then the 2-D quadratic through
     the 3×3 stencil, point to it; it is refined (three quadratic steps on exact values at ¼ the
     spacing) and, where e_b changes sign, the root between it and the node goes into q."""
     n2, n6 = E.shape[0], E.shape[1]
-    h2, h6 = 2.0 * np.pi / n2, 2.0 * np.pi / n6
+    h2, h6 = gx[1], gx[4]
     e0 = E[i, j, b]
-    q2n, q6n = -np.pi + (i + 0.5) * h2, -np.pi + (j + 0.5) * h6
+    q2n, q6n = node_at(gx, 0, i), node_at(gx, 1, j)
     a_m, a_p = _line(E, i, j, 0, b)
     b_m, b_p = _line(E, i, j, 1, b)
     if np.isnan(a_m) or np.isnan(a_p) or np.isnan(b_m) or np.isnan(b_p):
@@ -574,7 +600,7 @@ def dip(chain, Tt, E, i, j, b, r, c, q):  # type: ignore[no-untyped-def]
 
 
 @inline
-def boundary_point(chain, Tt, E, D, i, j, along, b, r, c, q):  # type: ignore[no-untyped-def]
+def boundary_point(chain, Tt, E, D, gx, i, j, along, b, r, c, q):  # type: ignore[no-untyped-def]
     """A root of e_b between the one defined end of an edge and where branch b ends on it, into q.
 
     A loop near the edge of a branch's domain (where q4 or (q1, q3) stops being real, the branch
@@ -586,8 +612,8 @@ def boundary_point(chain, Tt, E, D, i, j, along, b, r, c, q):  # type: ignore[no
     crossing the path twice, is left to the other seeds and the safety net).
     """
     n2, n6 = E.shape[0], E.shape[1]
-    h = 2.0 * np.pi / (n2 if along == 0 else n6)
-    q2, q6 = -np.pi + (i + 0.5) * 2.0 * np.pi / n2, -np.pi + (j + 0.5) * 2.0 * np.pi / n6
+    h = gx[1] if along == 0 else gx[4]
+    q2, q6 = node_at(gx, 0, i), node_at(gx, 1, j)
     ea = E[i, j, b]
     eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
     forward = np.isnan(eb)
@@ -645,7 +671,7 @@ def _domain_at(chain, Tt, x2, x6, kind, r, c):  # type: ignore[no-untyped-def]
 
 
 @inline
-def island(chain, Tt, D, i, j, along, kind, r, c):  # type: ignore[no-untyped-def]
+def island(chain, Tt, D, gx, i, j, along, kind, r, c):  # type: ignore[no-untyped-def]
     """(found, q2, q6): the top of an island of domain value ``kind`` that no grid node sees, climbed to
     from a crest of the value through node (i, j) along q2 (0) or q6 (1).
 
@@ -666,13 +692,13 @@ def island(chain, Tt, D, i, j, along, kind, r, c):  # type: ignore[no-untyped-de
         em, ep = D[i, down(j, n6), kind], D[i, up(j, n6), kind]
     if not (em <= v and ep <= v):  # also NaN
         return False, 0.0, 0.0
-    h2, h6 = 2.0 * np.pi / n2, 2.0 * np.pi / n6
+    h2, h6 = gx[1], gx[4]
     h = h2 if along == 0 else h6
     c2 = em - 2.0 * v + ep
     if not c2 < 0.0 or v - (ep - em) ** 2 / (8.0 * c2) < -ISLAND_GATE * abs(v):
         return False, 0.0, 0.0
     t = 0.5 * h * (em - ep) / c2
-    x2, x6 = -np.pi + (i + 0.5) * h2, -np.pi + (j + 0.5) * h6
+    x2, x6 = node_at(gx, 0, i), node_at(gx, 1, j)
     o2, o6 = x2, x6
     if along == 0:
         x2 += t
@@ -718,8 +744,8 @@ def island(chain, Tt, D, i, j, along, kind, r, c):  # type: ignore[no-untyped-de
     if not f0 >= 0.0:
         return False, 0.0, 0.0
     # the grid sees the domain when a node of the top's cell is inside it
-    ci = int(np.floor((x2 + np.pi) / h2 - 0.5)) % n2
-    cj = int(np.floor((x6 + np.pi) / h6 - 0.5)) % n6
+    ci = int(np.floor(np.remainder(x2 - gx[0], 2.0 * np.pi) / h2)) % n2
+    cj = int(np.floor(np.remainder(x6 - gx[3], 2.0 * np.pi) / h6)) % n6
     for di in range(2):
         for dj in range(2):
             if D[(ci + di) % n2, (cj + dj) % n6, kind] >= 0.0:

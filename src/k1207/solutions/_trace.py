@@ -15,7 +15,20 @@ import numpy as np
 from .._numba import inline, jit_nogil
 from ..angles import wrap_angle
 from ..ik.compiled import evaluate_task, lu_solve
-from ._search import COL, ROW, boundary_point, col_data, dip, edge_point, grid_residuals, island, node, row_data, up
+from ._search import (
+    COL,
+    ROW,
+    boundary_point,
+    col_data,
+    dip,
+    edge_point,
+    grid_residuals,
+    in_grid,
+    island,
+    node,
+    row_data,
+    up,
+)
 
 __all__ = [
     "BAD_START",
@@ -27,6 +40,7 @@ __all__ = [
     "TOL",
     "TURN_COS",
     "find_loops",
+    "polish",
     "segment_root",
     "trace",
 ]
@@ -38,6 +52,8 @@ H_MIN = 1e-9  # rad: a loop whose step falls below this is reported stuck (a sin
 NEWTON_ITER = 8
 NEIGHBOURS = 40  # rows of the same loop next to a row (steps may shrink near sharp turns)
 PROJECT_ITER = 40  # Newton steps of a safety-net start onto the pose
+POLISH_ITER = 4  # Newton steps on (pose, ψ) from a crossing of ψ found on a loop
+POLISH_FROM = 1e-6  # a crossing farther than this from (pose, ψ) is not polished (left to the caller's check)
 CLOSED, CAP, STUCK, BAD_START, UNDEFINED = 0, 1, 2, 3, 4
 
 
@@ -217,6 +233,35 @@ def segment_root(chain, sew, Tt, qk, tk, lo, hi, kind, j, target, fa, fb, q):  #
     return True, sigma, psi
 
 
+@jit_nogil
+def polish(chain, sew, Tt, psi, q):  # type: ignore[no-untyped-def]
+    """Newton on (pose, ψ = psi) from q (in place), while the largest residual falls; returns it.
+
+    A crossing of ψ found by :func:`segment_root` is exact in arc length σ (to 1e-13), so its ψ is
+    off by up to 1e-13 · |dψ/ds|, more than 1e-12 where ψ turns fast along the loop; J^A is regular
+    there (away from folds), and the Newton steps take it to rounding (~1e-15).
+    """
+    T, JA, M, e, rv, W, piv, dq, _ = _scratch()
+    best = np.inf
+    qb = q.copy()
+    for it in range(POLISH_ITER + 1):
+        ok, _f, ori, pos, dpsi = evaluate_task(chain, sew, q, Tt, psi, T, JA, M, e, rv)
+        if not ok:
+            break
+        worst = max(ori, pos, dpsi)
+        if not worst < best or (it == 0 and worst > POLISH_FROM):
+            best = min(best, worst)
+            break
+        best = worst
+        qb[:] = q
+        if worst <= 1e-15 or it == POLISH_ITER or not lu_solve(JA, e, dq, W, piv):
+            break
+        for j in range(7):
+            q[j] += dq[j]
+    q[:] = qb
+    return best
+
+
 @inline
 def _project(chain, sew, Tt, q, T, JA, M, e, rv, W, piv, dq):  # type: ignore[no-untyped-def]
     """Newton from q (in place) onto the pose Tt holding ψ (J^A with ψ̇ = 0), steps capped at 0.5 rad."""
@@ -338,8 +383,13 @@ def _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt,
 
 
 @jit_nogil
-def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
-    """Every loop of the pose Tt whose (q2, q6) projection the n_grid × n_grid grid sees.
+def find_loops(chain, sew, Tt, gx, n2, n6, n_grid, h_max, starts_q, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
+    """Every loop of the pose Tt whose (q2, q6) projection the n2 × n6 grid ``gx`` sees
+    (:func:`~._search.grid_residuals`: the whole torus, or an arc on an axis).
+
+    Traced rows are bucketed on an n_grid × n_grid grid over the torus, to tell whether a seed lies on
+    a known loop. On a grid over arcs, a seed outside them (from the islands or the safety net) is
+    not traced: the caller asked only for the loops through the region.
 
     Seeds, in order: sign changes of e on grid edges; roots between a defined node and the edge of its
     branch's domain; dips of e at nodes (loops crossing no edge); then, as a safety net for loops the
@@ -351,18 +401,18 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
     pose where ψ is undefined, whose loops could not be traced). Returns (loops, rows, seeds tried);
     loops is −1 when the arrays filled up.
     """
-    n2 = n6 = n_grid
+    nb = n_grid
     E = np.empty((n2, n6, 4))
     D = np.empty((n2, n6, 3))
-    grid_residuals(chain, Tt, n2, n6, E, D)
-    head = np.full(n2 * n6, -1, dtype=np.int64)
+    grid_residuals(chain, Tt, gx, E, D)
+    head = np.full(nb * nb, -1, dtype=np.int64)
     nxt = np.full(P.shape[0], -1, dtype=np.int64)
     r, c, q = np.empty(ROW), np.empty(COL), np.empty(7)
     Tsc, JA, M, e, rv, W, piv, dq, _ = _scratch()
     loops, rows, seen = 0, 0, 0
     starts[0] = 0
     status[status.shape[0] - 1] = 0
-    reach = int(np.ceil(h_max * n2 / (2.0 * np.pi)))
+    reach = int(np.ceil(h_max * nb / (2.0 * np.pi)))
     for sweep in range(2):  # edges (sign changes, then domain edges), then dips at nodes
         for i in range(n2):
             for j in range(n6):
@@ -370,27 +420,31 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
                     ea = E[i, j, b]
                     for along in range(2 if sweep == 0 else 1):
                         if sweep == 1:
-                            if np.isnan(ea) or not dip(chain, Tt, E, i, j, b, r, c, q):
+                            if np.isnan(ea) or not dip(chain, Tt, E, gx, i, j, b, r, c, q):
                                 continue
                         else:
+                            if (i == n2 - 1 and along == 0 and gx[2] == 0.0) or (
+                                j == n6 - 1 and along == 1 and gx[5] == 0.0
+                            ):
+                                continue  # from the pad to the arc's other end: not an edge
                             eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
                             if np.isnan(ea) and np.isnan(eb):
                                 continue
                             if np.isnan(ea) or np.isnan(eb):
-                                if not boundary_point(chain, Tt, E, D, i, j, along, b, r, c, q):
+                                if not boundary_point(chain, Tt, E, D, gx, i, j, along, b, r, c, q):
                                     continue
                             else:
                                 if (ea > 0.0) == (eb > 0.0):
                                     continue
-                                if edge_point(chain, Tt, E, i, j, along, b, False, r, c, q) and _known(
-                                    q, P, head, nxt, n2, n6, reach, 0.75 * h_max
+                                if edge_point(chain, Tt, E, gx, i, j, along, b, False, r, c, q) and _known(
+                                    q, P, head, nxt, nb, nb, reach, 0.75 * h_max
                                 ):
                                     continue
-                                if not edge_point(chain, Tt, E, i, j, along, b, True, r, c, q):
+                                if not edge_point(chain, Tt, E, gx, i, j, along, b, True, r, c, q):
                                     continue
                         seen += 1
                         loops, rows = _add(
-                            chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, n2, n6, loops, rows
+                            chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows
                         )
                         if loops < 0:
                             return loops, rows, seen
@@ -401,7 +455,7 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
         for j in range(n6):
             for kind in range(3):
                 for along in range(2):
-                    found, x2, x6 = island(chain, Tt, D, i, j, along, kind, r, c)
+                    found, x2, x6 = island(chain, Tt, D, gx, i, j, along, kind, r, c)
                     if not found or not (row_data(chain, x2, r) and col_data(chain, x6, c)):
                         continue
                     for b in range(4):
@@ -411,18 +465,20 @@ def find_loops(chain, sew, Tt, n_grid, h_max, starts_q, P, PSI, G, TAN, S, start
                         q[1], q[5] = x2, x6
                         if not ok or not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq):
                             continue
+                        if not in_grid(q, gx, n2, n6):
+                            continue
                         seen += 1
                         loops, rows = _add(
-                            chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, n2, n6, loops, rows
+                            chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows
                         )
                         if loops < 0:
                             return loops, rows, seen
     for k in range(starts_q.shape[0]):
         q[:] = starts_q[k]
-        if not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq):
+        if not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq) or not in_grid(q, gx, n2, n6):
             continue
         seen += 1
-        loops, rows = _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, n2, n6, loops, rows)
+        loops, rows = _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows)
         if loops < 0:
             return loops, rows, seen
     return loops, rows, seen

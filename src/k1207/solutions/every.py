@@ -2,7 +2,8 @@
 
 Each loop of :func:`~k1207.solutions.loops.self_motion_loops` meets ψ = ψ_t where ψ along it
 crosses ψ_t; between two rows ψ is monotone once the loop's folds are inserted, so every crossing
-lies in one segment and is found there by the tracer's own corrector (Illinois on σ), to rounding.
+lies in one segment and is found there by the tracer's own corrector (Illinois on σ), then polished
+by Newton on (pose, ψ) to rounding.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ __all__ = [
     "inside_limits",
     "into_limits",
     "solutions_at",
+    "takes_arm",
 ]
 
 Array = NDArray[np.float64]
@@ -79,6 +81,7 @@ def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: fl
             continue
         ok, _, _ = _trace.segment_root(chain, sew, Tt, loop.q[k], loop.tangent[k], sa, sb, 2, 0, psi, fa, fb, q)
         if ok:
+            _trace.polish(chain, sew, Tt, psi, q)  # exact in σ; ψ to rounding
             out.append(q.copy())
     return out
 
@@ -156,8 +159,17 @@ def ik_all(
         raise ValueError(f"psi must be a finite angle in radians, got {psi!r}")
     if not (isinstance(tol, (int, float)) and 0 < tol < 1e-3):
         raise ValueError(f"tol must be in (0, 1e-3), got {tol!r}")
-    found = pose_loops(arm, Tt, grid, max_step, loops)
+    found = pose_loops(arm, Tt, grid, max_step, loops, within_limits=True)
     return solutions_at(arm, found, Tt, float(wrap_angles(psi_t)), float(tol))
+
+
+def takes_arm(arm: SEWArm) -> bool:
+    """Whether the every-solution search can take ``arm`` (the compiled kernels and axes 1, 3 and 5, 7 meeting)."""
+    try:
+        kernel_data(arm)
+    except ModelNotSupported:
+        return False
+    return True
 
 
 def complete_ik(
@@ -169,7 +181,7 @@ def complete_ik(
     from .intervals import feasible_psi, merge_intervals
 
     try:
-        loops = pose_loops(arm, target)
+        loops = pose_loops(arm, target, within_limits=True)
     except (ModelNotSupported, IncompleteSearch):
         return None
     chain, sew = kernel_data(arm)

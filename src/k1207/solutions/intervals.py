@@ -160,6 +160,6 @@ def psi_intervals(
     chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
     pieces: list[tuple[float, float]] = []
-    for loop in pose_loops(arm, Tt, grid, max_step, loops):
+    for loop in pose_loops(arm, Tt, grid, max_step, loops, within_limits=True):
         pieces += feasible_psi(chain, sew, Tt, loop, limits)
     return merge_intervals(pieces)

@@ -9,6 +9,8 @@ projection crosses a grid line — and traces each whole by arc-length continuat
 
 from __future__ import annotations
 
+import functools
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -33,7 +35,9 @@ __all__ = [
     "MAX_STEP",
     "SelfMotionLoop",
     "check_psi_defined",
+    "grid_axes",
     "kernel_data",
+    "limits_box",
     "pose_loops",
     "self_motion_loops",
     "trace_loops",
@@ -47,6 +51,28 @@ FOLD_PSI_TOL = 1e-9  # rad: a fold's ψ is bisected to within this of the extrem
 _CAPACITY = 40_000  # traced rows per pose (a K-1207 pose uses 400–1 500)
 SAFETY_STARTS = 48  # configurations projected onto the pose after the grid (the safety net: docs/every-solution.md)
 _STARTS = np.random.default_rng(1207).uniform(-np.pi, np.pi, (SAFETY_STARTS, 7))  # fixed: results are deterministic
+BOX_SAFETY_STARTS = 8  # the fewest safety-net starts over a box (trace_loops)
+_LOCAL = threading.local()  # per thread: the tracer's row buffers (reused; loops copy their rows out)
+
+
+def _buffers() -> tuple[Array, Array, Array, Array, Array, NDArray[np.int64], NDArray[np.int64]]:
+    """This thread's (P, PSI, G, TAN, S, starts, status) for :func:`~._trace.find_loops` (allocated once:
+    fresh arrays of _CAPACITY rows cost page faults at every call)."""
+    try:
+        return _LOCAL.buffers  # type: ignore[no-any-return]
+    except AttributeError:
+        _LOCAL.buffers = (
+            np.empty((_CAPACITY, 7)),
+            np.empty(_CAPACITY),
+            np.empty(_CAPACITY),
+            np.empty((_CAPACITY, 7)),
+            np.empty(_CAPACITY),
+            np.empty(257, dtype=np.int64),
+            np.empty(257, dtype=np.int64),
+        )
+        return _LOCAL.buffers  # type: ignore[no-any-return]
+
+
 _STRUCTURE_TOL = 1e-9  # m: axes 1, 3 (and 5, 7) must meet to within this for the grid's closed forms
 
 
@@ -188,11 +214,18 @@ GIVEN_LOOP_TOL = 1e-9  # m, rad: a given loop's rows must lie on the pose to thi
 
 
 def pose_loops(
-    arm: SEWArm, Tt: Array, grid: int = GRID, max_step: float = MAX_STEP, loops: Sequence[SelfMotionLoop] | None = None
+    arm: SEWArm,
+    Tt: Array,
+    grid: int = GRID,
+    max_step: float = MAX_STEP,
+    loops: Sequence[SelfMotionLoop] | None = None,
+    within_limits: bool = False,
 ) -> list[SelfMotionLoop]:
     """The loops of the pose Tt (a rigid transform): ``loops`` when given, checked to be of this pose
     (their first rows, by the arm's forward kinematics; an empty list is the answer for a pose out of
-    reach), else traced (:func:`trace_loops`)."""
+    reach), else traced (:func:`trace_loops`): every loop, or with ``within_limits`` every loop that
+    passes through the box of q2's and q6's limits (:func:`limits_box`; all that configurations inside
+    the limits need)."""
     if not (isinstance(grid, (int, np.integer)) and 8 <= grid <= 1024):
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
@@ -200,7 +233,8 @@ def pose_loops(
     if loops is None:
         chain, sew = kernel_data(arm)
         check_psi_defined(arm, chain, Tt)
-        return trace_loops(chain, sew, Tt, int(grid), float(max_step))
+        box = limits_box(arm) if within_limits else None
+        return trace_loops(chain, sew, Tt, int(grid), float(max_step), box=box)
     try:
         given = list(loops)  # traced for this pose (checked below), so its ψ and structure checks were passed then
     except TypeError:
@@ -225,20 +259,71 @@ def pose_loops(
     return given
 
 
+def limits_box(arm: SEWArm) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
+    """(q2's, q6's) limits (lower, upper), each None when the joint turns fully (or is unlimited)."""
+    from ..ik.limits import JointLimits
+
+    limits = JointLimits.of(arm)
+    q2, q6 = ((float(limits.lower[j]), float(limits.upper[j])) if limits.clamp[j] else None for j in (1, 5))
+    return q2, q6
+
+
+@functools.lru_cache(maxsize=256)
+def _axis(n_grid: int, arc: tuple[float, float] | None) -> tuple[tuple[float, float, float], int]:
+    """((first node, spacing, periodic), nodes) of one grid axis: the torus grid's, or over an arc."""
+    h_torus = 2 * np.pi / n_grid
+    if arc is None or arc[1] - arc[0] + 2 * h_torus >= 2 * np.pi:
+        return (-np.pi + 0.5 * h_torus, h_torus, 1.0), n_grid
+    lo, hi = arc
+    cells = max(1, int(np.ceil((hi - lo) / h_torus)))
+    h = (hi - lo) / cells  # no coarser than the torus grid, with nodes on both ends of the arc …
+    for shift in (0.0, 0.25, 0.5, 0.75):  # … unless one falls near 0 or π (axes 1, 3 or 5, 7 may be parallel)
+        first = lo - (1.0 + shift) * h  # a cell beyond each end, so that every node of the arc has two neighbours
+        n = cells + 3 + (1 if shift else 0)
+        x = first + h * np.arange(n)
+        if np.min(np.abs(np.remainder(x + 0.5 * np.pi, np.pi) - 0.5 * np.pi)) >= 0.1 * h:
+            break
+    return (first, h, 0.0), n + 1  # and the pad (grid_residuals)
+
+
+def grid_axes(
+    n_grid: int, box: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None
+) -> tuple[Array, int, int]:
+    """(gx (6,), n2, n6) of the search grid (:func:`~._search.grid_residuals`): the n_grid × n_grid torus,
+    or over the arcs of ``box`` (q2's, q6's (lower, upper), None for a full turn) with no coarser spacing."""
+    (a2, n2), (a6, n6) = (_axis(n_grid, None if box is None else box[k]) for k in range(2))
+    return np.array((*a2, *a6), dtype=np.float64), n2, n6
+
+
 def trace_loops(
-    chain: Array, sew: Array, Tt: Array, grid: int, max_step: float, safety_starts: Array = _STARTS
+    chain: Array,
+    sew: Array,
+    Tt: Array,
+    grid: int,
+    max_step: float,
+    safety_starts: Array = _STARTS,
+    box: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None,
 ) -> list[SelfMotionLoop]:
-    """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm.
+    """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm; with ``box``
+    (:func:`limits_box`), every loop through it.
 
     ``safety_starts`` (S, 7): the safety net's configurations (tests pass none to check the grid's
-    own seeds)."""
-    P, PSI, G = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY), np.empty(_CAPACITY)
-    TAN, S = np.empty((_CAPACITY, 7)), np.empty(_CAPACITY)
-    starts, status = np.empty(257, dtype=np.int64), np.empty(257, dtype=np.int64)
+    own seeds). Over a box they are spread over its arcs of q2, q6, and the first of them are used,
+    as many as keep the torus net's density in (q2, q6) (at least :data:`BOX_SAFETY_STARTS`)."""
+    P, PSI, G, TAN, S, starts, status = _buffers()
+    gx, n2, n6 = grid_axes(grid, box)
+    nets = np.array(safety_starts, dtype=np.float64, order="C", ndmin=2)
+    fraction = 1.0
+    for j, axis in ((1, 0), (5, 1)):
+        if gx[3 * axis + 2] == 0.0 and box is not None and (arc := box[axis]) is not None:
+            # over an arc, the net's starts spread over it (the search keeps only what is found there)
+            nets[:, j] = arc[0] + np.remainder(nets[:, j] + np.pi, 2 * np.pi) / (2 * np.pi) * (arc[1] - arc[0])
+            fraction *= (arc[1] - arc[0]) / (2 * np.pi)
+    if fraction < 1.0:
+        nets = nets[: max(min(BOX_SAFETY_STARTS, len(nets)), int(np.ceil(fraction * len(nets))))].copy()
     n_loops, _, _ = _trace.find_loops(
-        chain, sew, Tt, grid, max_step, np.ascontiguousarray(safety_starts, dtype=np.float64), P, PSI, G, TAN, S,
-        starts, status,
-    )  # fmt: skip
+        chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status
+    )
     if n_loops < 0:
         raise IncompleteSearch(f"this pose's loops need more than {_CAPACITY} rows or 256 loops")
     if status[-1] > 0:
