@@ -196,7 +196,15 @@ def test_the_wide_starts_give_way_to_the_every_solution_search(k1207, tmp_path):
     path = tmp_path / "random.urdf"
     path.write_text(_random_chain_urdf(np.random.default_rng(2)))  # axes 1, 3 do not meet: no search
     other = SEWArm.from_urdf(path, shoulder="l1", elbow="l4", wrist="l7", end_effector="l7")
-    assert native._arm_ik(other).wide(True)
+    assert not native._arm_ik(other).wide(True)  # not known until a failure asks the search
+    rng = np.random.default_rng(9)
+    for _ in range(40):  # one table start only: some fail, and the search refuses this arm
+        q = rng.uniform(-np.pi, np.pi, 7)
+        r = other.ik(other.fk(q), other.elbow_angle(q), seeds=1)
+        if native._arm_ik(other).searchable_ is not None:
+            break
+    assert native._arm_ik(other).wide(True)  # the refused arm gets the wide starts from then on
+    assert r.success, r.reason  # the failed solve was run again with them (or by the Python solver)
     narrow, wide = native._options(True, True, 24, TOL, 50, False), native._options(True, True, 24, TOL, 50, True)
     assert narrow[OPT_K_WIDE] == narrow[OPT_K_NEAR] == 24 and wide[OPT_K_WIDE] == native.WIDE * 24
 

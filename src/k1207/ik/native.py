@@ -98,13 +98,13 @@ class _ArmIK:
 
     def wide(self, restarts: bool) -> bool:
         """Whether the wide starts run: not when the every-solution search follows a failure (``restarts``
-        and an arm it takes). It is complete and, where a start fails, costs about what they cost."""
-        if not restarts or not COMPLETE_SEARCH:
-            return True
-        if self.searchable_ is None:
-            arm = self.arm()
-            self.searchable_ = arm is not None and COMPLETE_SEARCH[0][1](arm)
-        return not self.searchable_
+        and an arm it takes). It is complete and, where a start fails, costs about what they cost.
+
+        Until a failure has asked the search, the arm is taken to be one it takes (telling loads the
+        search's kernels: 10 ms that a first call need not pay); :func:`_row_result` then solves again
+        with the wide starts if it was not.
+        """
+        return not restarts or not COMPLETE_SEARCH or self.searchable_ is False
 
     def bounded(self) -> bool:
         """Put the rigorous reach bounds into P (once; :func:`wrist_interval` on the coarse grid).
@@ -416,8 +416,14 @@ def _row_result(
                  dpsi if q is not None else math.inf, "no start converged", tol, target, psi, int(res[4]))  # fmt: skip
     start = None if q0 is None else joint_vector(q0, 7, name="q0").copy()
     if COMPLETE_SEARCH and restarts:  # full effort asked (restarts): the every-solution search decides
-        found = COMPLETE_SEARCH[0][0](arm, target, psi, start, tol)
+        search, takes = COMPLETE_SEARCH[0]
+        found = search(arm, target, psi, start, tol)
+        if found is None and data.searchable_ is None:
+            data.searchable_ = takes(arm)
+            if not data.searchable_:  # the wide starts were skipped for a search that cannot take the arm
+                return solve(arm, raw, psi, q0, tol, max_iter, seeds, restarts)
         if found is not None:  # a solution, or why there is none (with the nearest feasible configuration)
+            data.searchable_ = True
             q_all, (pos_a, ori_a, dpsi_a), why = found
             if q_all is not None and why == "converged":
                 return IKResult.of(q_all, True, int(res[3]), pos_a, ori_a, dpsi_a, why, tol, target, psi, int(res[4]))
