@@ -3,8 +3,9 @@
     python benchmarks/every_solution.py              # N = 100 random reachable poses per arm, about 1 min
     python benchmarks/every_solution.py --n 300      # more poses
 
-Poses are 0T_ee(q) of random q (uniform in [−π, π]⁷ for the K-1207 arms; inside the real joint
-limits for the Panda, which needs example-robot-data and is skipped without it), ψ = ψ(q). Each
+Poses are 0T_ee(q) of random q (uniform in [−π, π]⁷ for the K-1207 arms, inside the limits of the
+K-1207 with the URDF limits of viz/psi_map.py; inside the real joint limits for the Panda, which
+needs example-robot-data and is skipped without it), ψ = ψ(q). Each
 call is timed per pose after a warm-up call (numba kernels loaded); the table gives the median
 and the 90th percentile over the poses, and the median as a multiple of one Pinocchio
 ``forwardKinematics`` and of one compiled ``arm.ik`` (both timed in the same run, on the same
@@ -18,6 +19,7 @@ import argparse
 import os
 import statistics
 import sys
+import tempfile
 import time
 import timeit
 from collections.abc import Callable
@@ -40,6 +42,18 @@ TARGET_MS = 2.0  # the target: ik_all and psi_intervals median per pose
 
 def arms_to_run() -> list[tuple[str, Any]]:
     out: list[tuple[str, Any]] = [("K-1207", K1207()), ("zero-offset", K1207(zero_offset=True))]
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "viz"))
+    try:
+        from psi_map import LIMITS, limited_k1207  # the K-1207 of the README's map: limits set in its URDF
+    except ImportError as exc:  # matplotlib missing (the viz extra)
+        print(f"K-1207 with URDF limits skipped: {exc}", file=sys.stderr)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            shown = ", ".join(
+                f"q{name[-1]} ±{hi:g}" if lo == -hi else f"q{name[-1]} [{lo:g}, {hi:g}]"
+                for name, (lo, hi) in LIMITS.items()
+            )
+            out.append((f"K-1207 ({shown})", limited_k1207(Path(tmp))))
     try:
         from k1207.arms import panda
 

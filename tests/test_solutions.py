@@ -375,6 +375,22 @@ def test_the_search_over_the_limits_box_finds_every_loop_through_it(make, tmp_pa
     assert through_total >= 6  # every pose made inside the limits has a loop through the box
 
 
+def test_a_pose_with_no_loop_through_the_limits_box_is_told_apart_from_out_of_reach(tmp_path):
+    # the box search finds nothing there; ik still says that the pose has configurations, none inside the limits
+    arm = _k1207_tight(tmp_path)
+    rng = np.random.default_rng(23)
+    for _ in range(20):
+        T = arm.fk(rng.uniform(-np.pi, np.pi, 7))  # (the model's FK takes any q)
+        full = arm.self_motion_loops(T)
+        if full and arm.psi_intervals(T, loops=full) == []:
+            break
+    else:
+        pytest.fail("no pose without configurations inside the limits among 20 random ones")
+    assert arm.psi_intervals(T) == [] and arm.ik_all(T, 0.3).shape == (0, 7)
+    r = arm.ik(T, 0.3)
+    assert not r.success and r.reason == "no configuration of this pose lies inside the joint limits", r.reason
+
+
 @pytest.mark.parametrize(
     "arc", [(-1.7628, 1.7628), (-0.0175, 3.7525), (0.5, 0.6), (-1.0, 1.0), (-0.3, 0.3), (-3.0, 3.0), (-np.pi, np.pi)]
 )

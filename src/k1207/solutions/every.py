@@ -180,14 +180,16 @@ def complete_ik(
     the search does not take this arm or this pose (the Python solver then tries)."""
     from .intervals import feasible_psi, merge_intervals
 
+    inf3 = (np.inf, np.inf, np.inf)
     try:
         loops = pose_loops(arm, target, within_limits=True)
+        if not loops and pose_loops(arm, target):  # loops, but none through the limits' box
+            return None, inf3, "no configuration of this pose lies inside the joint limits"
     except (ModelNotSupported, IncompleteSearch):
         return None
     chain, sew = kernel_data(arm)
-    inf3 = (np.inf, np.inf, np.inf)
     if not loops:
-        return None  # no loop found: let the Python solver say why (reach, orientation)
+        return None  # no loop at all: let the Python solver say why (reach, orientation)
     psi_w = float(wrap_angles(psi))
     Q = solutions_at(arm, loops, target, psi_w, tol)
     if len(Q):
