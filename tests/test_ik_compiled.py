@@ -185,24 +185,35 @@ def test_a_psi_outside_the_limited_self_motion_says_so():
     assert np.all(r.q >= q_star - 0.3) and np.all(r.q <= q_star + 0.3)
 
 
-def test_the_wide_starts_give_way_to_the_every_solution_search(k1207, tmp_path):
-    # the search is complete, so where it follows a failed solve (restarts, an arm it takes) the
-    # compiled call stops after the near starts; elsewhere it tries the WIDE·seeds nearest entries
+def test_the_wide_starts_give_way_to_the_every_solution_search_where_it_is_cheap(k1207, tmp_path):
+    # the search is complete, so where it follows a failed solve (restarts) and costs less than failing
+    # wide starts (a small limits' box of q2, q6), the compiled call stops after the near starts;
+    # elsewhere it tries the WIDE·seeds nearest entries
     from k1207.ik.compiled import OPT_K_NEAR, OPT_K_WIDE
+    from k1207.solutions.every import search_is_cheap
     from tests.test_kernels import _random_chain_urdf
 
-    data = native._arm_ik(k1207)
-    assert not data.wide(True) and data.wide(False)
-    path = tmp_path / "random.urdf"
-    path.write_text(_random_chain_urdf(np.random.default_rng(2)))  # axes 1, 3 do not meet: no search
-    other = SEWArm.from_urdf(path, shoulder="l1", elbow="l4", wrist="l7", end_effector="l7")
-    assert not native._arm_ik(other).wide(True)  # not known until a failure asks the search
+    assert not search_is_cheap(k1207) and native._arm_ik(k1207).wide(True)  # the whole torus: ≈ 12 ms
+    q_star = np.array([0.3, -0.6, 0.4, 1.2, -0.5, 0.7, 0.2])
+    model = pin.buildModelFromXML(urdf_text())
+    model.lowerPositionLimit, model.upperPositionLimit = q_star - 0.3, q_star + 0.3
+    tight = SEWArm(
+        model, shoulder="link_1", elbow="link_4", wrist="link_7", end_effector="link_7", link_frames=LINK_FRAMES
+    )
+    data = native._arm_ik(tight)
+    assert search_is_cheap(tight) and not data.wide(True) and data.wide(False)
+
+    model = pin.buildModelFromXML(_random_chain_urdf(np.random.default_rng(2)))  # axes 1, 3 do not meet: no search
+    model.lowerPositionLimit, model.upperPositionLimit = np.full(7, -1.0), np.full(7, 1.0)
+    other = SEWArm(model, shoulder="l1", elbow="l4", wrist="l7", end_effector="l7")
+    assert search_is_cheap(other) and not native._arm_ik(other).wide(True)  # refusal not known until a failure
     rng = np.random.default_rng(9)
     for _ in range(40):  # one table start only: some fail, and the search refuses this arm
-        q = rng.uniform(-np.pi, np.pi, 7)
+        q = rng.uniform(-1.0, 1.0, 7)
         r = other.ik(other.fk(q), other.elbow_angle(q), seeds=1)
         if native._arm_ik(other).searchable_ is not None:
             break
+    assert native._arm_ik(other).searchable_ is False
     assert native._arm_ik(other).wide(True)  # the refused arm gets the wide starts from then on
     assert r.success, r.reason  # the failed solve was run again with them (or by the Python solver)
     narrow, wide = native._options(True, True, 24, TOL, 50, False), native._options(True, True, 24, TOL, 50, True)

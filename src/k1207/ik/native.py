@@ -61,10 +61,11 @@ TABLE_SEED = 0x7AB1E5
 W_PSI = 0.25  # weight of wrap(ψ − ψ_t)² in the table distance (orientation weighs ‖ΔR‖²_F / 8)
 WIDE = 8  # when the `seeds` nearest table entries fail, the compiled loop tries the next ones up to WIDE·seeds
 BATCH_CHUNK = 16  # rows per task of the batch thread pool
-# The every-solution search (k1207.solutions registers it; ik does not import it): (search, takes). search is
-# called when the compiled starts fail and returns (q or None, (pos, ori, dψ) residuals, reason) or None to
-# fall back to Python; takes(arm) tells whether it can take the arm at all.
-COMPLETE_SEARCH: list[tuple[Callable[..., Any], Callable[[Any], bool]]] = []
+# The every-solution search (k1207.solutions registers it; ik does not import it): (search, takes, cheap).
+# search is called when the compiled starts fail and returns (q or None, (pos, ori, dψ) residuals, reason)
+# or None to fall back to Python; takes(arm) tells whether it can take the arm at all; cheap(arm), without
+# loading its kernels, whether it costs less than failing wide starts (which it then replaces).
+COMPLETE_SEARCH: list[tuple[Callable[..., Any], Callable[[Any], bool], Callable[[Any], bool]]] = []
 FALLBACKS = [0]  # how many solves the Python solver finished (for benchmarks/ik.py)
 _MARGIN = 1e-9  # m added to the reach intervals for rounding in the distance itself
 
@@ -94,17 +95,23 @@ class _ArmIK:
     table_array: Array | None = None  # (20, TABLE_SIZE): per column q, then 0T_ee and ψ (compiled.TABLE_COLUMNS)
     table_seconds: float = math.nan
     searchable_: bool | None = None
+    search_first_: bool | None = None
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def wide(self, restarts: bool) -> bool:
-        """Whether the wide starts run: not when the every-solution search follows a failure (``restarts``
-        and an arm it takes). It is complete and, where a start fails, costs about what they cost.
+        """Whether the wide starts run: not when the every-solution search follows a failure (``restarts``)
+        and costs less than failing wide starts (≈ 5 ms): it is complete, so it decides instead.
 
         Until a failure has asked the search, the arm is taken to be one it takes (telling loads the
         search's kernels: 10 ms that a first call need not pay); :func:`_row_result` then solves again
         with the wide starts if it was not.
         """
-        return not restarts or not COMPLETE_SEARCH or self.searchable_ is False
+        if not restarts or not COMPLETE_SEARCH or self.searchable_ is False:
+            return True
+        if self.search_first_ is None:
+            arm = self.arm()
+            self.search_first_ = arm is not None and COMPLETE_SEARCH[0][2](arm)
+        return not self.search_first_
 
     def bounded(self) -> bool:
         """Put the rigorous reach bounds into P (once; :func:`wrist_interval` on the coarse grid).
@@ -416,11 +423,11 @@ def _row_result(
                  dpsi if q is not None else math.inf, "no start converged", tol, target, psi, int(res[4]))  # fmt: skip
     start = None if q0 is None else joint_vector(q0, 7, name="q0").copy()
     if COMPLETE_SEARCH and restarts:  # full effort asked (restarts): the every-solution search decides
-        search, takes = COMPLETE_SEARCH[0]
+        search, takes, _ = COMPLETE_SEARCH[0]
         found = search(arm, target, psi, start, tol)
         if found is None and data.searchable_ is None:
             data.searchable_ = takes(arm)
-            if not data.searchable_:  # the wide starts were skipped for a search that cannot take the arm
+            if not data.searchable_ and data.search_first_:  # wide starts skipped for a search that refuses the arm
                 return solve(arm, raw, psi, q0, tol, max_iter, seeds, restarts)
         if found is not None:  # a solution, or why there is none (with the nearest feasible configuration)
             data.searchable_ = True

@@ -11,13 +11,13 @@
 from __future__ import annotations
 
 from ..ik import native as _native
-from .every import complete_ik, ik_all, takes_arm
+from .every import complete_ik, ik_all, search_is_cheap, takes_arm
 from .intervals import psi_intervals
 from .loops import SelfMotionLoop, self_motion_loops
 from .maps import count_map, feasible_fraction_map, psi_intervals_batch
 
 if not _native.COMPLETE_SEARCH:  # arm.ik asks the every-solution search when its compiled starts fail
-    _native.COMPLETE_SEARCH.append((complete_ik, takes_arm))
+    _native.COMPLETE_SEARCH.append((complete_ik, takes_arm, search_is_cheap))
 
 __all__ = [
     "SelfMotionLoop",

@@ -21,7 +21,7 @@ from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, pose_loops
+from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, limits_box, pose_loops
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -34,12 +34,14 @@ __all__ = [
     "ik_all",
     "inside_limits",
     "into_limits",
+    "search_is_cheap",
     "solutions_at",
     "takes_arm",
 ]
 
 Array = NDArray[np.float64]
 
+CHEAP_FRACTION = 0.25  # the search over a (q2, q6) box of at most this part of the torus: ≲ 4 ms (search_is_cheap)
 DUPLICATE_TOL = 1e-9  # rad: two solutions closer than this (modulo 2π per joint) are one
 LIMIT_TOL = 1e-12  # rad: a joint this far past a limit (rounding of a bisected end) counts as at it
 
@@ -170,6 +172,18 @@ def takes_arm(arm: SEWArm) -> bool:
     except ModelNotSupported:
         return False
     return True
+
+
+def search_is_cheap(arm: SEWArm) -> bool:
+    """Whether a failed ``arm.ik`` should ask the search instead of its wide starts (which cost ≈ 5 ms when
+    they fail, a median of ≈ 3 ms when they succeed): when the limits' (q2, q6) box covers at most
+    :data:`CHEAP_FRACTION` of the torus, the search costs ≈ 1.5 ms + that fraction × 11 ms (measured:
+    docs/ik-benchmark.md). Reads the limits only (no kernels loaded)."""
+    fraction = 1.0
+    for arc in limits_box(arm):
+        if arc is not None:
+            fraction *= (arc[1] - arc[0]) / (2 * np.pi)
+    return fraction <= CHEAP_FRACTION
 
 
 def complete_ik(
