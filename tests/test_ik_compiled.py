@@ -216,6 +216,16 @@ def test_the_wide_starts_give_way_to_the_every_solution_search_where_it_is_cheap
     assert native._arm_ik(other).searchable_ is False
     assert native._arm_ik(other).wide(True)  # the refused arm gets the wide starts from then on
     assert r.success, r.reason  # the failed solve was run again with them (or by the Python solver)
+    # a batch on a new copy of the arm (which learns the refusal in its first failing row) gives the
+    # rows of single calls on another new copy: the same starts whatever the arm has learnt
+    qs = rng.uniform(-1.0, 1.0, (12, 7))
+    Ts, psis = np.array([other.fk(q) for q in qs]), np.array([other.elbow_angle(q) for q in qs])
+    batch = SEWArm(model, shoulder="l1", elbow="l4", wrist="l7", end_effector="l7").ik(Ts, psis, seeds=1)
+    single = SEWArm(model, shoulder="l1", elbow="l4", wrist="l7", end_effector="l7")
+    for k in range(len(qs)):
+        r = single.ik(Ts[k], psis[k], seeds=1)
+        assert r.success == batch.success[k] and r.iterations == batch.iterations[k]
+        np.testing.assert_array_equal(r.q, batch.q[k])
     narrow, wide = native._options(True, True, 24, TOL, 50, False), native._options(True, True, 24, TOL, 50, True)
     assert narrow[OPT_K_WIDE] == narrow[OPT_K_NEAR] == 24 and wide[OPT_K_WIDE] == native.WIDE * 24
 

@@ -392,7 +392,18 @@ def test_a_pose_with_no_loop_through_the_limits_box_is_told_apart_from_out_of_re
 
 
 @pytest.mark.parametrize(
-    "arc", [(-1.7628, 1.7628), (-0.0175, 3.7525), (0.5, 0.6), (-1.0, 1.0), (-0.3, 0.3), (-3.0, 3.0), (-np.pi, np.pi)]
+    "arc",
+    [
+        (-1.7628, 1.7628),
+        (-0.0175, 3.7525),
+        (0.5, 0.6),
+        (-1.0, 1.0),
+        (-0.3, 0.3),
+        (-3.0, 3.0),
+        (-np.pi, np.pi),
+        (0.0, 0.0),  # a joint fixed at 0 (axes 1, 3 parallel there): nodes off it
+        (np.pi - 1e-3, np.pi),
+    ],
 )
 def test_grid_axes_cover_an_arc_with_cells_no_coarser_than_the_torus(arc):
     from k1207.solutions.loops import grid_axes

@@ -16,10 +16,11 @@ Per arm, built once and kept in memory (weakly keyed by the arm, thread-safe):
   :func:`~k1207.ik.reach.reach_bound`, a scale only).
 
 A solve runs the loop from q0 (then, with ``restarts``, the table's nearest entries) or from the
-``seeds`` nearest entries, then — for an arm the every-solution search does not take, or without
-``restarts`` — the next ones up to the :data:`WIDE`·``seeds`` nearest, all inside one compiled call.
-When every start fails, the every-solution search (complete, so it replaces the wide starts) gives
-a solution or the reason there is none. Only when it cannot take the arm or the pose does the Python solver
+``seeds`` nearest entries, then the next ones up to the :data:`WIDE`·``seeds`` nearest (the wide
+starts), all inside one compiled call — the wide starts skipped where the every-solution search
+follows and is cheap (:meth:`_ArmIK.wide`). When every start fails, the search (with ``restarts``)
+gives a solution or the reason there is none; where it gives neither (an arm or a pose it cannot
+take), the wide starts run if they were skipped. Only then does the Python solver
 (:func:`k1207.ik.solve.solve_ik`: self-motion walks, branch flips, the tight reach interval) take
 over, for a solution or a reason. Batches split their rows over a thread pool; the compiled call
 releases the GIL, and each row runs exactly the computation of the single call, so a batch row
@@ -364,12 +365,13 @@ def _rows(
     tol: float,
     max_iter: int,
     pool: bool,
+    wide: bool,
 ) -> Array:
     """The compiled solve of every row of Ts (N, 4, 4) C-contiguous float64: the rows of ``out``."""
     solve_rows = _kernel()
     n = len(Ts)
     table = data.table() if q0s is None or restarts else _NO_TABLE
-    opts = _options(q0s is not None, restarts, min(seeds, table.shape[1]), tol, max_iter, data.wide(restarts))
+    opts = _options(q0s is not None, restarts, min(seeds, table.shape[1]), tol, max_iter, wide)
     out = np.empty((n, _OUT_SIZE))
     q0 = _NO_Q if q0s is None else q0s
 
@@ -397,8 +399,12 @@ def _row_result(
     seeds: int,
     restarts: bool,
     name: str,
+    wide: bool,
+    searched: bool = False,
 ) -> IKResult:
-    """The IKResult of one output row of :func:`k1207.ik.compiled.solve_rows` (the layout ``O_*`` there)."""
+    """The IKResult of one output row of :func:`k1207.ik.compiled.solve_rows` (the layout ``O_*`` there);
+    ``wide``: whether the row's solve ran the wide starts; ``searched``: the every-solution search gave
+    no answer for it already."""
     v = row[:18].tolist()
     code = v[0]
     target = row[18:34].reshape(4, 4)
@@ -422,14 +428,16 @@ def _row_result(
     r = IKResult(q, False, int(res[3]), pos if q is not None else math.inf, ori if q is not None else math.inf,
                  dpsi if q is not None else math.inf, "no start converged", tol, target, psi, int(res[4]))  # fmt: skip
     start = None if q0 is None else joint_vector(q0, 7, name="q0").copy()
-    if COMPLETE_SEARCH and restarts:  # full effort asked (restarts): the every-solution search decides
+    if COMPLETE_SEARCH and restarts and not searched:  # full effort asked (restarts): the search decides
         search, takes, _ = COMPLETE_SEARCH[0]
         found = search(arm, target, psi, start, tol)
-        if found is None and data.searchable_ is None:
-            data.searchable_ = takes(arm)
-            if not data.searchable_ and data.search_first_:  # wide starts skipped for a search that refuses the arm
-                return solve(arm, raw, psi, q0, tol, max_iter, seeds, restarts)
-        if found is not None:  # a solution, or why there is none (with the nearest feasible configuration)
+        if found is None:
+            if data.searchable_ is None:
+                data.searchable_ = takes(arm)
+            if not wide:  # no answer, and the wide starts were skipped for it: they run now (the same row
+                # as a solve that ran them at once, as later solves of an arm the search refuses do)
+                return solve(arm, raw, psi, q0, tol, max_iter, seeds, restarts, wide=True, searched=True)
+        else:  # a solution, or why there is none (with the nearest feasible configuration)
             data.searchable_ = True
             q_all, (pos_a, ori_a, dpsi_a), why = found
             if q_all is not None and why == "converged":
@@ -447,12 +455,16 @@ def solve(
     max_iter: Any = 50,
     seeds: Any = N_SEEDS,
     restarts: Any = True,
+    *,
+    wide: bool | None = None,
+    searched: bool = False,
 ) -> IKResult:
     """:func:`k1207.ik.solve_ik` with the compiled loop when ``arm.compiled`` is set (same arguments, result).
 
     The checks are cheap on the common path (a float64 (4, 4) T, a float psi in (−π, π], a float64
     (7,) q0): finiteness, the rigid transform and the reach bounds are checked in the compiled call,
-    and the Python checks run only to raise their messages.
+    and the Python checks run only to raise their messages. ``wide`` and ``searched`` are for the
+    solve again after the every-solution search gave no answer (:func:`_row_result`).
     """
     data = _ARMS.get(arm) or _arm_ik(arm)
     if data is None:
@@ -483,22 +495,25 @@ def solve(
         q0s = np.array(joint_vector(q0, 7, name="q0"))[None]  # a C-contiguous writeable copy
     out = np.empty((1, _OUT_SIZE))
     Ts, psis = raw[None], _psi_array(psi_t)
+    wide_b = data.wide(restarts_b) if wide is None else wide
     if q0 is None:
         table = data.table()
-        opts = _options(False, False, min(seeds_i, table.shape[1]), tol_f, max_iter_i, data.wide(restarts_b))
+        opts = _options(False, False, min(seeds_i, table.shape[1]), tol_f, max_iter_i, wide_b)
     else:
         table_or_none = data.table_array if restarts_b else _NO_TABLE
         if table_or_none is None:  # restarts allowed but no table yet: q0 alone first, the table only if needed
             solve_rows(data.P, _NO_TABLE, Ts, psis, q0s, _options(True, False, 0, tol_f, max_iter_i, True), out, 0, 1)
             if out[0, 0] != 0.0 or out[0, 13] == 0.0:  # refused, or converged from q0: the same row as with it
-                return _row_result(arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T")
+                return _row_result(
+                    arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T", wide_b, searched
+                )
             table_or_none = data.table()
         table = table_or_none
-        opts = _options(True, restarts_b, min(seeds_i, table.shape[1]), tol_f, max_iter_i, data.wide(restarts_b))
+        opts = _options(True, restarts_b, min(seeds_i, table.shape[1]), tol_f, max_iter_i, wide_b)
     solve_rows(data.P, table, Ts, psis, q0s, opts, out, 0, 1)
     if out[0, 0] == 0.0 and out[0, 13] != 0.0 and data.bounded():  # every start failed: first check the reach
-        return solve(arm, T, psi, q0, tol, max_iter, seeds, restarts)
-    return _row_result(arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T")
+        return solve(arm, T, psi, q0, tol, max_iter, seeds, restarts, wide=wide, searched=searched)
+    return _row_result(arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T", wide_b, searched)
 
 
 # -- batches -------------------------------------------------------------------------------------------
@@ -611,7 +626,8 @@ def solve_batch(
                 rows[k] = rigid_transform(raw[k], name=f"Ts[{k}]")
         rows = np.require(rows, requirements=("C", "W"))  # the layout of the compiled kernel (_plain_array)
         starts = None if starts0 is None else np.require(starts0, requirements=("C", "W"))
-        out = _rows(data, rows, psi_t, starts, restarts_b, seeds_i, tol_f, max_iter_i, True)
+        wide_b = data.wide(restarts_b)
+        out = _rows(data, rows, psi_t, starts, restarts_b, seeds_i, tol_f, max_iter_i, True, wide_b)
         for k in range(n):
             results[k] = _row_result(
                 arm,
@@ -625,6 +641,7 @@ def solve_batch(
                 seeds_i,
                 restarts_b,
                 f"Ts[{k}]",
+                wide_b,
             )
     targets = np.array([r.target for r in results if r is not None]).reshape(n, 4, 4)
     done = [r for r in results if r is not None]

@@ -11,8 +11,9 @@ closed forms (docs/every-solution.md):
   e = k5 · (R_d k7) − k5 · k7 vanishes (a rotation about k5 keeps the projection on k5).
 
 So on each of the four branches the self-motion of the pose is the zero set of the scalar e(q2,
-q6): its sign changes along the edges of a grid over the (q2, q6) torus give a point of every loop
-whose projection crosses a grid line. Each is refined along its edge to the root (Illinois) and
+q6): its sign changes along the edges of a grid over the (q2, q6) torus — or over the arcs of the
+joint limits, for the loops through them — give a point of every loop whose projection crosses a
+grid line. Each is refined along its edge to the root (Illinois) and
 returned as a full configuration.
 """
 
@@ -34,7 +35,6 @@ __all__ = [
     "edge_point",
     "domain_values",
     "grid_residuals",
-    "in_grid",
     "island",
     "node",
     "node_at",
@@ -446,18 +446,6 @@ def grid_residuals(chain, Tt, gx, E, D):  # type: ignore[no-untyped-def]
 def node_at(gx, axis, i):  # type: ignore[no-untyped-def]
     """q2 (axis 0) or q6 (axis 1) at node i of the grid gx (:func:`grid_residuals`)."""
     return gx[3 * axis] + i * gx[3 * axis + 1]
-
-
-@inline
-def in_grid(q, gx, n2, n6):  # type: ignore[no-untyped-def]
-    """Whether q's (q2, q6) lies within the grid's span (modulo 2π) on each axis that is not periodic."""
-    for axis in range(2):
-        if gx[3 * axis + 2] == 0.0:
-            n = n2 if axis == 0 else n6
-            d = np.remainder(q[1 if axis == 0 else 5] - gx[3 * axis], 2.0 * np.pi)
-            if not d <= (n - 2) * gx[3 * axis + 1]:  # the last node is the pad
-                return False
-    return True
 
 
 @inline

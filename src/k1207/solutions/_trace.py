@@ -23,7 +23,6 @@ from ._search import (
     dip,
     edge_point,
     grid_residuals,
-    in_grid,
     island,
     node,
     row_data,
@@ -388,8 +387,8 @@ def find_loops(chain, sew, Tt, gx, n2, n6, n_grid, h_max, starts_q, P, PSI, G, T
     (:func:`~._search.grid_residuals`: the whole torus, or an arc on an axis).
 
     Traced rows are bucketed on an n_grid × n_grid grid over the torus, to tell whether a seed lies on
-    a known loop. On a grid over arcs, a seed outside them (from the islands or the safety net) is
-    not traced: the caller asked only for the loops through the region.
+    a known loop. Every seed is traced, also one from an island or the safety net that lands outside
+    a grid over arcs: its loop may still pass through them (the caller keeps what it needs).
 
     Seeds, in order: sign changes of e on grid edges; roots between a defined node and the edge of its
     branch's domain; dips of e at nodes (loops crossing no edge); then, as a safety net for loops the
@@ -465,8 +464,6 @@ def find_loops(chain, sew, Tt, gx, n2, n6, n_grid, h_max, starts_q, P, PSI, G, T
                         q[1], q[5] = x2, x6
                         if not ok or not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq):
                             continue
-                        if not in_grid(q, gx, n2, n6):
-                            continue
                         seen += 1
                         loops, rows = _add(
                             chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows
@@ -475,7 +472,7 @@ def find_loops(chain, sew, Tt, gx, n2, n6, n_grid, h_max, starts_q, P, PSI, G, T
                             return loops, rows, seen
     for k in range(starts_q.shape[0]):
         q[:] = starts_q[k]
-        if not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq) or not in_grid(q, gx, n2, n6):
+        if not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq):
             continue
         seen += 1
         loops, rows = _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows)

@@ -197,10 +197,12 @@ def complete_ik(
     inf3 = (np.inf, np.inf, np.inf)
     try:
         loops = pose_loops(arm, target, within_limits=True)
-        if not loops and pose_loops(arm, target):  # loops, but none through the limits' box
-            return None, inf3, "no configuration of this pose lies inside the joint limits"
     except (ModelNotSupported, IncompleteSearch):
         return None
+    if not loops and any(arc is not None for arc in limits_box(arm)):
+        # no loop through the limits' (q2, q6) box: whether or not the pose has loops elsewhere (a
+        # search of the whole torus would tell, for ≈ 12 ms), none of its configurations is inside
+        return None, inf3, "no configuration of this pose lies inside the joint limits"
     chain, sew = kernel_data(arm)
     if not loops:
         return None  # no loop at all: let the Python solver say why (reach, orientation)

@@ -225,7 +225,7 @@ def pose_loops(
     (their first rows, by the arm's forward kinematics; an empty list is the answer for a pose out of
     reach), else traced (:func:`trace_loops`): every loop, or with ``within_limits`` every loop that
     passes through the box of q2's and q6's limits (:func:`limits_box`; all that configurations inside
-    the limits need)."""
+    the limits need) and possibly some others near it."""
     if not (isinstance(grid, (int, np.integer)) and 8 <= grid <= 1024):
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
@@ -275,6 +275,8 @@ def _axis(n_grid: int, arc: tuple[float, float] | None) -> tuple[tuple[float, fl
     if arc is None or arc[1] - arc[0] + 2 * h_torus >= 2 * np.pi:
         return (-np.pi + 0.5 * h_torus, h_torus, 1.0), n_grid
     lo, hi = arc
+    if hi - lo < 0.25 * h_torus:  # a narrow (or zero) range: searched over a quarter cell about it
+        lo, hi = 0.5 * (lo + hi) - 0.125 * h_torus, 0.5 * (lo + hi) + 0.125 * h_torus
     cells = max(1, int(np.ceil((hi - lo) / h_torus)))
     h = (hi - lo) / cells  # no coarser than the torus grid, with nodes on both ends of the arc …
     for shift in (0.0, 0.25, 0.5, 0.75):  # … unless one falls near 0 or π (axes 1, 3 or 5, 7 may be parallel)
