@@ -21,7 +21,7 @@ from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, limits_box, pose_loops
+from .loops import GRID, MAX_STEP, SelfMotionLoop, box_fraction, kernel_data, limits_box, pose_loops
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -179,11 +179,7 @@ def search_is_cheap(arm: SEWArm) -> bool:
     they fail, a median of ≈ 3 ms when they succeed): when the limits' (q2, q6) box covers at most
     :data:`CHEAP_FRACTION` of the torus, the search costs ≈ 1.5 ms + that fraction × 11 ms (measured:
     docs/ik-benchmark.md). Reads the limits only (no kernels loaded)."""
-    fraction = 1.0
-    for arc in limits_box(arm):
-        if arc is not None:
-            fraction *= (arc[1] - arc[0]) / (2 * np.pi)
-    return fraction <= CHEAP_FRACTION
+    return box_fraction(limits_box(arm)) <= CHEAP_FRACTION
 
 
 def complete_ik(

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..chain import FRAME_ROW, HEADER, JOINT_ROW
 from ..exceptions import IncompleteSearch, ModelNotSupported
+from ..ik.limits import JointLimits
 from ..ik.native import compiled_data
 from ..ik.task import rigid_transform
 from ..sew import sew_geometry
@@ -34,6 +35,7 @@ __all__ = [
     "GRID",
     "MAX_STEP",
     "SelfMotionLoop",
+    "box_fraction",
     "check_psi_defined",
     "grid_axes",
     "kernel_data",
@@ -261,8 +263,6 @@ def pose_loops(
 
 def limits_box(arm: SEWArm) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
     """(q2's, q6's) limits (lower, upper), each None when the joint turns fully (or is unlimited)."""
-    from ..ik.limits import JointLimits
-
     limits = JointLimits.of(arm)
     q2, q6 = ((float(limits.lower[j]), float(limits.upper[j])) if limits.clamp[j] else None for j in (1, 5))
     return q2, q6
@@ -286,6 +286,16 @@ def _axis(n_grid: int, arc: tuple[float, float] | None) -> tuple[tuple[float, fl
         if np.min(np.abs(np.remainder(x + 0.5 * np.pi, np.pi) - 0.5 * np.pi)) >= 0.1 * h:
             break
     return (first, h, 0.0), n + 1  # and the pad (grid_residuals)
+
+
+def box_fraction(box: tuple[tuple[float, float] | None, tuple[float, float] | None] | None, grid: int = GRID) -> float:
+    """The part of the (q2, q6) torus that the search grid over ``box`` (:func:`limits_box`) covers:
+    the product of its arcs' lengths / 2π, over the axes the grid does not take whole."""
+    fraction = 1.0
+    for arc in box or ():
+        if arc is not None and _axis(grid, arc)[0][2] == 0.0:
+            fraction *= (arc[1] - arc[0]) / (2 * np.pi)
+    return fraction
 
 
 def grid_axes(
@@ -315,12 +325,11 @@ def trace_loops(
     P, PSI, G, TAN, S, starts, status = _buffers()
     gx, n2, n6 = grid_axes(grid, box)
     nets = np.array(safety_starts, dtype=np.float64, order="C", ndmin=2)
-    fraction = 1.0
     for j, axis in ((1, 0), (5, 1)):
         if gx[3 * axis + 2] == 0.0 and box is not None and (arc := box[axis]) is not None:
             # over an arc, the net's starts spread over it (the search keeps only what is found there)
             nets[:, j] = arc[0] + np.remainder(nets[:, j] + np.pi, 2 * np.pi) / (2 * np.pi) * (arc[1] - arc[0])
-            fraction *= (arc[1] - arc[0]) / (2 * np.pi)
+    fraction = box_fraction(box, grid)
     if fraction < 1.0:
         nets = nets[: max(min(BOX_SAFETY_STARTS, len(nets)), int(np.ceil(fraction * len(nets))))].copy()
     n_loops, _, _ = _trace.find_loops(
