@@ -13,6 +13,8 @@ import itertools
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from k1207 import K1207, SEWArm
 from k1207.exceptions import ModelNotSupported
@@ -443,3 +445,55 @@ def test_the_scalar_wrap_of_crossings_is_wrap_angles_bit_for_bit():
     x = np.concatenate((np.random.default_rng(0).uniform(-20, 20, 20_000), [np.pi, -np.pi, 3 * np.pi, -3 * np.pi, 0.0]))
     w = np.array([_wrap(float(v)) for v in x])
     assert np.array_equal(w, wrap_angles(x)) and np.array_equal(np.signbit(w), np.signbit(wrap_angles(x)))
+
+
+@pytest.mark.parametrize("make", list(LIMITED.values()), ids=list(LIMITED))
+def test_loops_passed_over_by_the_limits_hold_no_solution(make, tmp_path, monkeypatch):
+    """solutions_at skips a loop none of whose rows comes within two segments of every limit
+    (may_enter_limits). Over the whole-torus loops of random poses, with many ψ: the same solutions as
+    with every loop searched, and such a loop, traced again 20 times finer, has no row inside the limits."""
+    from k1207.solutions import every
+
+    arm = make(tmp_path)
+    limits = JointLimits.of(arm)
+    rng = np.random.default_rng(31)
+    skipped = 0
+    for _ in range(4):
+        q, T = _random_pose(arm, rng, inside_limits=True)
+        loops = arm.self_motion_loops(T)
+        fine = arm.self_motion_loops(T, max_step=MAX_STEP / 20)
+        for lp in loops:
+            if not every.may_enter_limits(lp, limits):
+                skipped += 1
+                twin = min(fine, key=lambda f: np.linalg.norm(_wrap(f.q - lp.q[0]), axis=1).min())
+                assert not every.inside_limits(twin.q, limits).any()
+        psis = [arm.elbow_angle(q), *rng.uniform(-np.pi, np.pi, 6)]
+        filtered = [arm.ik_all(T, p, loops=loops) for p in psis]
+        with monkeypatch.context() as m:
+            m.setattr(every, "may_enter_limits", lambda loop, limits: True)
+            for p, got in zip(psis, filtered, strict=True):
+                np.testing.assert_array_equal(got, arm.ik_all(T, p, loops=loops))
+    assert skipped >= 1  # the filter was exercised
+
+
+@settings(max_examples=300)
+@given(
+    q=st.floats(-20.0, 20.0),
+    lower=st.floats(-4.0, 3.0),
+    width=st.floats(0.0, 2 * np.pi),
+)
+def test_limit_margins_are_the_distances_to_the_limits_modulo_two_pi(q, lower, width):
+    # against the brute force over q + 2πk: inside, the larger distance to the nearer limit of a
+    # representative inside; outside, minus the distance to the nearest limit of any representative
+    from k1207.solutions.every import limit_margins
+
+    upper = lower + width
+    limits = JointLimits(np.full(7, lower), np.full(7, upper), np.zeros(7, dtype=bool), np.ones(7, dtype=bool))
+    reps = q + 2 * np.pi * np.arange(-6, 7)
+    inside = reps[(reps >= lower) & (reps <= upper)]
+    if len(inside):
+        expected = float(np.max(np.minimum(inside - lower, upper - inside)))
+    else:
+        expected = -float(np.min(np.minimum(np.abs(reps - lower), np.abs(reps - upper))))
+    got = limit_margins(np.full((1, 7), q), limits)
+    assert np.all(np.abs(got - expected) <= 1e-12 * (1 + abs(q))), (got[0, 0], expected)

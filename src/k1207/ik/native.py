@@ -11,9 +11,9 @@ Per arm, built once and kept in memory (weakly keyed by the arm, thread-safe):
   which is then solved again with it; until then the kernel's reach interval is (−∞, ∞);
 * a seed table (:data:`TABLE_SIZE` configurations uniform inside the limits with their 0T_ee and ψ,
   filled by the solve kernel in 2–5 ms) built at the first call that needs it (no q0, or a q0 that
-  failed): the starts are its entries nearest to the target in (position / reach, ‖R − R_t‖_F, ψ)
-  — a start on the right IK branch and near the right ψ (reach: the loose
-  :func:`~k1207.ik.reach.reach_bound`, a scale only).
+  failed): the starts are its entries nearest to the target in (position / reach, ‖R − R_t‖_F, ψ),
+  weighted by :data:`W_POS`, 1/8 and :data:`W_PSI` — a start on the right IK branch and near the
+  right ψ (reach: the loose :func:`~k1207.ik.reach.reach_bound`, a scale only).
 
 A solve runs the loop from q0 (then, with ``restarts``, the table's nearest entries) or from the
 ``seeds`` nearest entries, then the next ones up to the :data:`WIDE`·``seeds`` nearest (the wide
@@ -60,6 +60,8 @@ TABLE_SIZE = 4096  # seed-table configurations per arm
 # them), and a table holding the very targets would make unseeded solves trivial
 TABLE_SEED = 0x7AB1E5
 W_PSI = 0.25  # weight of wrap(ψ − ψ_t)² in the table distance (orientation weighs ‖ΔR‖²_F / 8)
+W_POS = 4.0  # weight of (‖p − p_t‖ / reach)² in it: 4 rather than 1 cut the unseeded 99th percentile of
+# evaluations by 10–49 % on the K-1207 and the Panda, the seeded one alike (docs/ik-benchmark.md)
 WIDE = 8  # when the `seeds` nearest table entries fail, the compiled loop tries the next ones up to WIDE·seeds
 BATCH_CHUNK = 16  # rows per task of the batch thread pool
 # The every-solution search (k1207.solutions registers it; ik does not import it): (search, takes, cheap).
@@ -194,7 +196,7 @@ def _arm_ik(arm: SEWArm) -> _ArmIK | None:
                 math.inf,
                 0.0,
                 np.zeros(3),
-                1.0 / reach**2,
+                W_POS / reach**2,
                 W_PSI,
                 RIGID_TOL,
             )

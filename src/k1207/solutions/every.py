@@ -34,6 +34,8 @@ __all__ = [
     "ik_all",
     "inside_limits",
     "into_limits",
+    "limit_margins",
+    "may_enter_limits",
     "search_is_cheap",
     "solutions_at",
     "takes_arm",
@@ -88,26 +90,53 @@ def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: fl
     return out
 
 
+def _representative(Q: Array, limits: JointLimits) -> Array:
+    """Each joint of Q (…, 7) moved by a multiple of 2π into [lower, lower + 2π)."""
+    return limits.lower + np.remainder(Q - limits.lower, 2 * np.pi)
+
+
 def inside_limits(Q: Array, limits: JointLimits) -> NDArray[np.bool_]:
     """For each row of Q (…, 7): can every joint be moved by a multiple of 2π into its limits?"""
     bounded = limits.wrap | limits.clamp
-    rep = limits.lower + np.remainder(Q - limits.lower, 2 * np.pi)  # in [lower, lower + 2π)
-    return np.all(~bounded | (rep <= limits.upper + LIMIT_TOL), axis=-1)
+    return np.all(~bounded | (_representative(Q, limits) <= limits.upper + LIMIT_TOL), axis=-1)
 
 
 def into_limits(Q: Array, limits: JointLimits) -> Array:
     """Each row of Q (…, 7) with every joint moved by a multiple of 2π into its limits (rows that
     :func:`inside_limits` accepts; unlimited joints wrapped into (−π, π])."""
     bounded = limits.wrap | limits.clamp
-    rep = limits.lower + np.remainder(Q - limits.lower, 2 * np.pi)
-    return np.where(bounded, np.minimum(rep, limits.upper), wrap_angles(Q))
+    return np.where(bounded, np.minimum(_representative(Q, limits), limits.upper), wrap_angles(Q))
+
+
+def limit_margins(Q: Array, limits: JointLimits) -> Array:
+    """Per joint of Q (…, 7), the signed distance inside its limits (< 0 outside: minus the distance to the
+    nearer limit, going either way round), modulo 2π; +inf when the joint is unbounded."""
+    bounded = limits.wrap | limits.clamp
+    lo, hi = limits.lower, limits.upper
+    rep = _representative(Q, limits)
+    inside = np.minimum(rep - lo, hi - rep)
+    outside = -np.minimum(rep - hi, lo + 2 * np.pi - rep)
+    return np.where(bounded, np.where(rep <= hi + LIMIT_TOL, inside, outside), np.inf)
+
+
+def may_enter_limits(loop: SelfMotionLoop, limits: JointLimits) -> bool:
+    """Whether a point of the loop can lie inside the limits: some row is within two of its longest
+    segments of every limit (a joint moves along a segment by at most the segment's arc length, which
+    the tracer keeps within a few percent of the step between its rows)."""
+    bounded = limits.wrap | limits.clamp
+    if not bounded.any():
+        return True
+    reach = 2.0 * float(np.max(np.diff(loop.s, append=loop.length)))
+    rep = np.remainder(loop.q[:, bounded] - limits.lower[bounded], 2 * np.pi)  # in [0, 2π) from the lower limit
+    near = (rep <= limits.upper[bounded] - limits.lower[bounded] + reach) | (rep >= 2 * np.pi - reach)
+    return bool(np.any(np.all(near, axis=1)))
 
 
 def solutions_at(arm: SEWArm, loops: list[SelfMotionLoop], Tt: Array, psi: float, tol: float) -> Array:
     """Distinct configurations in the joint limits with ψ = psi over ``loops``, sorted, (M, 7)."""
     chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
-    found = [q for loop in loops for q in crossings(chain, sew, Tt, loop, psi)]
+    found = [q for loop in loops if may_enter_limits(loop, limits) for q in crossings(chain, sew, Tt, loop, psi)]
     if not found:
         return np.empty((0, 7))
     Q = np.array(found)
@@ -208,7 +237,9 @@ def complete_ik(
         q, res = _nearest(arm, Q, target, psi_w, q0)
         return q, res, "converged"
     limits = JointLimits.of(arm)
-    intervals = merge_intervals([p for lp in loops for p in feasible_psi(chain, sew, target, lp, limits)])
+    pieces = [feasible_psi(chain, sew, target, lp, limits) for lp in loops]
+    intervals = merge_intervals([p for ps in pieces for p in ps])
+    loops = [lp for lp, ps in zip(loops, pieces, strict=True) if ps]  # those with configurations inside the limits
     if not intervals:
         return None, inf3, "no configuration of this pose lies inside the joint limits"
     shown = ", ".join(f"[{lo:.6f}, {hi:.6f}]" for lo, hi in intervals)

@@ -19,7 +19,7 @@ from ..angles import wrap_angles
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .every import LIMIT_TOL, inside_limits
+from .every import inside_limits, limit_margins
 from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, pose_loops
 
 if TYPE_CHECKING:
@@ -32,24 +32,12 @@ Array = NDArray[np.float64]
 MERGE_TOL = 1e-12  # rad: intervals that overlap or touch to within this are merged
 
 
-def _margin(q: Array, limits: JointLimits) -> Array:
-    """Per joint, the signed distance inside its limits (< 0 outside), modulo 2π; +inf when unbounded."""
-    bounded = limits.wrap | limits.clamp
-    lo, hi = limits.lower, limits.upper
-    rep = lo + np.remainder(q - lo, 2 * np.pi)  # the representative in [lower, lower + 2π)
-    inside = np.minimum(rep - lo, hi - rep)
-    # outside: the distance to the nearer limit, going either way round
-    outside = -np.minimum(rep - hi, lo + 2 * np.pi - rep)
-    m = np.where(rep <= hi + LIMIT_TOL, inside, outside)
-    return np.where(bounded, m, np.inf)
-
-
 def _limit_crossing(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, k: int, limits: JointLimits) -> float:
     """ψ where the segment from row k (one end inside the limits, the other not) meets the first limit."""
     K = len(loop.q)
     k2 = (k + 1) % K
     h = (loop.s[k2] if k2 else loop.length) - loop.s[k]
-    ma, mb = _margin(loop.q[k], limits), _margin(loop.q[k2], limits)
+    ma, mb = limit_margins(loop.q[k], limits), limit_margins(loop.q[k2], limits)
     inside_a = bool(np.all(ma >= 0))
     best_sigma, best_psi = None, np.nan
     q = np.empty(7)
