@@ -61,7 +61,7 @@ TABLE_SIZE = 4096  # seed-table configurations per arm
 TABLE_SEED = 0x7AB1E5
 W_PSI = 0.25  # weight of wrap(ψ − ψ_t)² in the table distance (orientation weighs ‖ΔR‖²_F / 8)
 W_POS = 4.0  # weight of (‖p − p_t‖ / reach)² in it: 4 rather than 1 cut the unseeded 99th percentile of
-# evaluations by 10–49 % on the K-1207 and the Panda, the seeded one alike (docs/ik-benchmark.md)
+# evaluations by 10–49 % on the K-1207 and the Panda; the seeded one moved within its spread (docs/ik-benchmark.md)
 WIDE = 8  # when the `seeds` nearest table entries fail, the compiled loop tries the next ones up to WIDE·seeds
 BATCH_CHUNK = 16  # rows per task of the batch thread pool
 # The every-solution search (k1207.solutions registers it; ik does not import it): (search, takes, cheap).

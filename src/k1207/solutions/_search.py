@@ -572,9 +572,11 @@ def dip(chain, Tt, E, gx, i, j, b, r, c, q):  # type: ignore[no-untyped-def]
         for direction in (-1.0, 1.0):
             t = 0.0
             f_prev = ex
+            if not _fixed_axis(chain, x2q, x6q, 0, r, c):
+                break
             for _ in range(8):
                 t_next = t + direction * 0.25 * h2
-                f = e_at(chain, Tt, x2q + t_next, x6q, b, r, c, q)
+                f = _e_along(chain, Tt, x2q, x6q, 0, t_next, b, r, c, q)
                 if np.isnan(f):
                     break
                 if (f > 0.0) != (f_prev > 0.0):
@@ -625,11 +627,13 @@ def ray_root(chain, Tt, x2, x6, along, span, b, e0, r, c, q):  # type: ignore[no
     """A root of e_b on the ray from (x2, x6) (where e_b = e0) along q2 (0) or q6 (1) over the signed
     ``span``, up to where branch b ends on it (bisected on definedness to 1e-4 of the span), into q."""
     t_in, t_out, f_in = 0.0, span, e0
-    f_end = e_at(chain, Tt, x2 + span if along == 0 else x2, x6 + span if along == 1 else x6, b, r, c, q)
+    if not _fixed_axis(chain, x2, x6, along, r, c):
+        return False
+    f_end = _e_along(chain, Tt, x2, x6, along, span, b, r, c, q)
     if np.isnan(f_end):
         for _ in range(14):
             t = 0.5 * (t_in + t_out)
-            f = e_at(chain, Tt, x2 + t if along == 0 else x2, x6 + t if along == 1 else x6, b, r, c, q)
+            f = _e_along(chain, Tt, x2, x6, along, t, b, r, c, q)
             if np.isnan(f):
                 t_out = t
             else:
@@ -654,6 +658,12 @@ def _domain_at(chain, Tt, x2, x6, kind, r, c):  # type: ignore[no-untyped-def]
     """Domain value ``kind`` (:func:`domain_values`) at any (q2, q6); NaN where undefined."""
     if not (row_data(chain, x2, r) and col_data(chain, x6, c)):
         return np.nan
+    return _domain_of(r, c, Tt, kind)
+
+
+@inline
+def _domain_of(r, c, Tt, kind):  # type: ignore[no-untyped-def]
+    """Domain value ``kind`` (:func:`domain_values`) from a row's and a column's data."""
     d4, gp, gm = domain_values(r, c, Tt)
     return d4 if kind == 0 else (gp if kind == 1 else gm)
 
@@ -696,11 +706,16 @@ def island(chain, Tt, D, gx, i, j, along, kind, r, c):  # type: ignore[no-untype
     f0 = _domain_at(chain, Tt, x2, x6, kind, r, c)
     if np.isnan(f0):
         return False, 0.0, 0.0
+    rs, cs = np.empty((3, ROW)), np.empty((3, COL))  # the stencil's rows x2 − s, x2, x2 + s and columns
     for _ in range(ISLAND_ITER):
-        fp2, fm2 = _domain_at(chain, Tt, x2 + s, x6, kind, r, c), _domain_at(chain, Tt, x2 - s, x6, kind, r, c)
-        fp6, fm6 = _domain_at(chain, Tt, x2, x6 + s, kind, r, c), _domain_at(chain, Tt, x2, x6 - s, kind, r, c)
-        fpp, fmm = _domain_at(chain, Tt, x2 + s, x6 + s, kind, r, c), _domain_at(chain, Tt, x2 - s, x6 - s, kind, r, c)
-        fpm, fmp = _domain_at(chain, Tt, x2 + s, x6 - s, kind, r, c), _domain_at(chain, Tt, x2 - s, x6 + s, kind, r, c)
+        if not (
+            row_data(chain, x2 - s, rs[0]) and row_data(chain, x2, rs[1]) and row_data(chain, x2 + s, rs[2])
+        ) or not (col_data(chain, x6 - s, cs[0]) and col_data(chain, x6, cs[1]) and col_data(chain, x6 + s, cs[2])):
+            break
+        fp2, fm2 = _domain_of(rs[2], cs[1], Tt, kind), _domain_of(rs[0], cs[1], Tt, kind)
+        fp6, fm6 = _domain_of(rs[1], cs[2], Tt, kind), _domain_of(rs[1], cs[0], Tt, kind)
+        fpp, fmm = _domain_of(rs[2], cs[2], Tt, kind), _domain_of(rs[0], cs[0], Tt, kind)
+        fpm, fmp = _domain_of(rs[2], cs[0], Tt, kind), _domain_of(rs[0], cs[2], Tt, kind)
         if np.isnan(fp2 + fm2 + fp6 + fm6 + fpp + fmm + fpm + fmp):
             break
         g2, g6 = (fp2 - fm2) / (2.0 * s), (fp6 - fm6) / (2.0 * s)
@@ -745,13 +760,14 @@ def island(chain, Tt, D, gx, i, j, along, kind, r, c):  # type: ignore[no-untype
 def _edge_root(chain, Tt, q2, q6, along, h, b, ea, eb, exact, r, c, q):  # type: ignore[no-untyped-def]
     """Illinois regula falsi for e = 0 on the edge from (q2, q6) over h along q2 (0) or q6 (1)."""
     s4, s13 = 1.0 - 2.0 * (b >> 1), 1.0 - 2.0 * (b & 1)
+    if not _fixed_axis(chain, q2, q6, along, r, c):
+        return False
     lo, hi, flo, fhi = 0.0, h, ea, eb
     side = 0
     t = h * ea / (ea - eb)
     for _ in range(80 if exact else 0):
         t = (lo * fhi - hi * flo) / (fhi - flo)
-        a2, a6 = (q2 + t, q6) if along == 0 else (q2, q6 + t)
-        if not (row_data(chain, a2, r) and col_data(chain, a6, c)):
+        if not _moving_axis(chain, q2, q6, along, t, r, c):
             return False
         ok, f = node(r, c, Tt, s4, s13, False, q)
         if not ok:
@@ -770,9 +786,30 @@ def _edge_root(chain, Tt, q2, q6, along, h, b, ea, eb, exact, r, c, q):  # type:
             side = -1
         if abs(f) < 1e-15:
             break
-    a2, a6 = (q2 + t, q6) if along == 0 else (q2, q6 + t)
-    if not (row_data(chain, a2, r) and col_data(chain, a6, c)):
+    if not _moving_axis(chain, q2, q6, along, t, r, c):
         return False
     ok, f = node(r, c, Tt, s4, s13, True, q)
-    q[1], q[5] = a2, a6
+    q[1], q[5] = (q2 + t, q6) if along == 0 else (q2, q6 + t)
     return ok
+
+
+@inline
+def _fixed_axis(chain, q2, q6, along, r, c):  # type: ignore[no-untyped-def]
+    """The data of the axis a line along q2 (0) or q6 (1) keeps fixed: q6's into c, or q2's into r
+    (the same at every point of the line, so computed once; False where undefined)."""
+    return col_data(chain, q6, c) if along == 0 else row_data(chain, q2, r)
+
+
+@inline
+def _moving_axis(chain, q2, q6, along, t, r, c):  # type: ignore[no-untyped-def]
+    """The data of the other axis at t along the line from (q2, q6): q2 + t's into r, or q6 + t's into c."""
+    return row_data(chain, q2 + t, r) if along == 0 else col_data(chain, q6 + t, c)
+
+
+@inline
+def _e_along(chain, Tt, q2, q6, along, t, b, r, c, q):  # type: ignore[no-untyped-def]
+    """e_b at t along the line from (q2, q6), the fixed axis's data already in r or c (:func:`_fixed_axis`)."""
+    if not _moving_axis(chain, q2, q6, along, t, r, c):
+        return np.nan
+    ok, f = node(r, c, Tt, 1.0 - 2.0 * (b >> 1), 1.0 - 2.0 * (b & 1), False, q)
+    return f if ok else np.nan
