@@ -123,12 +123,16 @@ def may_enter_limits(loop: SelfMotionLoop, limits: JointLimits) -> bool:
     """Whether a point of the loop can lie inside the limits: some row is within two of its longest
     segments of every limit (a joint moves along a segment by at most the segment's arc length, which
     the tracer keeps within a few percent of the step between its rows)."""
-    bounded = limits.wrap | limits.clamp
-    if not bounded.any():
+    width = limits.upper - limits.lower
+    narrow = (limits.wrap | limits.clamp) & (width < 2 * np.pi)
+    if not narrow.any():  # every joint turns fully: every point is inside
         return True
     reach = 2.0 * float(np.max(np.diff(loop.s, append=loop.length)))
-    rep = np.remainder(loop.q[:, bounded] - limits.lower[bounded], 2 * np.pi)  # in [0, 2π) from the lower limit
-    near = (rep <= limits.upper[bounded] - limits.lower[bounded] + reach) | (rep >= 2 * np.pi - reach)
+    narrow &= width + reach < 2 * np.pi  # the joints whose gap a row can miss
+    if not narrow.any():
+        return True
+    rep = np.remainder(loop.q[:, narrow] - limits.lower[narrow], 2 * np.pi)  # in [0, 2π) from the lower limit
+    near = (rep <= width[narrow] + reach) | (rep >= 2 * np.pi - reach)
     return bool(np.any(np.all(near, axis=1)))
 
 
