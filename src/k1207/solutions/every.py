@@ -131,7 +131,7 @@ def may_enter_limits(loop: SelfMotionLoop, limits: JointLimits) -> bool:
     narrow &= width + reach < 2 * np.pi  # the joints whose gap a row can miss
     if not narrow.any():
         return True
-    rep = np.remainder(loop.q[:, narrow] - limits.lower[narrow], 2 * np.pi)  # in [0, 2π) from the lower limit
+    rep = (_representative(loop.q, limits) - limits.lower)[:, narrow]  # in [0, 2π) from the lower limit
     near = (rep <= width[narrow] + reach) | (rep >= 2 * np.pi - reach)
     return bool(np.any(np.all(near, axis=1)))
 
