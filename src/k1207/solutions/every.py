@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..angles import wrap_angles
+from ..angles import wrap, wrap_angles
 from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
@@ -90,9 +90,12 @@ def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: fl
     return out
 
 
-def _representative(Q: Array, limits: JointLimits) -> Array:
-    """Each joint of Q (…, 7) moved by a multiple of 2π into [lower, lower + 2π)."""
-    return limits.lower + np.remainder(Q - limits.lower, 2 * np.pi)
+def _representative(Q: Array, limits: JointLimits, joints: NDArray[np.bool_] | None = None) -> Array:
+    """Each joint of Q (…, 7), or only the ``joints`` (a mask), moved by a multiple of 2π into [lower, lower + 2π)."""
+    if joints is None:
+        return limits.lower + np.remainder(Q - limits.lower, 2 * np.pi)
+    lower = limits.lower[joints]
+    return lower + np.remainder(Q[..., joints] - lower, 2 * np.pi)
 
 
 def inside_limits(Q: Array, limits: JointLimits) -> NDArray[np.bool_]:
@@ -127,20 +130,27 @@ def may_enter_limits(loop: SelfMotionLoop, limits: JointLimits) -> bool:
     narrow = (limits.wrap | limits.clamp) & (width < 2 * np.pi)
     if not narrow.any():  # every joint turns fully: every point is inside
         return True
-    reach = 2.0 * float(np.max(np.diff(loop.s, append=loop.length)))
+    reach = 2.0 * max(float(np.max(np.diff(loop.s))), loop.length - float(loop.s[-1]))
     narrow &= width + reach < 2 * np.pi  # the joints whose gap a row can miss
     if not narrow.any():
         return True
-    rep = (_representative(loop.q, limits) - limits.lower)[:, narrow]  # in [0, 2π) from the lower limit
+    rep = _representative(loop.q, limits, narrow) - limits.lower[narrow]  # in [0, 2π) from the lower limit
     near = (rep <= width[narrow] + reach) | (rep >= 2 * np.pi - reach)
-    return bool(np.any(np.all(near, axis=1)))
+    return bool(near.all(axis=1).any())
 
 
 def solutions_at(arm: SEWArm, loops: list[SelfMotionLoop], Tt: Array, psi: float, tol: float) -> Array:
     """Distinct configurations in the joint limits with ψ = psi over ``loops``, sorted, (M, 7)."""
-    chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
-    found = [q for loop in loops if may_enter_limits(loop, limits) for q in crossings(chain, sew, Tt, loop, psi)]
+    return _solutions_on(arm, [lp for lp in loops if may_enter_limits(lp, limits)], limits, Tt, psi, tol)
+
+
+def _solutions_on(
+    arm: SEWArm, loops: list[SelfMotionLoop], limits: JointLimits, Tt: Array, psi: float, tol: float
+) -> Array:
+    """:func:`solutions_at` over loops already screened by :func:`may_enter_limits`."""
+    chain, sew = kernel_data(arm)
+    found = [q for loop in loops for q in crossings(chain, sew, Tt, loop, psi)]
     if not found:
         return np.empty((0, 7))
     Q = np.array(found)
@@ -236,11 +246,12 @@ def complete_ik(
     if not loops:
         return None  # no loop at all: let the Python solver say why (reach, orientation)
     psi_w = float(wrap_angles(psi))
-    Q = solutions_at(arm, loops, target, psi_w, tol)
+    limits = JointLimits.of(arm)
+    loops = [lp for lp in loops if may_enter_limits(lp, limits)]  # the others have no row inside the limits
+    Q = _solutions_on(arm, loops, limits, target, psi_w, tol)
     if len(Q):
         q, res = _nearest(arm, Q, target, psi_w, q0)
         return q, res, "converged"
-    limits = JointLimits.of(arm)
     pieces = [feasible_psi(chain, sew, target, lp, limits) for lp in loops]
     intervals = merge_intervals([p for ps in pieces for p in ps])
     loops = [lp for lp, ps in zip(loops, pieces, strict=True) if ps]  # those with configurations inside the limits
@@ -249,13 +260,9 @@ def complete_ik(
     shown = ", ".join(f"[{lo:.6f}, {hi:.6f}]" for lo, hi in intervals)
     why = f"psi = {psi_w:.6f} rad is outside the feasible psi range of this pose inside the joint limits: {shown}"
     # the best configuration: one at the feasible ψ nearest the target ψ (just inside its interval end)
-    ends = [
-        (abs(float(wrap_angles(end - psi_w))), end + 1e-9 * into)
-        for lo, hi in intervals
-        for end, into in ((lo, 1), (hi, -1))
-    ]
+    ends = [(abs(wrap(end - psi_w)), end + 1e-9 * into) for lo, hi in intervals for end, into in ((lo, 1), (hi, -1))]
     for _, end in sorted(ends):
-        Q = solutions_at(arm, loops, target, float(wrap_angles(end)), 1e-9)
+        Q = _solutions_on(arm, loops, limits, target, wrap(end), 1e-9)
         if len(Q):
             q, (pos, ori, _) = _nearest(arm, Q, target, psi_w, q0)
             return q, (pos, ori, abs(float(wrap_angles(arm.elbow_angle(q) - psi_w)))), why

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..angles import wrap_angles
+from ..angles import wrap, wrap_angles
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
@@ -45,8 +45,8 @@ def _limit_crossing(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, k
         # the limit crossed: the one the joint is nearer at the outside end
         qo = loop.q[k2 if inside_a else k, j]
         lo, hi = limits.lower[j], limits.upper[j]
-        target = lo if abs(wrap_angles(qo - lo)) < abs(wrap_angles(qo - hi)) else hi
-        fa, fb = float(wrap_angles(loop.q[k, j] - target)), float(wrap_angles(loop.q[k2, j] - target))
+        target = lo if abs(wrap(qo - lo)) < abs(wrap(qo - hi)) else hi
+        fa, fb = wrap(float(loop.q[k, j] - target)), wrap(float(loop.q[k2, j] - target))
         if (fa > 0) == (fb > 0):
             continue
         ok, sigma, psi = _trace.segment_root(
@@ -68,6 +68,8 @@ def feasible_psi(
     """ψ covered by the loop's arcs inside the limits, as unwrapped (lo, hi) with hi − lo ≤ 2π."""
     K = len(loop.q)
     inside = inside_limits(loop.q, limits)
+    if not inside.any():
+        return []
     dpsi = wrap_angles(np.diff(np.append(loop.psi, loop.psi[0])))  # ψ increments, segment by segment
     fold_rows: dict[int, list[float]] = {}
     for k, items in loop.fold_segments().items():
@@ -78,8 +80,6 @@ def feasible_psi(
         unwrapped = loop.psi[0] + np.concatenate(([0.0], np.cumsum(dpsi[:-1])))
         ext = [*unwrapped, *(unwrapped[k] + wrap_angles(p - loop.psi[k]) for k, ps in fold_rows.items() for p in ps)]
         return [(float(min(ext)), float(max(ext)))]
-    if not inside.any():
-        return []
     out = []
     start = int(np.flatnonzero(~inside)[0])  # walk from an outside row: every arc is met whole
     k = start
@@ -90,19 +90,19 @@ def feasible_psi(
         if not inside[k] and inside[k2]:  # an arc begins in this segment
             psi_un = _limit_crossing(chain, sew, Tt, loop, k, limits)
             arc = [psi_un, psi_un]
-            psi_un += float(wrap_angles(loop.psi[k2] - psi_un))
+            psi_un += wrap(float(loop.psi[k2]) - psi_un)
             arc = [min(arc[0], psi_un), max(arc[1], psi_un)]
         elif inside[k] and arc is not None:
             base = psi_un
             for p in fold_rows.get(k, []):
-                v = base + float(wrap_angles(p - loop.psi[k]))
+                v = base + wrap(p - float(loop.psi[k]))
                 arc = [min(arc[0], v), max(arc[1], v)]
             if inside[k2]:
                 psi_un = base + float(dpsi[k])
                 arc = [min(arc[0], psi_un), max(arc[1], psi_un)]
             else:  # the arc ends in this segment
                 end = _limit_crossing(chain, sew, Tt, loop, k, limits)
-                v = base + float(wrap_angles(end - loop.psi[k]))
+                v = base + wrap(end - float(loop.psi[k]))
                 arc = [min(arc[0], v), max(arc[1], v)]
                 out.append((arc[0], min(arc[1], arc[0] + 2 * np.pi)))
                 arc = None
@@ -117,7 +117,7 @@ def merge_intervals(pieces: list[tuple[float, float]]) -> list[tuple[float, floa
         if hi - lo >= 2 * np.pi - MERGE_TOL:
             flat.append((-np.pi, np.pi))
             continue
-        a = float(wrap_angles(lo))
+        a = wrap(lo)
         b = a + (hi - lo)
         if b > np.pi:
             flat += [(a, np.pi), (-np.pi, b - 2 * np.pi)]
