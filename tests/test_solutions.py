@@ -377,6 +377,35 @@ def test_the_search_over_the_limits_box_finds_every_loop_through_it(make, tmp_pa
     assert through_total >= 6  # every pose made inside the limits has a loop through the box
 
 
+def test_the_safety_net_over_a_box_traces_no_start_that_lands_outside_it(tmp_path):
+    """A safety-net start that Newton takes outside the box grid's nodes is not traced (its loop could
+    enter the box only across the edges of the grid's outer lines, which the edge seeds watch). At the
+    ±0.3 rad K-1207's own configuration the net's starts also land on two loops of the pose that stay
+    away from the box (traced whole when every start was): the search returns only loops with a row
+    among the grid's nodes, the two of the whole torus through the box."""
+    from k1207.solutions.loops import GRID, grid_axes, kernel_data, limits_box, trace_loops
+
+    arm = _k1207_tight(tmp_path)
+    chain, sew = kernel_data(arm)
+    box = limits_box(arm)
+    gx, n2, n6 = grid_axes(GRID, box)
+    q = np.array([0.3, -0.6, 0.4, -1.2, -0.5, 1.7, 0.2])
+    T = arm.fk(q)
+
+    def on_grid(rows):  # q2 and q6 among the nodes (node_at of the first and the last before the pad)
+        ok = np.ones(len(rows), dtype=bool)
+        for j, first, h, n in ((1, gx[0], gx[1], n2), (5, gx[3], gx[4], n6)):
+            ok &= np.remainder(rows[:, j] - first, 2 * np.pi) <= (n - 2) * h + 1e-12
+        return ok
+
+    found = trace_loops(chain, sew, T, GRID, MAX_STEP, box=box)
+    assert found and all(on_grid(lp.q).any() for lp in found)
+    through = [lp for lp in arm.self_motion_loops(T) if _in_box(lp.q, box).any()]
+    assert len(found) == len(through) == 2
+    for lp in through:
+        assert min(np.linalg.norm(_wrap(b.q - lp.q[0]), axis=1).min() for b in found) < NEAR
+
+
 def test_a_pose_with_no_loop_through_the_limits_box_is_told_apart_from_out_of_reach(tmp_path):
     # the box search finds nothing there; ik still says that the pose has configurations, none inside the limits
     arm = _k1207_tight(tmp_path)

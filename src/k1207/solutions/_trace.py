@@ -288,6 +288,19 @@ def _cell(q, n2, n6):  # type: ignore[no-untyped-def]
 
 
 @inline
+def _on_grid(q, gx, n2, n6):  # type: ignore[no-untyped-def]
+    """Whether q's (q2, q6) lies among the grid's nodes (always, on a periodic axis; the pad excluded).
+
+    A loop through a point outside them reaches the grid only across the edges of its outer lines,
+    where the edge seeds watch it (a closed loop that crosses the outer lines crosses one of their
+    edges an odd number of times, unless it crosses each edge it meets twice or more: a dip).
+    """
+    if gx[2] == 0.0 and np.remainder(q[1] - gx[0], 2.0 * np.pi) > (n2 - 2) * gx[1]:
+        return False
+    return not (gx[5] == 0.0 and np.remainder(q[5] - gx[3], 2.0 * np.pi) > (n6 - 2) * gx[4])
+
+
+@inline
 def _wrapped(i, n):  # type: ignore[no-untyped-def]
     """i mod n for −n ≤ i < 2n (cells around a cell: reach < n) without an integer division."""
     return i + n if i < 0 else (i - n if i >= n else i)
@@ -387,8 +400,9 @@ def find_loops(chain, sew, Tt, gx, n2, n6, n_grid, h_max, starts_q, P, PSI, G, T
     (:func:`~._search.grid_residuals`: the whole torus, or an arc on an axis).
 
     Traced rows are bucketed on an n_grid × n_grid grid over the torus, to tell whether a seed lies on
-    a known loop. Every seed is traced, also one from an island or the safety net that lands outside
-    a grid over arcs: its loop may still pass through them (the caller keeps what it needs).
+    a known loop. A seed from an island that lands outside a grid over arcs is traced (its loop may
+    still pass through them; the caller keeps what it needs); one from the safety net is not: its
+    loop could enter the grid only across the edges of its outer lines, which the edge seeds watch.
 
     Seeds, in order: sign changes of e on grid edges; roots between a defined node and the edge of its
     branch's domain; dips of e at nodes (loops crossing no edge); then, as a safety net for loops the
@@ -472,7 +486,7 @@ def find_loops(chain, sew, Tt, gx, n2, n6, n_grid, h_max, starts_q, P, PSI, G, T
                             return loops, rows, seen
     for k in range(starts_q.shape[0]):
         q[:] = starts_q[k]
-        if not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq):
+        if not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq) or not _on_grid(q, gx, n2, n6):
             continue
         seen += 1
         loops, rows = _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows)
