@@ -31,6 +31,7 @@ __all__ = [
     "LIMIT_TOL",
     "complete_ik",
     "crossings",
+    "crossings_on",
     "ik_all",
     "inside_limits",
     "into_limits",
@@ -55,39 +56,63 @@ def _wrap(a: float) -> float:
     return math.pi if w == -math.pi else w
 
 
-def _pieces(
-    loop: SelfMotionLoop, rows: ArrayLike, folds: dict[int, list[tuple[float, float]]]
-) -> list[tuple[int, float, float, float, float]]:
-    """(row k, σ_a, σ_b, ψ_a, ψ_b) of the monotone pieces of ψ in the segments from ``rows``
-    (``folds``: the loop's :meth:`~.loops.SelfMotionLoop.fold_segments`)."""
+def _pieces(loop: SelfMotionLoop, k: int, folds: dict[int, list[tuple[float, float]]]) -> list[tuple[float, ...]]:
+    """(σ_a, σ_b, ψ_a, ψ_b) of the monotone pieces of ψ in the segment from row k (``folds``: the loop's
+    :meth:`~.loops.SelfMotionLoop.fold_segments`)."""
     K = len(loop.q)
-    h = np.append(loop.s[1:], loop.length) - loop.s
-    out = []
-    for k in np.asarray(rows, dtype=np.int64).tolist():
-        cuts = [(0.0, float(loop.psi[k])), *sorted(folds.get(k, [])), (float(h[k]), float(loop.psi[(k + 1) % K]))]
-        for (sa, pa), (sb, pb) in itertools.pairwise(cuts):
-            out.append((k, sa, sb, pa, pb))
-    return out
+    h = (float(loop.s[k + 1]) if k + 1 < K else loop.length) - float(loop.s[k])
+    cuts = [(0.0, float(loop.psi[k])), *sorted(folds.get(k, [])), (h, float(loop.psi[(k + 1) % K]))]
+    return [(sa, sb, pa, pb) for (sa, pa), (sb, pb) in itertools.pairwise(cuts)]
 
 
 def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: float) -> list[Array]:
     """Every configuration of the loop with ψ = psi (any joint values; limits not applied)."""
-    f = wrap_angles(loop.psi - psi)
-    f_next = np.concatenate((f[1:], f[:1]))
+    return crossings_on(chain, sew, Tt, [loop], psi)
+
+
+def crossings_on(chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotionLoop], psi: float) -> list[Array]:
+    """Every configuration with ψ = psi on the loops, loop after loop (as :func:`crossings` of each): the
+    segments where ψ crosses psi are found over all the loops' rows at once."""
+    if not loops:
+        return []
+    sizes = np.array([len(lp.q) for lp in loops])
+    ends = np.cumsum(sizes)
+    f = wrap_angles(np.concatenate([lp.psi for lp in loops]) - psi)
+    after = np.arange(1, len(f) + 1)
+    after[ends - 1] = ends - sizes  # each loop's last row is followed by its first
+    f_next = f[after]
     change = ((f > 0.0) != (f_next > 0.0)) & (np.abs(f - f_next) < np.pi)  # not at the ±π seam
-    folds = loop.fold_segments()
-    change[list(folds)] = True  # a segment with a fold: ψ may cross and come back inside it
-    out = [loop.q[k].copy() for k in np.flatnonzero(f == 0.0)]
+    folds: dict[int, dict[int, list[tuple[float, float]]]] = {}
+    for i, lp in enumerate(loops):
+        if len(lp.folds):
+            folds[i] = lp.fold_segments()
+            change[[int(ends[i] - sizes[i]) + k for k in folds[i]]] = True  # ψ may cross and come back there
+    at = np.flatnonzero(change | (f == 0.0))
+    out: list[Array] = []
+    if not len(at):
+        return out
     q = np.empty(7)
-    for k, sa, sb, pa, pb in _pieces(loop, np.flatnonzero(change), folds):
-        fa, fb = _wrap(pa - psi), _wrap(pb - psi)
-        if (fa > 0.0) == (fb > 0.0) or fa == 0.0 or fb == 0.0 or abs(fa - fb) > np.pi:
-            continue
-        ok, _, _ = _trace.segment_root(chain, sew, Tt, loop.q[k], loop.tangent[k], sa, sb, 2, 0, psi, fa, fb, q)
-        if ok:
-            _trace.polish(chain, sew, Tt, psi, q)  # exact in σ; ψ to rounding
-            out.append(q.copy())
+    for i, rows in zip(*_by_loop(at, ends), strict=True):
+        loop, base = loops[i], int(ends[i] - sizes[i])
+        out += [loop.q[k - base].copy() for k in rows if f[k] == 0.0]
+        for k in (k - base for k in rows if change[k]):
+            for sa, sb, pa, pb in _pieces(loop, k, folds.get(i, {})):
+                fa, fb = _wrap(pa - psi), _wrap(pb - psi)
+                if (fa > 0.0) == (fb > 0.0) or fa == 0.0 or fb == 0.0 or abs(fa - fb) > np.pi:
+                    continue
+                ok, _, _ = _trace.segment_root(chain, sew, Tt, loop.q[k], loop.tangent[k], sa, sb, 2, 0, psi, fa, fb, q)
+                if ok:
+                    _trace.polish(chain, sew, Tt, psi, q)  # exact in σ; ψ to rounding
+                    out.append(q.copy())
     return out
+
+
+def _by_loop(at: NDArray[np.int64], ends: NDArray[np.int64]) -> tuple[list[int], list[list[int]]]:
+    """The global row indices ``at`` (sorted) grouped by loop (``ends``: each loop's end in the stacked rows)."""
+    loop_of = np.searchsorted(ends, at, side="right")
+    ids, first = np.unique(loop_of, return_index=True)
+    groups = np.split(at, first[1:])
+    return ids.tolist(), [g.tolist() for g in groups]
 
 
 def _representative(Q: Array, limits: JointLimits, joints: NDArray[np.bool_] | None = None) -> Array:
@@ -150,7 +175,7 @@ def _solutions_on(
 ) -> Array:
     """:func:`solutions_at` over loops already screened by :func:`may_enter_limits`."""
     chain, sew = kernel_data(arm)
-    found = [q for loop in loops for q in crossings(chain, sew, Tt, loop, psi)]
+    found = crossings_on(chain, sew, Tt, loops, psi)
     if not found:
         return np.empty((0, 7))
     Q = np.array(found)
