@@ -293,6 +293,44 @@ def test_psi_intervals_panda_real_limits():
         _check_intervals(arm, T, intervals, rng)
 
 
+# a Panda pose one of whose loops has a fold (a minimum of ψ) just past where it enters the limits
+PANDA_FOLD_AT_LIMIT = [
+    -0.04363841441032834, 0.4904219239732748, 1.5612018949927315, -0.27400043168097454,
+    0.1147826395267777, 2.5726289661316817, -1.0888650319442914,
+]  # fmt: skip
+
+
+@panda_marker()
+@pytest.mark.parametrize("seed", [None, 8])
+def test_each_loops_feasible_psi_ends_where_its_configurations_inside_the_limits_end(seed):
+    """Per loop, before the loops' union: 1e-8 inside each end of its merged feasible_psi arcs the loop has
+    a configuration inside the limits at that ψ (ik_all over that loop alone), 1e-8 outside none. On
+    PANDA_FOLD_AT_LIMIT an arc's end is the ψ of a fold inside the segment where the loop enters the
+    limits, past the limit; then on random poses."""
+    from k1207.solutions.intervals import feasible_psi, merge_intervals
+    from k1207.solutions.loops import kernel_data
+
+    arm = _panda()
+    chain, sew = kernel_data(arm)
+    lim = JointLimits.of(arm)
+    if seed is None:
+        poses = [arm.fk(np.array(PANDA_FOLD_AT_LIMIT))]
+    else:
+        rng = np.random.default_rng(seed)
+        poses = [_random_pose(arm, rng, inside_limits=True)[1] for _ in range(3)]
+    checked = 0
+    for T in poses:
+        for lp in arm.self_motion_loops(T):
+            for lo, hi in merge_intervals(feasible_psi(chain, sew, T, lp, lim)):
+                for end, into in ((lo, 1.0), (hi, -1.0)):
+                    if abs(abs(end) - np.pi) < 1e-6:
+                        continue
+                    assert len(arm.ik_all(T, end + into * 1e-8, loops=[lp])) >= 1
+                    assert len(arm.ik_all(T, end - into * 1e-8, loops=[lp])) == 0, f"ψ beyond {end} is feasible"
+                    checked += 1
+    assert checked >= 4
+
+
 def test_psi_intervals_k1207_limits_from_urdf(tmp_path):
     arm = _k1207_limited(tmp_path)
     rng = np.random.default_rng(6)

@@ -2,8 +2,9 @@
 
 Along each loop the configurations inside the limits form arcs; an arc ends where a joint meets a
 limit (bisected on the loop to rounding by the tracer's corrector). On an arc ψ is continuous, so
-the ψ it covers is [min, max] of ψ at the arc's ends and at its folds (the only interior extrema),
-or the whole circle when ψ turns fully along it. The union over all loops, split at ±π and merged,
+the ψ it covers is [min, max] of ψ at the arc's ends and at its folds (the only interior extrema;
+in the segments where the arc enters and leaves, those on its side of the limit crossing), or the
+whole circle when ψ turns fully along it. The union over all loops, split at ±π and merged,
 is every ψ with a configuration of the pose inside the limits.
 """
 
@@ -32,8 +33,11 @@ Array = NDArray[np.float64]
 MERGE_TOL = 1e-12  # rad: intervals that overlap or touch to within this are merged
 
 
-def _limit_crossing(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, k: int, limits: JointLimits) -> float:
-    """ψ where the segment from row k (one end inside the limits, the other not) meets the first limit."""
+def _limit_crossing(
+    chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, k: int, limits: JointLimits
+) -> tuple[float, float]:
+    """(σ past row k, ψ) where the segment from row k (one end inside the limits, the other not) meets the
+    first limit."""
     K = len(loop.q)
     k2 = (k + 1) % K
     h = (loop.s[k2] if k2 else loop.length) - loop.s[k]
@@ -57,9 +61,9 @@ def _limit_crossing(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, k
         # the arc ends at the crossing nearest its inside end
         if best_sigma is None or (sigma < best_sigma if inside_a else sigma > best_sigma):
             best_sigma, best_psi = sigma, psi
-    if best_sigma is None:  # the joint changed side by rounding only: the row itself is the end
-        return float(loop.psi[k2 if inside_a else k])
-    return float(best_psi)
+    if best_sigma is None:  # the joint changed side by rounding only: the outside row itself is the end
+        return (float(h), float(loop.psi[k2])) if inside_a else (0.0, float(loop.psi[k]))
+    return float(best_sigma), float(best_psi)
 
 
 def feasible_psi(
@@ -71,42 +75,36 @@ def feasible_psi(
     if not inside.any():
         return []
     dpsi = wrap_angles(np.diff(np.append(loop.psi, loop.psi[0])))  # ψ increments, segment by segment
-    fold_rows: dict[int, list[float]] = {}
-    for k, items in loop.fold_segments().items():
-        fold_rows[k] = [p for _, p in items]
+    folds = loop.fold_segments() if len(loop.folds) else {}
     if inside.all():
         if loop.winding != 0:
             return [(-np.pi, np.pi)]
         unwrapped = loop.psi[0] + np.concatenate(([0.0], np.cumsum(dpsi[:-1])))
-        ext = [*unwrapped, *(unwrapped[k] + wrap_angles(p - loop.psi[k]) for k, ps in fold_rows.items() for p in ps)]
+        ext = [*unwrapped, *(unwrapped[k] + wrap_angles(p - loop.psi[k]) for k, fs in folds.items() for _, p in fs)]
         return [(float(min(ext)), float(max(ext)))]
+    # the arcs: runs of inside rows, found from an outside row on (so that every run is met whole)
+    order = (int(np.flatnonzero(~inside)[0]) + np.arange(K)) % K
+    ins = inside[order]
+    firsts = np.flatnonzero(ins & ~np.roll(ins, 1))
+    lasts = np.flatnonzero(ins & ~np.roll(ins, -1))
     out = []
-    start = int(np.flatnonzero(~inside)[0])  # walk from an outside row: every arc is met whole
-    k = start
-    arc: list[float] | None = None
-    psi_un = 0.0
-    for _ in range(K):
-        k2 = (k + 1) % K
-        if not inside[k] and inside[k2]:  # an arc begins in this segment
-            psi_un = _limit_crossing(chain, sew, Tt, loop, k, limits)
-            arc = [psi_un, psi_un]
-            psi_un += wrap(float(loop.psi[k2]) - psi_un)
-            arc = [min(arc[0], psi_un), max(arc[1], psi_un)]
-        elif inside[k] and arc is not None:
-            base = psi_un
-            for p in fold_rows.get(k, []):
-                v = base + wrap(p - float(loop.psi[k]))
-                arc = [min(arc[0], v), max(arc[1], v)]
-            if inside[k2]:
-                psi_un = base + float(dpsi[k])
-                arc = [min(arc[0], psi_un), max(arc[1], psi_un)]
-            else:  # the arc ends in this segment
-                end = _limit_crossing(chain, sew, Tt, loop, k, limits)
-                v = base + wrap(end - float(loop.psi[k]))
-                arc = [min(arc[0], v), max(arc[1], v)]
-                out.append((arc[0], min(arc[1], arc[0] + 2 * np.pi)))
-                arc = None
-        k = k2
+    for a, b in zip(firsts.tolist(), lasts.tolist(), strict=True):
+        rows = order[a : b + 1]  # the arc's rows, in order along the loop
+        k_in, k_out = int(order[a - 1]), int(rows[-1])  # the segments where it enters and leaves the limits
+        sigma_in, psi_in = _limit_crossing(chain, sew, Tt, loop, k_in, limits)
+        sigma_out, psi_end = _limit_crossing(chain, sew, Tt, loop, k_out, limits)
+        # ψ unwrapped along the arc: from the entry crossing, then segment by segment
+        first = psi_in + wrap(float(loop.psi[rows[0]]) - psi_in)
+        unwrapped = first + np.concatenate(([0.0], np.cumsum(dpsi[rows[:-1]])))
+        ext = [psi_in, float(unwrapped.min()), float(unwrapped.max())]
+        ext += [psi_in + wrap(p - psi_in) for s_f, p in folds.get(k_in, []) if s_f > sigma_in]
+        for i, k in enumerate(rows[:-1].tolist()):
+            ext += [float(unwrapped[i]) + wrap(p - float(loop.psi[k])) for _, p in folds.get(k, [])]
+        base, psi_k = float(unwrapped[-1]), float(loop.psi[k_out])
+        ext += [base + wrap(p - psi_k) for s_f, p in folds.get(k_out, []) if s_f < sigma_out]
+        ext.append(base + wrap(psi_end - psi_k))
+        lo = min(ext)
+        out.append((lo, min(max(ext), lo + 2 * np.pi)))
     return out
 
 
