@@ -181,20 +181,21 @@ def check_psi_defined(arm: SEWArm, chain: Array, Tt: Array) -> None:
         )
 
 
-def _folds(chain: Array, sew: Array, T: Array, q: Array, g: Array, tan: Array, s: Array, length: float):  # type: ignore[no-untyped-def]
-    """ψ and q at every sign change of dψ/ds along the loop (bisected by _trace.segment_root)."""
-    K = len(q)
+def _folds(chain: Array, sew: Array, T: Array, loop: int, rows: NDArray[np.int64], arrays: tuple, lengths: Array):  # type: ignore[no-untyped-def]
+    """(ψ, q, arc length) of the folds of one loop: where dψ/ds changes sign in the segments from the
+    stacked ``rows`` (bisected by _trace.segment_root); ``arrays``: the stacked (P, G, TAN, S, first
+    row of each loop, row after each row)."""
+    P, G, TAN, S, first, after = arrays
     psi_f, q_f, s_f = [], [], []
     out = np.empty(7)
-    pos = g > 0.0
-    for k in np.flatnonzero(pos != np.roll(pos, -1)).tolist():  # only the rows where dψ/ds changes sign
-        k2 = (k + 1) % K
-        hi = (s[k2] if k2 else length) - s[k]
-        ok, sigma, psi = _trace.segment_root(chain, sew, T, q[k], tan[k], 0.0, hi, 0, 0, 0.0, g[k], g[k2], out)
+    for k in rows.tolist():
+        k2 = int(after[k])
+        hi = (S[k2] if k2 != first[loop] else lengths[loop]) - S[k]
+        ok, sigma, psi = _trace.segment_root(chain, sew, T, P[k], TAN[k], 0.0, hi, 0, 0, 0.0, G[k], G[k2], out)
         if ok:
             psi_f.append(psi)
             q_f.append(out.copy())
-            s_f.append(s[k] + sigma)
+            s_f.append(S[k] + sigma)
     return (
         np.array(psi_f, dtype=np.float64),
         np.array(q_f, dtype=np.float64).reshape(-1, 7),
@@ -342,19 +343,32 @@ def trace_loops(
             "ψ is undefined at points of this pose's self-motion (W on the line through S along V̂, or E "
             "on the line SW), so its loops cannot be traced by ψ"
         )
-    loops = []
     for k in range(n_loops):
-        a, b = starts[k], starts[k + 1]
         if status[k] != _trace.CLOSED:
             why = {_trace.CAP: "too long", _trace.STUCK: "a singular pose", _trace.BAD_START: "ψ undefined"}
             raise IncompleteSearch(
                 f"self-motion loop {k} of this pose could not be traced whole ({why.get(int(status[k]), '?')}, "
-                f"after {b - a} rows from q = {np.round(P[a], 4).tolist()})"
+                f"after {starts[k + 1] - starts[k]} rows from q = {np.round(P[starts[k]], 4).tolist()})"
             )
-        q, psi, g, tan, s = P[a:b].copy(), PSI[a:b].copy(), G[a:b].copy(), TAN[a:b].copy(), S[a:b].copy()
-        length = float(s[-1] + np.linalg.norm(np.remainder(q[0] - q[-1] + np.pi, 2 * np.pi) - np.pi))
-        folds, fold_q, fold_s = _folds(chain, sew, Tt, q, g, tan, s, length)
-        dpsi = np.remainder(np.diff(np.append(psi, psi[0])) + np.pi, 2 * np.pi) - np.pi
-        winding = int(np.rint(dpsi.sum() / (2 * np.pi)))
-        loops.append(SelfMotionLoop(q, psi, s, length, folds, fold_q, winding, fold_s, tan))
+    if n_loops == 0:
+        return []
+    # the loops' rows lie one after another in the buffers: what is per row is computed for all at once
+    first, ends = starts[:n_loops].copy(), starts[1 : n_loops + 1].copy()
+    n_rows = int(ends[-1])
+    after = np.arange(1, n_rows + 1)
+    after[ends - 1] = first  # a loop's last row is followed by its first
+    closing = [np.remainder(P[first[k]] - P[ends[k] - 1] + np.pi, 2 * np.pi) - np.pi for k in range(n_loops)]
+    lengths = np.array([S[ends[k] - 1] + np.linalg.norm(closing[k]) for k in range(n_loops)])  # back to the first row
+    pos = G[:n_rows] > 0.0
+    changes = np.flatnonzero(pos != pos[after])  # the rows after which dψ/ds changes sign
+    at = np.searchsorted(ends, changes, side="right")  # their loops
+    dpsi = np.remainder(PSI[after] - PSI[:n_rows] + np.pi, 2 * np.pi) - np.pi
+    windings = np.rint(np.add.reduceat(dpsi, first) / (2 * np.pi)).astype(np.int64)
+    arrays = (P, G, TAN, S, first, after)
+    loops = []
+    for k in range(n_loops):
+        a, b = first[k], ends[k]
+        folds, fold_q, fold_s = _folds(chain, sew, Tt, k, changes[at == k], arrays, lengths)
+        q, psi, tan, s = P[a:b].copy(), PSI[a:b].copy(), TAN[a:b].copy(), S[a:b].copy()
+        loops.append(SelfMotionLoop(q, psi, s, float(lengths[k]), folds, fold_q, int(windings[k]), fold_s, tan))
     return loops
