@@ -293,7 +293,7 @@ def _on_grid(q, gx, n2, n6):  # type: ignore[no-untyped-def]
 
     A loop through a point outside them reaches the grid only across the edges of its outer lines,
     where the edge seeds watch it (a closed loop that crosses the outer lines crosses one of their
-    edges an odd number of times, unless it crosses each edge it meets twice or more: a dip).
+    edges an odd number of times, unless it crosses each edge it meets an even number of times).
     """
     if gx[2] == 0.0 and np.remainder(q[1] - gx[0], 2.0 * np.pi) > (n2 - 2) * gx[1]:
         return False
