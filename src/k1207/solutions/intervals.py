@@ -34,14 +34,14 @@ MERGE_TOL = 1e-12  # rad: intervals that overlap or touch to within this are mer
 
 
 def _limit_crossing(
-    chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, k: int, limits: JointLimits
+    chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, k: int, limits: JointLimits, margins: Array
 ) -> tuple[float, float]:
     """(σ past row k, ψ) where the segment from row k (one end inside the limits, the other not) meets the
-    first limit."""
+    first limit; ``margins``: :func:`~.every.limit_margins` of the loop's rows."""
     K = len(loop.q)
     k2 = (k + 1) % K
     h = (loop.s[k2] if k2 else loop.length) - loop.s[k]
-    ma, mb = limit_margins(loop.q[k], limits), limit_margins(loop.q[k2], limits)
+    ma, mb = margins[k], margins[k2]
     inside_a = bool(np.all(ma >= 0))
     best_sigma, best_psi = None, np.nan
     q = np.empty(7)
@@ -85,14 +85,15 @@ def feasible_psi(
     # the arcs: runs of inside rows, found from an outside row on (so that every run is met whole)
     order = (int(np.flatnonzero(~inside)[0]) + np.arange(K)) % K
     ins = inside[order]
-    firsts = np.flatnonzero(ins & ~np.roll(ins, 1))
-    lasts = np.flatnonzero(ins & ~np.roll(ins, -1))
+    firsts = np.flatnonzero(ins[1:] & ~ins[:-1]) + 1  # row 0 is outside: no run starts there, and …
+    lasts = np.flatnonzero(ins & ~np.append(ins[1:], False))  # … the last run ends before it
+    margins = limit_margins(loop.q, limits)
     out = []
     for a, b in zip(firsts.tolist(), lasts.tolist(), strict=True):
         rows = order[a : b + 1]  # the arc's rows, in order along the loop
         k_in, k_out = int(order[a - 1]), int(rows[-1])  # the segments where it enters and leaves the limits
-        sigma_in, psi_in = _limit_crossing(chain, sew, Tt, loop, k_in, limits)
-        sigma_out, psi_end = _limit_crossing(chain, sew, Tt, loop, k_out, limits)
+        sigma_in, psi_in = _limit_crossing(chain, sew, Tt, loop, k_in, limits, margins)
+        sigma_out, psi_end = _limit_crossing(chain, sew, Tt, loop, k_out, limits, margins)
         # ψ unwrapped along the arc: from the entry crossing, then segment by segment
         first = psi_in + wrap(float(loop.psi[rows[0]]) - psi_in)
         unwrapped = first + np.concatenate(([0.0], np.cumsum(dpsi[rows[:-1]])))
