@@ -10,6 +10,7 @@ projection crosses a grid line — and traces each whole by arc-length continuat
 from __future__ import annotations
 
 import functools
+import math
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -159,26 +160,40 @@ def check_psi_defined(arm: SEWArm, chain: Array, Tt: Array) -> None:
     """Raise IncompleteSearch when ψ is undefined on the whole self-motion of Tt: S and W are fixed by
     the pose (W on the last link, S on axis 1) and lie where the convention has no ψ (W on the line
     through S along V̂ for the conventional angle, or W at S). The search traces loops by ψ."""
-    n_frames = int(chain[0])
-    p_s, X_s = _frame(chain, int(chain[1]))
-    p_w, X_w = _frame(chain, int(chain[3]))
-    p_e, X_e = _frame(chain, n_frames - 1)
-    if p_w != 7 or p_e != 7 or p_s > 1 or np.hypot(X_s[0, 3], X_s[1, 3]) > 1e-12:
+    fixed = _fixed_points(chain.tobytes())
+    if fixed is None:
         return  # S or W moves during the self-motion: ψ's definedness varies along it
-    b = HEADER
-    P1 = np.eye(4)
-    P1[:3, :3] = chain[b : b + 9].reshape(3, 3)
-    P1[:3, 3] = chain[b + 9 : b + 12]
-    S = (P1 @ X_s if p_s == 1 else X_s)[:3, 3]
-    W = (Tt @ np.linalg.inv(X_e) @ X_w)[:3, 3]
+    S, w_ee = fixed
+    W = Tt[:3, :3] @ w_ee + Tt[:3, 3]
     d = W - S
-    E = S + np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 * np.linalg.norm(d) else [0.0, 1.0, 0.0])
+    a = (1.0, 0.0, 0.0) if abs(d[0]) < 0.9 * math.sqrt(float(d @ d)) else (0.0, 1.0, 0.0)
+    E = S + np.array((d[1] * a[2] - d[2] * a[1], d[2] * a[0] - d[0] * a[2], d[0] * a[1] - d[1] * a[0]))  # d × a
     g = sew_geometry(arm.sew, S, E, W, arm.tolerances)
     if not bool(g.defined) and CASES[int(g.case)] == "margin":  # the convention's reference singularity
         raise IncompleteSearch(
             f"ψ is undefined on this whole self-motion (S = {np.round(S, 6).tolist()} and "
             f"W = {np.round(W, 6).tolist()} are fixed by the pose), so its loops cannot be traced by ψ"
         )
+
+
+@functools.lru_cache(maxsize=64)
+def _fixed_points(chain_bytes: bytes) -> tuple[Array, Array] | None:
+    """(S in the world, W in the end-effector frame) when the pose fixes both (S at the base on axis 1,
+    W on the last link), else None; from the chain vector's bytes."""
+    chain = np.frombuffer(chain_bytes, dtype=np.float64)
+    n_frames = int(chain[0])
+    p_s, X_s = _frame(chain, int(chain[1]))
+    p_w, X_w = _frame(chain, int(chain[3]))
+    p_e, X_e = _frame(chain, n_frames - 1)
+    if p_w != 7 or p_e != 7 or p_s > 1 or np.hypot(X_s[0, 3], X_s[1, 3]) > 1e-12:
+        return None
+    b = HEADER
+    P1 = np.eye(4)
+    P1[:3, :3] = chain[b : b + 9].reshape(3, 3)
+    P1[:3, 3] = chain[b + 9 : b + 12]
+    S, w_ee = (P1 @ X_s if p_s == 1 else X_s)[:3, 3].copy(), (np.linalg.inv(X_e) @ X_w)[:3, 3].copy()
+    S.flags.writeable = w_ee.flags.writeable = False  # shared by every call (cached)
+    return S, w_ee
 
 
 def _folds(chain: Array, sew: Array, T: Array, loop: int, rows: NDArray[np.int64], arrays: tuple, lengths: Array):  # type: ignore[no-untyped-def]
