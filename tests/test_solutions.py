@@ -416,11 +416,11 @@ def test_the_search_over_the_limits_box_finds_every_loop_through_it(make, tmp_pa
 
 
 def test_the_safety_net_over_a_box_traces_no_start_that_lands_outside_it(tmp_path):
-    """A safety-net start that Newton takes outside the box grid's nodes is not traced (its loop could
-    enter the box only across the edges of the grid's outer lines, which the edge seeds watch). At the
-    ±0.3 rad K-1207's own configuration the net's starts also land on two loops of the pose that stay
-    away from the box (traced whole when every start was): the search returns only loops with a row
-    among the grid's nodes, the two of the whole torus through the box."""
+    """A safety-net start that Newton takes outside the box grid's nodes is not traced. On the K-1207
+    with limits q ± 0.3 rad about a configuration q, at the pose of q itself, the net's starts also
+    land on two loops that stay away from the box (a search tracing every start returned 4 loops):
+    here every loop returned has a row among the grid's nodes (island seeds that land outside would
+    still be traced; this pose has none), and they are the two of the whole torus through the box."""
     from k1207.solutions.loops import GRID, grid_axes, kernel_data, limits_box, trace_loops
 
     arm = _k1207_tight(tmp_path)

@@ -86,7 +86,8 @@ def reduce_angle(angle: float) -> float:
 
 
 def wrap_angles(angles: ArrayLike) -> NDArray[np.float64]:
-    """Each angle wrapped into (−π, π] with the float 2π, as :func:`wrap` does for one."""
+    """Each angle wrapped into (−π, π] with the float 2π, as :func:`wrap` does for one (to rounding:
+    ``wrap`` is ``math.remainder``, exact; this is (a + π) mod 2π − π)."""
     w = np.remainder(np.asarray(angles, dtype=np.float64) + np.pi, 2 * np.pi) - np.pi  # [−π, π)
     return np.where(w == -np.pi, np.pi, w)
 

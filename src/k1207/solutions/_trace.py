@@ -291,9 +291,10 @@ def _cell(q, n2, n6):  # type: ignore[no-untyped-def]
 def _on_grid(q, gx, n2, n6):  # type: ignore[no-untyped-def]
     """Whether q's (q2, q6) lies among the grid's nodes (always, on a periodic axis; the pad excluded).
 
-    A loop through a point outside them reaches the grid only across the edges of its outer lines,
-    where the edge seeds watch it (a closed loop that crosses the outer lines crosses one of their
-    edges an odd number of times, unless it crosses each edge it meets an even number of times).
+    A loop through a point outside them reaches the grid only across the edges of its outer lines; a
+    closed loop that crosses them crosses one of their edges an odd number of times (an edge seed),
+    unless it crosses each edge it meets an even number of times, and such a loop is then found only
+    by a start that lands on it among the nodes.
     """
     if gx[2] == 0.0 and np.remainder(q[1] - gx[0], 2.0 * np.pi) > (n2 - 2) * gx[1]:
         return False
@@ -401,8 +402,9 @@ def find_loops(chain, sew, Tt, gx, n2, n6, n_grid, h_max, starts_q, P, PSI, G, T
 
     Traced rows are bucketed on an n_grid × n_grid grid over the torus, to tell whether a seed lies on
     a known loop. A seed from an island that lands outside a grid over arcs is traced (its loop may
-    still pass through them; the caller keeps what it needs); one from the safety net is not: its
-    loop could enter the grid only across the edges of its outer lines, which the edge seeds watch.
+    still pass through them; the caller keeps what it needs); one from the safety net is not
+    (:func:`_on_grid`: its loop enters the grid across the outer lines' edges, where an edge seed
+    finds it unless it crosses each edge it meets an even number of times).
 
     Seeds, in order: sign changes of e on grid edges; roots between a defined node and the edge of its
     branch's domain; dips of e at nodes (loops crossing no edge); then, as a safety net for loops the

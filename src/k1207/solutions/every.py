@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..angles import wrap, wrap_angles
+from ..angles import wrap_angles
 from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
@@ -56,7 +56,9 @@ def _wrap(a: float) -> float:
     return math.pi if w == -math.pi else w
 
 
-def _pieces(loop: SelfMotionLoop, k: int, folds: dict[int, list[tuple[float, float]]]) -> list[tuple[float, ...]]:
+def _pieces(
+    loop: SelfMotionLoop, k: int, folds: dict[int, list[tuple[float, float]]]
+) -> list[tuple[float, float, float, float]]:
     """(σ_a, σ_b, ψ_a, ψ_b) of the monotone pieces of ψ in the segment from row k (``folds``: the loop's
     :meth:`~.loops.SelfMotionLoop.fold_segments`)."""
     K = len(loop.q)
@@ -72,11 +74,11 @@ def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: fl
 
 def crossings_on(chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotionLoop], psi: float) -> list[Array]:
     """Every configuration with ψ = psi on the loops, loop after loop (as :func:`crossings` of each): the
-    segments where ψ crosses psi are found over all the loops' rows at once."""
+    segments where ψ crosses psi are found over all the loops' rows at once (stacked, loop after loop)."""
     if not loops:
         return []
     sizes = np.array([len(lp.q) for lp in loops])
-    ends = np.cumsum(sizes)
+    ends = np.cumsum(sizes)  # each loop's rows are ends[i] − sizes[i] … ends[i] − 1 of the stack
     f = wrap_angles(np.concatenate([lp.psi for lp in loops]) - psi)
     after = np.arange(1, len(f) + 1)
     after[ends - 1] = ends - sizes  # each loop's last row is followed by its first
@@ -87,15 +89,15 @@ def crossings_on(chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotion
         if len(lp.folds):
             folds[i] = lp.fold_segments()
             change[[int(ends[i] - sizes[i]) + k for k in folds[i]]] = True  # ψ may cross and come back there
-    at = np.flatnonzero(change | (f == 0.0))
+    stacked = np.flatnonzero(change | (f == 0.0))
     out: list[Array] = []
-    if not len(at):
+    if not len(stacked):
         return out
     q = np.empty(7)
-    for i, rows in zip(*_by_loop(at, ends), strict=True):
+    for i, rows in zip(*_by_loop(stacked, ends), strict=True):
         loop, base = loops[i], int(ends[i] - sizes[i])
-        out += [loop.q[k - base].copy() for k in rows if f[k] == 0.0]
-        for k in (k - base for k in rows if change[k]):
+        out += [loop.q[r - base].copy() for r in rows if f[r] == 0.0]
+        for k in (r - base for r in rows if change[r]):  # the loop's own row index
             for sa, sb, pa, pb in _pieces(loop, k, folds.get(i, {})):
                 fa, fb = _wrap(pa - psi), _wrap(pb - psi)
                 if (fa > 0.0) == (fb > 0.0) or fa == 0.0 or fb == 0.0 or abs(fa - fb) > np.pi:
@@ -107,11 +109,12 @@ def crossings_on(chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotion
     return out
 
 
-def _by_loop(at: NDArray[np.int64], ends: NDArray[np.int64]) -> tuple[list[int], list[list[int]]]:
-    """The global row indices ``at`` (sorted) grouped by loop (``ends``: each loop's end in the stacked rows)."""
-    loop_of = np.searchsorted(ends, at, side="right")
+def _by_loop(rows: NDArray[np.int64], ends: NDArray[np.int64]) -> tuple[list[int], list[list[int]]]:
+    """(loops, their rows): the stacked row indices ``rows`` (sorted) grouped by loop (``ends``: each loop's
+    exclusive end in the stack, the cumulative row counts)."""
+    loop_of = np.searchsorted(ends, rows, side="right")
     ids, first = np.unique(loop_of, return_index=True)
-    groups = np.split(at, first[1:])
+    groups = np.split(rows, first[1:])
     return ids.tolist(), [g.tolist() for g in groups]
 
 
@@ -155,7 +158,7 @@ def may_enter_limits(loop: SelfMotionLoop, limits: JointLimits) -> bool:
     narrow = (limits.wrap | limits.clamp) & (width < 2 * np.pi)
     if not narrow.any():  # every joint turns fully: every point is inside
         return True
-    reach = 2.0 * max(float(np.max(np.diff(loop.s))), loop.length - float(loop.s[-1]))
+    reach = 2.0 * float(np.max(np.diff(loop.s), initial=loop.length - float(loop.s[-1])))  # the closing segment too
     narrow &= width + reach < 2 * np.pi  # the joints whose gap a row can miss
     if not narrow.any():
         return True
@@ -285,9 +288,9 @@ def complete_ik(
     shown = ", ".join(f"[{lo:.6f}, {hi:.6f}]" for lo, hi in intervals)
     why = f"psi = {psi_w:.6f} rad is outside the feasible psi range of this pose inside the joint limits: {shown}"
     # the best configuration: one at the feasible ψ nearest the target ψ (just inside its interval end)
-    ends = [(abs(wrap(end - psi_w)), end + 1e-9 * into) for lo, hi in intervals for end, into in ((lo, 1), (hi, -1))]
+    ends = [(abs(_wrap(end - psi_w)), end + 1e-9 * into) for lo, hi in intervals for end, into in ((lo, 1), (hi, -1))]
     for _, end in sorted(ends):
-        Q = _solutions_on(arm, loops, limits, target, wrap(end), 1e-9)
+        Q = _solutions_on(arm, loops, limits, target, _wrap(end), 1e-9)
         if len(Q):
             q, (pos, ori, _) = _nearest(arm, Q, target, psi_w, q0)
             return q, (pos, ori, abs(float(wrap_angles(arm.elbow_angle(q) - psi_w)))), why

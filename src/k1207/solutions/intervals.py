@@ -36,8 +36,8 @@ MERGE_TOL = 1e-12  # rad: intervals that overlap or touch to within this are mer
 def _limit_crossing(
     chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, k: int, limits: JointLimits, margins: Array
 ) -> tuple[float, float]:
-    """(σ past row k, ψ) where the segment from row k (one end inside the limits, the other not) meets the
-    first limit; ``margins``: :func:`~.every.limit_margins` of the loop's rows."""
+    """(σ past row k, ψ) where the segment from row k (one end inside the limits, the other not) meets a
+    limit, the crossing nearest its inside end; ``margins``: :func:`~.every.limit_margins` of the loop's rows."""
     K = len(loop.q)
     k2 = (k + 1) % K
     h = (loop.s[k2] if k2 else loop.length) - loop.s[k]
@@ -95,8 +95,8 @@ def feasible_psi(
         sigma_in, psi_in = _limit_crossing(chain, sew, Tt, loop, k_in, limits, margins)
         sigma_out, psi_end = _limit_crossing(chain, sew, Tt, loop, k_out, limits, margins)
         # ψ unwrapped along the arc: from the entry crossing, then segment by segment
-        first = psi_in + wrap(float(loop.psi[rows[0]]) - psi_in)
-        unwrapped = first + np.concatenate(([0.0], np.cumsum(dpsi[rows[:-1]])))
+        psi_first = psi_in + wrap(float(loop.psi[rows[0]]) - psi_in)
+        unwrapped = psi_first + np.concatenate(([0.0], np.cumsum(dpsi[rows[:-1]])))
         ext = [psi_in, float(unwrapped.min()), float(unwrapped.max())]
         ext += [psi_in + wrap(p - psi_in) for s_f, p in folds.get(k_in, []) if s_f > sigma_in]
         for i, k in enumerate(rows[:-1].tolist()):

@@ -196,16 +196,15 @@ def _fixed_points(chain_bytes: bytes) -> tuple[Array, Array] | None:
     return S, w_ee
 
 
-def _folds(chain: Array, sew: Array, T: Array, loop: int, rows: NDArray[np.int64], arrays: tuple, lengths: Array):  # type: ignore[no-untyped-def]
-    """(ψ, q, arc length) of the folds of one loop: where dψ/ds changes sign in the segments from the
-    stacked ``rows`` (bisected by _trace.segment_root); ``arrays``: the stacked (P, G, TAN, S, first
-    row of each loop, row after each row)."""
-    P, G, TAN, S, first, after = arrays
+def _folds(chain, sew, T, rows, first_row, length, P, G, TAN, S, after):  # type: ignore[no-untyped-def]
+    """(ψ, q, arc length) of one loop's folds: where dψ/ds changes sign in the segments from its stacked
+    ``rows`` (bisected by _trace.segment_root). The loop starts at stacked row ``first_row`` and is
+    ``length`` long; P, G, TAN, S are the tracer's buffers and ``after`` the stacked row after each row."""
     psi_f, q_f, s_f = [], [], []
     out = np.empty(7)
     for k in rows.tolist():
         k2 = int(after[k])
-        hi = (S[k2] if k2 != first[loop] else lengths[loop]) - S[k]
+        hi = (S[k2] if k2 != first_row else length) - S[k]
         ok, sigma, psi = _trace.segment_root(chain, sew, T, P[k], TAN[k], 0.0, hi, 0, 0, 0.0, G[k], G[k2], out)
         if ok:
             psi_f.append(psi)
@@ -376,14 +375,13 @@ def trace_loops(
     lengths = np.array([S[ends[k] - 1] + np.linalg.norm(closing[k]) for k in range(n_loops)])  # back to the first row
     pos = G[:n_rows] > 0.0
     changes = np.flatnonzero(pos != pos[after])  # the rows after which dψ/ds changes sign
-    at = np.searchsorted(ends, changes, side="right")  # their loops
+    loop_of = np.searchsorted(ends, changes, side="right")
     dpsi = np.remainder(PSI[after] - PSI[:n_rows] + np.pi, 2 * np.pi) - np.pi
     windings = np.rint(np.add.reduceat(dpsi, first) / (2 * np.pi)).astype(np.int64)
-    arrays = (P, G, TAN, S, first, after)
     loops = []
     for k in range(n_loops):
         a, b = first[k], ends[k]
-        folds, fold_q, fold_s = _folds(chain, sew, Tt, k, changes[at == k], arrays, lengths)
+        folds, fold_q, fold_s = _folds(chain, sew, Tt, changes[loop_of == k], a, lengths[k], P, G, TAN, S, after)
         q, psi, tan, s = P[a:b].copy(), PSI[a:b].copy(), TAN[a:b].copy(), S[a:b].copy()
         loops.append(SelfMotionLoop(q, psi, s, float(lengths[k]), folds, fold_q, int(windings[k]), fold_s, tan))
     return loops
