@@ -21,7 +21,16 @@ from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .loops import GRID, MAX_STEP, SelfMotionLoop, box_fraction, kernel_data, limits_box, pose_loops
+from .loops import (
+    GRID,
+    MAX_STEP,
+    SelfMotionLoop,
+    box_fraction,
+    kernel_data,
+    limits_box,
+    pose_loops,
+    stacked_successors,
+)
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -61,9 +70,8 @@ def _pieces(
 ) -> list[tuple[float, float, float, float]]:
     """(σ_a, σ_b, ψ_a, ψ_b) of the monotone pieces of ψ in the segment from row k (``folds``: the loop's
     :meth:`~.loops.SelfMotionLoop.fold_segments`)."""
-    K = len(loop.q)
-    h = (float(loop.s[k + 1]) if k + 1 < K else loop.length) - float(loop.s[k])
-    cuts = [(0.0, float(loop.psi[k])), *sorted(folds.get(k, [])), (h, float(loop.psi[(k + 1) % K]))]
+    end = (loop.segment_length(k), float(loop.psi[(k + 1) % len(loop.q)]))
+    cuts = [(0.0, float(loop.psi[k])), *sorted(folds.get(k, [])), end]
     return [(sa, sb, pa, pb) for (sa, pa), (sb, pb) in itertools.pairwise(cuts)]
 
 
@@ -80,9 +88,7 @@ def crossings_on(chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotion
     sizes = np.array([len(lp.q) for lp in loops])
     ends = np.cumsum(sizes)  # each loop's rows are ends[i] − sizes[i] … ends[i] − 1 of the stack
     f = wrap_angles(np.concatenate([lp.psi for lp in loops]) - psi)
-    after = np.arange(1, len(f) + 1)
-    after[ends - 1] = ends - sizes  # each loop's last row is followed by its first
-    f_next = f[after]
+    f_next = f[stacked_successors(ends - sizes, ends)]
     change = ((f > 0.0) != (f_next > 0.0)) & (np.abs(f - f_next) < np.pi)  # not at the ±π seam
     folds: dict[int, dict[int, list[tuple[float, float]]]] = {}
     for i, lp in enumerate(loops):

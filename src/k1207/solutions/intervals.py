@@ -38,9 +38,8 @@ def _limit_crossing(
 ) -> tuple[float, float]:
     """(σ past row k, ψ) where the segment from row k (one end inside the limits, the other not) meets a
     limit, the crossing nearest its inside end; ``margins``: :func:`~.every.limit_margins` of the loop's rows."""
-    K = len(loop.q)
-    k2 = (k + 1) % K
-    h = (loop.s[k2] if k2 else loop.length) - loop.s[k]
+    k2 = (k + 1) % len(loop.q)
+    h = loop.segment_length(k)
     ma, mb = margins[k], margins[k2]
     inside_a = bool(np.all(ma >= 0))
     best_sigma, best_psi = None, np.nan

@@ -43,6 +43,7 @@ __all__ = [
     "limits_box",
     "pose_loops",
     "self_motion_loops",
+    "stacked_successors",
     "trace_loops",
 ]
 
@@ -103,6 +104,10 @@ class SelfMotionLoop:
 
     def __len__(self) -> int:
         return len(self.q)
+
+    def segment_length(self, k: int) -> float:
+        """Arc length of the segment from row k to the next (the last row's closes the loop)."""
+        return (float(self.s[k + 1]) if k + 1 < len(self.s) else self.length) - float(self.s[k])
 
     def fold_segments(self) -> dict[int, list[tuple[float, float]]]:
         """{row k: [(σ past row k, ψ) of each fold in the segment from row k]}."""
@@ -194,6 +199,14 @@ def _fixed_points(chain_bytes: bytes) -> tuple[Array, Array] | None:
     S, w_ee = (P1 @ X_s if p_s == 1 else X_s)[:3, 3].copy(), (np.linalg.inv(X_e) @ X_w)[:3, 3].copy()
     S.flags.writeable = w_ee.flags.writeable = False  # shared by every call (cached)
     return S, w_ee
+
+
+def stacked_successors(first: NDArray[np.int64], ends: NDArray[np.int64]) -> NDArray[np.int64]:
+    """For loops' rows stacked one loop after another (loop i: rows first[i] … ends[i] − 1), the stacked
+    index of the row after each row along its loop (a loop's last row is followed by its first)."""
+    after = np.arange(1, int(ends[-1]) + 1)
+    after[ends - 1] = first
+    return after
 
 
 def _folds(chain, sew, T, rows, first_row, length, P, G, TAN, S, after):  # type: ignore[no-untyped-def]
@@ -369,8 +382,7 @@ def trace_loops(
     # the loops' rows lie one after another in the buffers: what is per row is computed for all at once
     first, ends = starts[:n_loops].copy(), starts[1 : n_loops + 1].copy()
     n_rows = int(ends[-1])
-    after = np.arange(1, n_rows + 1)
-    after[ends - 1] = first  # a loop's last row is followed by its first
+    after = stacked_successors(first, ends)
     closing = [np.remainder(P[first[k]] - P[ends[k] - 1] + np.pi, 2 * np.pi) - np.pi for k in range(n_loops)]
     lengths = np.array([S[ends[k] - 1] + np.linalg.norm(closing[k]) for k in range(n_loops)])  # back to the first row
     pos = G[:n_rows] > 0.0
