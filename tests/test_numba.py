@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -83,3 +84,54 @@ def test_an_edit_to_any_inlined_source_clears_the_cache(tmp_path, monkeypatch):
     (tmp_path / "sew" / "formula.py").write_text("x = 2\n")
     _numba._drop_stale_cache()  # an edit: cleared
     assert not (cache / "formula.f-1.py311.nbi").exists()
+
+
+def _module_imports(path: Path, package: Path) -> set[Path]:
+    """Our modules that ``path`` imports at module level (imports for type checking only left out)."""
+    import ast
+
+    tree = ast.parse(path.read_text())
+    here = path.parent.relative_to(package).parts
+    found: set[Path] = set()
+    for node in tree.body:
+        if not isinstance(node, ast.ImportFrom):
+            continue  # `import x` of ours is never used; `if TYPE_CHECKING:` blocks are not executed
+        if node.level:
+            parts = [*here[: len(here) - node.level + 1], *(node.module or "").split(".")]
+        elif node.module and node.module.split(".")[0] == "k1207":
+            parts = node.module.split(".")[1:]
+        else:
+            continue
+        target = package.joinpath(*[p for p in parts if p])
+        if target.is_dir():
+            found.add(target / "__init__.py")
+            found.update(target / f"{a.name}.py" for a in node.names if (target / f"{a.name}.py").is_file())
+        elif target.with_suffix(".py").is_file():
+            found.add(target.with_suffix(".py"))
+    return found
+
+
+def test_the_cache_digest_covers_every_compiled_module_and_what_it_imports():
+    """A compiled kernel freezes what it inlines and the constants it reads from our other modules: each
+    such module must be in the digest's sources, or an edit to it would keep a stale kernel."""
+    from k1207 import _numba
+
+    package = _numba._PACKAGE
+    compiled = {
+        f
+        for f in package.rglob("*.py")
+        if f != package / "_numba.py" and re.search(r"^from (numba|\.+_numba) import", f.read_text(), re.M)
+    }
+    assert package / "ik" / "compiled.py" in compiled and package / "solutions" / "_trace.py" in compiled
+    closure, todo = set(compiled), list(compiled)
+    while todo:
+        for f in _module_imports(todo.pop(), package):
+            if f not in closure:
+                closure.add(f)
+                todo.append(f)
+    listed = [package / name for name in _numba._SOURCES]
+    uncovered = sorted(
+        str(f.relative_to(package)) for f in closure if not any(f == s or s in f.parents for s in listed)
+    )
+    assert not uncovered, f"compiled code is built from {uncovered}, missing from k1207._numba._SOURCES"
+    assert package / "ik" / "native.py" not in closure  # the Python around the kernels: editing it recompiles nothing

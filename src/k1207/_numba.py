@@ -25,8 +25,23 @@ __all__ = ["cross", "dot", "inline", "jit", "jit_nogil"]
 
 logger = logging.getLogger("k1207")
 _PACKAGE = Path(__file__).resolve().parent
-# what compiled kernels inline (packages, or single files); missing: skipped
-_SOURCES = ("_numba.py", "angles.py", "sew", "kernels", "control", "ik", "solutions/_search.py", "solutions/_trace.py")
+# what compiled kernels are built from (packages, or single files; missing: skipped): every module that
+# compiles with numba and every module of ours it imports (tests/test_numba.py checks the closure);
+# the Python around the kernels (ik.native, solutions.every, …) is left out, so editing it recompiles nothing
+_SOURCES = (
+    "_numba.py",
+    "_checks.py",
+    "angles.py",
+    "chain.py",
+    "exceptions.py",
+    "sew",
+    "kernels",
+    "control/law.py",
+    "ik/compiled.py",
+    "ik/reach.py",
+    "solutions/_search.py",
+    "solutions/_trace.py",
+)
 _warned = False
 
 
