@@ -360,7 +360,7 @@ class SEWArm:
         if type(T) is not np.ndarray or T.ndim != 2:  # the common single call skips np.ndim
             if np.ndim(T) == 3:
                 return native.solve_batch(self, T, psi, q0s=kwargs.pop("q0s", q0), tol=tol, **kwargs)
-        return native.solve(self, T, psi, q0, tol, **kwargs)
+        return native.solve(self, T, psi, q0, tol, **kwargs) if kwargs else native.solve(self, T, psi, q0, tol)
 
     def self_motion(self, q: ArrayLike, psis: ArrayLike, **kwargs: Any) -> Array:
         """Configurations along the self-motion of 0T_ee(q) at each ψ: :func:`k1207.ik.self_motion`."""

@@ -47,7 +47,16 @@ from .._checks import joint_vector
 from .limits import JointLimits
 from .reach import FAST_DIRECTIONS, FAST_GRID, reach_bound, wrist_interval
 from .solve import N_SEEDS, IKResult, solve_ik
-from .task import RIGID_TOL, flag, positive_int, positive_real, psi_certification, psi_value, rigid_transform
+from .task import (
+    PSI_ROUNDING,
+    RIGID_TOL,
+    flag,
+    positive_int,
+    positive_real,
+    psi_certification,
+    psi_value,
+    rigid_transform,
+)
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -206,6 +215,9 @@ def _arm_ik(arm: SEWArm) -> _ArmIK | None:
 
 
 _OUT_SIZE = 34  # k1207.ik.compiled.OUT_SIZE (checked when the kernel module is first imported)
+O_TARGET = 18  # k1207.ik.compiled.O_TARGET: where the target starts in an output row (checked with it)
+_F64 = np.dtype(np.float64)  # numpy's own float64 dtype: `dtype is _F64` is the cheap test of the common case
+_PI = math.pi
 _KERNEL: list[Any] = []
 _ENTRY: list[Any] = []  # solve_rows' compiled entry point for solve's argument types (_entry)
 _LOCAL = threading.local()  # per thread: the (1,) ψ array of a single solve (read by the kernel, never kept)
@@ -214,9 +226,10 @@ _LOCAL = threading.local()  # per thread: the (1,) ψ array of a single solve (r
 def _kernel() -> Any:
     """k1207.ik.compiled.solve_rows, imported at the first solve (numba loads its library then)."""
     if not _KERNEL:
+        from .compiled import O_TARGET as KERNEL_O_TARGET
         from .compiled import OUT_SIZE, solve_rows
 
-        assert OUT_SIZE == _OUT_SIZE
+        assert OUT_SIZE == _OUT_SIZE and KERNEL_O_TARGET == O_TARGET
         _KERNEL.append(solve_rows)
     return _KERNEL[0]
 
@@ -389,6 +402,20 @@ def _rows(
     return out
 
 
+def _converged(v: list[float], tol: float) -> bool:
+    """Whether an output row (its first :data:`O_TARGET` entries, as floats) is a success: the loop
+    converged, every residual ≤ tol, and ψ is certified to tol at q (:func:`psi_certification`)."""
+    return (
+        v[0] == 0.0 and v[13] == 0.0 and v[8] <= tol and v[9] <= tol and v[10] <= tol
+        and v[14] > 0.0 and PSI_ROUNDING / v[14] <= tol
+    )  # fmt: skip
+
+
+def _target(row: Array) -> Array:
+    """The row's target, projected onto SE(3) by the kernel (a view: each row has its own)."""
+    return row[O_TARGET:].reshape(4, 4)
+
+
 def _row_result(
     arm: SEWArm,
     data: _ArmIK,
@@ -407,9 +434,9 @@ def _row_result(
     """The IKResult of one output row of :func:`k1207.ik.compiled.solve_rows` (the layout ``O_*`` there);
     ``wide``: whether the row's solve ran the wide starts; ``searched``: the every-solution search gave
     no answer for it already."""
-    v = row[:18].tolist()
+    v = row[:O_TARGET].tolist()
     code = v[0]
-    target = row[18:34].reshape(4, 4)
+    target = _target(row)
     if code != 0.0:
         if code == 6.0:
             joint_vector(q0, 7, name="q0")  # raises with the message of the Python path
@@ -420,11 +447,10 @@ def _row_result(
         raise AssertionError("the Python checks accepted what the compiled check refused")  # pragma: no cover
     res = v[8:14]
     ori, pos, dpsi = res[0], res[1], res[2]
-    ok = res[5] == 0 and ori <= tol and pos <= tol and dpsi <= tol
-    if ok:
+    if _converged(v, tol):
+        return IKResult.of(row[1:8], True, int(res[3]), pos, ori, dpsi, "converged", tol, target, psi, int(res[4]))
+    if res[5] == 0 and ori <= tol and pos <= tol and dpsi <= tol:  # converged, but ψ is not certified
         why = psi_certification(v[14], tol)
-        if not why:
-            return IKResult.of(row[1:8], True, int(res[3]), pos, ori, dpsi, "converged", tol, target, psi, int(res[4]))
         return IKResult.of(row[1:8], False, int(res[3]), pos, ori, dpsi, why, tol, target, psi, int(res[4]))
     q = None if res[5] < 0 else row[1:8].copy()  # no start could be evaluated: no q
     r = IKResult(q, False, int(res[3]), pos if q is not None else math.inf, ori if q is not None else math.inf,
@@ -471,11 +497,11 @@ def solve(
     data = _ARMS.get(arm) or _arm_ik(arm)
     if data is None:
         return solve_ik(arm, T, psi, q0=q0, tol=tol, max_iter=max_iter, seeds=seeds, restarts=restarts)
-    if type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4) and _plain_array(T):
+    if type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4) and _plain_array(T):
         raw = T
     else:
         raw = rigid_transform(T, "T")  # a new C-contiguous writeable array
-    psi_t = psi if isinstance(psi, float) and -math.pi < psi <= math.pi else psi_value(psi)
+    psi_t = psi if type(psi) is float and -_PI < psi <= _PI else psi_value(psi)
     if (
         type(tol) is float
         and type(max_iter) is int
@@ -491,7 +517,7 @@ def solve(
     solve_rows = _ENTRY[0] if _ENTRY else _entry()  # every array below is C-contiguous writeable float64
     if q0 is None:
         q0s = _NO_Q
-    elif type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == (7,) and _plain_array(q0):
+    elif type(q0) is np.ndarray and q0.dtype is _F64 and q0.shape == (7,) and _plain_array(q0):
         q0s = q0[None]  # its finiteness is checked in the compiled call
     else:
         q0s = np.array(joint_vector(q0, 7, name="q0"))[None]  # a C-contiguous writeable copy
@@ -501,21 +527,25 @@ def solve(
     if q0 is None:
         table = data.table()
         opts = _options(False, False, min(seeds_i, table.shape[1]), tol_f, max_iter_i, wide_b)
+        solve_rows(data.P, table, Ts, psis, q0s, opts, out, 0, 1)
     else:
         table_or_none = data.table_array if restarts_b else _NO_TABLE
         if table_or_none is None:  # restarts allowed but no table yet: q0 alone first, the table only if needed
             solve_rows(data.P, _NO_TABLE, Ts, psis, q0s, _options(True, False, 0, tol_f, max_iter_i, True), out, 0, 1)
-            if out[0, 0] != 0.0 or out[0, 13] == 0.0:  # refused, or converged from q0: the same row as with it
-                return _row_result(
-                    arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T", wide_b, searched
-                )
-            table_or_none = data.table()
-        table = table_or_none
-        opts = _options(True, restarts_b, min(seeds_i, table.shape[1]), tol_f, max_iter_i, wide_b)
-    solve_rows(data.P, table, Ts, psis, q0s, opts, out, 0, 1)
-    if out[0, 0] == 0.0 and out[0, 13] != 0.0 and data.bounded():  # every start failed: first check the reach
+            done = out[0, 0] != 0.0 or out[0, 13] == 0.0  # refused, or converged from q0: the same row as with it
+            table_or_none = None if done else data.table()
+        if table_or_none is not None:  # not done
+            table = table_or_none
+            opts = _options(True, restarts_b, min(seeds_i, table.shape[1]), tol_f, max_iter_i, wide_b)
+            solve_rows(data.P, table, Ts, psis, q0s, opts, out, 0, 1)
+    row = out[0]
+    v = row[:O_TARGET].tolist()
+    if _converged(v, tol_f):  # the common outcome, without the general path's branches
+        its, tried = int(v[11]), int(v[12])
+        return IKResult.of(row[1:8], True, its, v[9], v[8], v[10], "converged", tol_f, _target(row), psi_t, tried)
+    if v[0] == 0.0 and v[13] != 0.0 and data.bounded():  # every start failed: first check the reach
         return solve(arm, T, psi, q0, tol, max_iter, seeds, restarts, wide=wide, searched=searched)
-    return _row_result(arm, data, T, out[0], psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T", wide_b, searched)
+    return _row_result(arm, data, T, row, psi_t, q0, tol_f, max_iter_i, seeds_i, restarts_b, "T", wide_b, searched)
 
 
 # -- batches -------------------------------------------------------------------------------------------
