@@ -415,6 +415,32 @@ def test_the_search_over_the_limits_box_finds_every_loop_through_it(make, tmp_pa
     assert through_total >= 6  # every pose made inside the limits has a loop through the box
 
 
+def test_the_search_on_two_threads_traces_the_loops_it_traces_on_one(tmp_path):
+    """Called from the main thread, the search finds the seeds that need no traced loop on a second thread
+    while it traces; called from any other thread (a pool's), it runs on that thread alone. The loops
+    are the same bit for bit, over the whole torus and over a limits box."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from k1207.solutions import loops
+    from k1207.solutions.loops import GRID, kernel_data, limits_box, trace_loops
+
+    assert loops._side() is not None  # pytest runs the test on the main thread: the two-thread path
+    rng = np.random.default_rng(23)
+    with ThreadPoolExecutor(1) as pool:
+        assert pool.submit(loops._side).result() is None
+        for arm in (K1207(), _k1207_limited(tmp_path)):
+            chain, sew = kernel_data(arm)
+            for box in (None, limits_box(arm)):
+                for _ in range(3):
+                    _, T = _random_pose(arm, rng, inside_limits=True)
+                    two = trace_loops(chain, sew, T, GRID, MAX_STEP, box=box)
+                    one = pool.submit(trace_loops, chain, sew, T, GRID, MAX_STEP, box=box).result()
+                    assert len(two) == len(one) >= 1
+                    for a, b in zip(two, one, strict=True):
+                        assert np.array_equal(a.q, b.q) and np.array_equal(a.psi, b.psi)
+                        assert np.array_equal(a.folds, b.folds) and a.winding == b.winding
+
+
 def test_the_safety_net_over_a_box_traces_no_start_that_lands_outside_it(tmp_path):
     """A safety-net start that Newton takes outside the box grid's nodes is not traced. On the K-1207
     with limits q ± 0.3 rad about a configuration q, at the pose of q itself, the net's starts also

@@ -35,6 +35,7 @@ __all__ = [
     "edge_point",
     "domain_values",
     "grid_residuals",
+    "crest",
     "island",
     "node",
     "node_at",
@@ -398,9 +399,10 @@ def _unrotate_j4(r, c4, s4, v0, v1, v2):  # type: ignore[no-untyped-def]
 
 
 @jit_nogil
-def grid_residuals(chain, Tt, gx, E, D):  # type: ignore[no-untyped-def]
-    """e on the four branches at every node of the grid ``gx`` into E (n2, n6, 4), NaN where undefined,
-    and the branches' domain values (:func:`domain_values`) into D (n2, n6, 3).
+def grid_residuals(chain, Tt, gx, E, D, i0, i1):  # type: ignore[no-untyped-def]
+    """e on the four branches at the nodes of rows i0 … i1 − 1 of the grid ``gx`` into E (n2, n6, 4), NaN
+    where undefined, and the branches' domain values (:func:`domain_values`) into D (n2, n6, 3); rows
+    apart are independent (two threads may fill two halves).
 
     ``gx`` = (first node, spacing, periodic) of q2, then of q6 (:func:`node_at`): a periodic axis
     covers the circle, q = −π + (i + ½) 2π/n (off 0 and π, where axes 1, 3 or 5, 7 may turn parallel);
@@ -412,7 +414,7 @@ def grid_residuals(chain, Tt, gx, E, D):  # type: ignore[no-untyped-def]
     cols = np.empty((n6, COL))
     rok = np.empty(n2, dtype=np.bool_)
     cok = np.empty(n6, dtype=np.bool_)
-    for i in range(n2):
+    for i in range(i0, i1):
         rok[i] = row_data(chain, node_at(gx, 0, i), rows[i])
     for j in range(n6):
         cok[j] = col_data(chain, node_at(gx, 1, j), cols[j])
@@ -420,10 +422,10 @@ def grid_residuals(chain, Tt, gx, E, D):  # type: ignore[no-untyped-def]
         rok[n2 - 1] = False
     if gx[5] == 0.0:
         cok[n6 - 1] = False
-    E[:] = np.nan
-    D[:] = np.nan
+    E[i0:i1] = np.nan
+    D[i0:i1] = np.nan
     qn = np.empty(7)
-    for i in range(n2):
+    for i in range(i0, i1):
         if not rok[i]:
             continue
         for j in range(n6):
@@ -669,6 +671,27 @@ def _domain_of(r, c, Tt, kind):  # type: ignore[no-untyped-def]
 
 
 @inline
+def crest(D, i, j, along, kind):  # type: ignore[no-untyped-def]
+    """Whether node (i, j) is where :func:`island` climbs from: domain value ``kind`` < 0 there (and q4 real
+    for a (q1, q3) value), a maximum along q2 (0) or q6 (1), with a parabola vertex not far below 0.
+
+    The scan over every node asks this first: out of :func:`island` the test is a few loads (inside it,
+    the scan took ≈ 1 ms of a K-1207 search, twenty times as long)."""
+    n2, n6 = D.shape[0], D.shape[1]
+    v = D[i, j, kind]
+    if not v < 0.0 or (kind > 0 and not D[i, j, 0] >= 0.0):
+        return False
+    if along == 0:
+        em, ep = D[down(i, n2), j, kind], D[up(i, n2), j, kind]
+    else:
+        em, ep = D[i, down(j, n6), kind], D[i, up(j, n6), kind]
+    if not (em <= v and ep <= v):  # also NaN
+        return False
+    c2 = em - 2.0 * v + ep
+    return c2 < 0.0 and v - (ep - em) ** 2 / (8.0 * c2) >= -ISLAND_GATE * abs(v)
+
+
+@inline
 def island(chain, Tt, D, gx, i, j, along, kind, r, c):  # type: ignore[no-untyped-def]
     """(found, q2, q6): the top of an island of domain value ``kind`` that no grid node sees, climbed to
     from a crest of the value through node (i, j) along q2 (0) or q6 (1).
@@ -681,20 +704,16 @@ def island(chain, Tt, D, gx, i, j, along, kind, r, c):  # type: ignore[no-untype
     the top. Found when the top is ≥ 0 and none of its cell's nodes is (else the grid sees it).
     """
     n2, n6 = D.shape[0], D.shape[1]
-    v = D[i, j, kind]
-    if not v < 0.0 or (kind > 0 and not D[i, j, 0] >= 0.0):
+    if not crest(D, i, j, along, kind):
         return False, 0.0, 0.0
+    v = D[i, j, kind]
     if along == 0:
         em, ep = D[down(i, n2), j, kind], D[up(i, n2), j, kind]
     else:
         em, ep = D[i, down(j, n6), kind], D[i, up(j, n6), kind]
-    if not (em <= v and ep <= v):  # also NaN
-        return False, 0.0, 0.0
     h2, h6 = gx[1], gx[4]
     h = h2 if along == 0 else h6
     c2 = em - 2.0 * v + ep
-    if not c2 < 0.0 or v - (ep - em) ** 2 / (8.0 * c2) < -ISLAND_GATE * abs(v):
-        return False, 0.0, 0.0
     t = 0.5 * h * (em - ep) / c2
     x2, x6 = node_at(gx, 0, i), node_at(gx, 1, j)
     o2, o6 = x2, x6

@@ -4,8 +4,9 @@ A loop is the null curve of J^ee at a fixed pose. From a point, the predictor st
 unit null vector t (kept continuous: t_new · t > 0); the corrector is Newton on the pose with t as
 the seventh row (so t · (q − q_pred) stays 0: pseudo-arc-length); a step is refused and halved
 when Newton does not reach :data:`TOL` or t turns by more than acos :data:`TURN_COS`. A loop is
-closed when the start lies ahead within one step. :func:`find_loops` runs the grid search of
-:mod:`._search` and traces a loop from every seed that is not already on a traced loop.
+closed when the start lies ahead within one step. :func:`grid_loops`, :func:`side_seeds` and
+:func:`add_seeds` run the grid search of :mod:`._search` and trace a loop from every seed that is not
+already on a traced loop.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ from ._search import (
     ROW,
     boundary_point,
     col_data,
+    crest,
     dip,
     edge_point,
-    grid_residuals,
     island,
     node,
     row_data,
@@ -38,7 +39,9 @@ __all__ = [
     "STUCK",
     "TOL",
     "TURN_COS",
-    "find_loops",
+    "add_seeds",
+    "grid_loops",
+    "side_seeds",
     "polish",
     "segment_root",
     "trace",
@@ -396,80 +399,110 @@ def _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt,
 
 
 @jit_nogil
-def find_loops(chain, sew, Tt, gx, n2, n6, n_grid, h_max, starts_q, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
-    """Every loop of the pose Tt whose (q2, q6) projection the n2 × n6 grid ``gx`` sees
+def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, status, head, nxt):  # type: ignore[no-untyped-def]
+    """The loops of the pose Tt through a sign change of e on an edge of the grid ``gx``, then through a
+    dip of e at a node (a loop crossing no edge: :func:`~._search.dip`), from the grid's residuals E
     (:func:`~._search.grid_residuals`: the whole torus, or an arc on an axis).
 
-    Traced rows are bucketed on an n_grid × n_grid grid over the torus, to tell whether a seed lies on
-    a known loop. A seed from an island that lands outside a grid over arcs is traced (its loop may
-    still pass through them; the caller keeps what it needs); one from the safety net is not
-    (:func:`_on_grid`: its loop enters the grid across the outer lines' edges, where an edge seed
-    finds it unless it crosses each edge it meets an even number of times).
-
-    Seeds, in order: sign changes of e on grid edges; roots between a defined node and the edge of its
-    branch's domain; dips of e at nodes (loops crossing no edge); then, as a safety net for loops the
-    grid cannot see (inside one cell next to a branch's domain edge, near a singular pose, where axes
-    5, 7 turn parallel) — after rays from the top of every island of a branch domain that no node
-    sees (:func:`~._search.island`) —, each row of ``starts_q`` (S, 7) projected onto the pose by Newton. A seed on
-    a traced loop is skipped. Loops go one after another into P, PSI, G, TAN, S (rows starts[k] …
-    starts[k + 1] − 1, status of loop k in status[k]; the last entry of status counts seeds on the
-    pose where ψ is undefined, whose loops could not be traced). Returns (loops, rows, seeds tried);
-    loops is −1 when the arrays filled up.
+    Traced rows are bucketed on an n_grid × n_grid grid over the torus (``head`` (n_grid², ) and ``nxt``
+    (rows,), all −1 at first), to tell whether a seed lies on a known loop: an edge's root is
+    estimated first, and found exactly only when no traced row is near the estimate. Loops go one
+    after another into P, PSI, G, TAN, S (rows starts[k] … starts[k + 1] − 1, status of loop k in
+    status[k]; the last entry of status counts seeds on the pose where ψ is undefined, whose loops
+    could not be traced). Returns (loops, rows); loops is −1 when the arrays filled up.
+    :func:`add_seeds` then traces the loops through the seeds of :func:`side_seeds` not on these.
     """
+    n2, n6 = E.shape[0], E.shape[1]
     nb = n_grid
-    E = np.empty((n2, n6, 4))
-    D = np.empty((n2, n6, 3))
-    grid_residuals(chain, Tt, gx, E, D)
-    head = np.full(nb * nb, -1, dtype=np.int64)
-    nxt = np.full(P.shape[0], -1, dtype=np.int64)
     r, c, q = np.empty(ROW), np.empty(COL), np.empty(7)
-    Tsc, JA, M, e, rv, W, piv, dq, _ = _scratch()
-    loops, rows, seen = 0, 0, 0
+    loops, rows = 0, 0
     starts[0] = 0
     status[status.shape[0] - 1] = 0
     reach = int(np.ceil(h_max * nb / (2.0 * np.pi)))
-    for sweep in range(2):  # edges (sign changes, then domain edges), then dips at nodes
-        for i in range(n2):
-            for j in range(n6):
-                for b in range(4):
-                    ea = E[i, j, b]
-                    for along in range(2 if sweep == 0 else 1):
-                        if sweep == 1:
-                            if np.isnan(ea) or not dip(chain, Tt, E, gx, i, j, b, r, c, q):
-                                continue
-                        else:
-                            if (i == n2 - 1 and along == 0 and gx[2] == 0.0) or (
-                                j == n6 - 1 and along == 1 and gx[5] == 0.0
-                            ):
-                                continue  # from the pad to the arc's other end: not an edge
-                            eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
-                            if np.isnan(ea) and np.isnan(eb):
-                                continue
-                            if np.isnan(ea) or np.isnan(eb):
-                                if not boundary_point(chain, Tt, E, D, gx, i, j, along, b, r, c, q):
-                                    continue
-                            else:
-                                if (ea > 0.0) == (eb > 0.0):
-                                    continue
-                                if edge_point(chain, Tt, E, gx, i, j, along, b, False, r, c, q) and _known(
-                                    q, P, head, nxt, nb, nb, reach, 0.75 * h_max
-                                ):
-                                    continue
-                                if not edge_point(chain, Tt, E, gx, i, j, along, b, True, r, c, q):
-                                    continue
-                        seen += 1
-                        loops, rows = _add(
-                            chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows
-                        )
-                        if loops < 0:
-                            return loops, rows, seen
-    # islands of a branch domain between the nodes: a loop there lies where e is small on the pair of
-    # branches glued along the island's shore; each branch's configuration at the island's top (on
-    # the pose but for e) is projected onto the pose by Newton, which lands on such a loop
+    for i in range(n2):
+        for j in range(n6):
+            for b in range(4):
+                ea = E[i, j, b]
+                for along in range(2):
+                    if (i == n2 - 1 and along == 0 and gx[2] == 0.0) or (j == n6 - 1 and along == 1 and gx[5] == 0.0):
+                        continue  # from the pad to the arc's other end: not an edge
+                    eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
+                    if np.isnan(ea) or np.isnan(eb) or (ea > 0.0) == (eb > 0.0):
+                        continue
+                    if edge_point(chain, Tt, E, gx, i, j, along, b, False, r, c, q) and _known(
+                        q, P, head, nxt, nb, nb, reach, 0.75 * h_max
+                    ):
+                        continue
+                    if not edge_point(chain, Tt, E, gx, i, j, along, b, True, r, c, q):
+                        continue
+                    loops, rows = _add(
+                        chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows
+                    )
+                    if loops < 0:
+                        return loops, rows
+    for i in range(n2):  # then dips of e at nodes: loops crossing no edge
+        for j in range(n6):
+            for b in range(4):
+                if not np.isnan(E[i, j, b]) and dip(chain, Tt, E, gx, i, j, b, r, c, q):
+                    loops, rows = _add(
+                        chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows
+                    )
+                    if loops < 0:
+                        return loops, rows
+    return loops, rows
+
+
+@inline
+def _append(Q, k, q):  # type: ignore[no-untyped-def]
+    """Q with q as its row k (Q doubled when full)."""
+    if k >= Q.shape[0]:
+        grown = np.empty((2 * Q.shape[0], 7))
+        grown[:k] = Q[:k]
+        Q = grown
+    Q[k] = q
+    return Q
+
+
+@jit_nogil
+def side_seeds(chain, sew, Tt, gx, E, D, starts_q):  # type: ignore[no-untyped-def]
+    """The seeds on the pose Tt that need no traced loop to be found (so they are found on another
+    thread while :func:`grid_loops` traces): (Q (K, 7), K), in the order :func:`add_seeds` takes them.
+
+    In order: roots of e between a defined node and the edge of its branch's domain (loops near a
+    workspace boundary, which may cross no edge with both ends defined). Then the islands of a branch
+    domain between the nodes: a loop there lies where e is small on the pair of branches glued along
+    the island's shore; each branch's configuration at the island's top (:func:`~._search.island`; on
+    the pose but for e) projected onto the pose by Newton lands on such a loop, and is kept also when
+    it lands outside a grid over arcs (its loop may still pass through them; the caller keeps what it
+    needs). Last, as a safety net for loops the grid cannot
+    see (inside one cell next to a branch's domain edge, near a singular pose, where axes 5, 7 turn
+    parallel), each row of ``starts_q`` (S, 7) projected onto the pose by Newton, kept when it lands
+    among the grid's nodes (:func:`_on_grid`: otherwise its loop enters the grid across the outer
+    lines' edges, where an edge seed finds it unless it crosses each edge it meets an even number of
+    times).
+    """
+    n2, n6 = E.shape[0], E.shape[1]
+    r, c, q = np.empty(ROW), np.empty(COL), np.empty(7)
+    Tsc, JA, M, e, rv, W, piv, dq, _ = _scratch()
+    Q = np.empty((64 + starts_q.shape[0], 7))
+    k = 0
+    for i in range(n2):
+        for j in range(n6):
+            for b in range(4):
+                for along in range(2):
+                    if (i == n2 - 1 and along == 0 and gx[2] == 0.0) or (j == n6 - 1 and along == 1 and gx[5] == 0.0):
+                        continue
+                    nan_a = np.isnan(E[i, j, b])
+                    nan_b = np.isnan(E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b])
+                    if nan_a != nan_b and boundary_point(chain, Tt, E, D, gx, i, j, along, b, r, c, q):
+                        Q = _append(Q, k, q)
+                        k += 1
     for i in range(n2):
         for j in range(n6):
             for kind in range(3):
                 for along in range(2):
+                    if not crest(D, i, j, along, kind):
+                        continue
                     found, x2, x6 = island(chain, Tt, D, gx, i, j, along, kind, r, c)
                     if not found or not (row_data(chain, x2, r) and col_data(chain, x6, c)):
                         continue
@@ -478,20 +511,25 @@ def find_loops(chain, sew, Tt, gx, n2, n6, n_grid, h_max, starts_q, P, PSI, G, T
                             continue  # (q1, q3) islands belong to one q4 branch
                         ok, _e = node(r, c, Tt, 1.0 - 2.0 * (b >> 1), 1.0 - 2.0 * (b & 1), True, q)
                         q[1], q[5] = x2, x6
-                        if not ok or not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq):
-                            continue
-                        seen += 1
-                        loops, rows = _add(
-                            chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows
-                        )
-                        if loops < 0:
-                            return loops, rows, seen
-    for k in range(starts_q.shape[0]):
-        q[:] = starts_q[k]
-        if not _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq) or not _on_grid(q, gx, n2, n6):
-            continue
-        seen += 1
-        loops, rows = _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows)
+                        if ok and _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq):
+                            Q = _append(Q, k, q)
+                            k += 1
+    for m in range(starts_q.shape[0]):
+        q[:] = starts_q[m]
+        if _project(chain, sew, Tt, q, Tsc, JA, M, e, rv, W, piv, dq) and _on_grid(q, gx, n2, n6):
+            Q = _append(Q, k, q)
+            k += 1
+    return Q, k
+
+
+@jit_nogil
+def add_seeds(chain, sew, Tt, n_grid, h_max, Q, n_seeds, P, PSI, G, TAN, S, starts, status, head, nxt, loops, rows):  # type: ignore[no-untyped-def]
+    """Trace the loop through each of the first ``n_seeds`` rows of Q (:func:`side_seeds`) not on a
+    traced loop, after :func:`grid_loops` (its buffers and its (loops, rows)); returns the new (loops, rows)."""
+    for k in range(n_seeds):
+        loops, rows = _add(
+            chain, sew, Tt, Q[k], h_max, P, PSI, G, TAN, S, starts, status, head, nxt, n_grid, n_grid, loops, rows
+        )
         if loops < 0:
-            return loops, rows, seen
-    return loops, rows, seen
+            break
+    return loops, rows

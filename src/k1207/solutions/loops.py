@@ -13,6 +13,7 @@ import functools
 import math
 import threading
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -60,7 +61,7 @@ _LOCAL = threading.local()  # per thread: the tracer's row buffers (reused; loop
 
 
 def _buffers() -> tuple[Array, Array, Array, Array, Array, NDArray[np.int64], NDArray[np.int64]]:
-    """This thread's (P, PSI, G, TAN, S, starts, status) for :func:`~._trace.find_loops` (allocated once:
+    """This thread's (P, PSI, G, TAN, S, starts, status) for :func:`_search_loops` (allocated once:
     fresh arrays of _CAPACITY rows cost page faults at every call)."""
     try:
         return _LOCAL.buffers  # type: ignore[no-any-return]
@@ -335,6 +336,50 @@ def grid_axes(
     return np.array((*a2, *a6), dtype=np.float64), n2, n6
 
 
+_SIDE: list[ThreadPoolExecutor] = []  # one worker for the search's independent half (_search_loops)
+
+
+def _side() -> ThreadPoolExecutor | None:
+    """The search's second thread, for a call from the main thread (a call from another thread, such as
+    the maps' and batches' pools, already shares the cores with its siblings and runs alone)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    if not _SIDE:
+        _SIDE.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="k1207-search"))
+    return _SIDE[0]
+
+
+def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
+    """The compiled search (:mod:`._trace`) into the tracer's buffers; returns its loop count (−1: full).
+
+    The grid's two halves of rows are computed at once, and the seeds that need no traced loop (domain
+    edges, islands, safety net: :func:`~._trace.side_seeds`) are found while the loops through the
+    grid's sign changes and dips are traced, on a second thread when :func:`_side` gives one (the
+    compiled calls release the GIL); the seeds are taken in the same order either way, so the loops
+    are the same bit for bit.
+    """
+    from ._search import grid_residuals
+
+    E, D = np.empty((n2, n6, 4)), np.empty((n2, n6, 3))
+    side = _side()
+    half = n2 // 2
+    if side is None:
+        grid_residuals(chain, Tt, gx, E, D, 0, n2)
+    else:
+        other = side.submit(grid_residuals, chain, Tt, gx, E, D, half, n2)
+        grid_residuals(chain, Tt, gx, E, D, 0, half)
+        other.result()
+    seeds = None if side is None else side.submit(_trace.side_seeds, chain, sew, Tt, gx, E, D, nets)
+    head, nxt = np.full(grid * grid, -1, dtype=np.int64), np.full(P.shape[0], -1, dtype=np.int64)
+    buffers = (P, PSI, G, TAN, S, starts, status, head, nxt)
+    loops, rows = _trace.grid_loops(chain, sew, Tt, gx, grid, max_step, E, *buffers)
+    Q, n_seeds = _trace.side_seeds(chain, sew, Tt, gx, E, D, nets) if seeds is None else seeds.result()
+    if loops < 0:
+        return loops
+    loops, rows = _trace.add_seeds(chain, sew, Tt, grid, max_step, Q, n_seeds, *buffers, loops, rows)
+    return int(loops)
+
+
 def trace_loops(
     chain: Array,
     sew: Array,
@@ -360,9 +405,7 @@ def trace_loops(
     fraction = box_fraction(box, grid)
     if fraction < 1.0:
         nets = nets[: max(min(BOX_SAFETY_STARTS, len(nets)), int(np.ceil(fraction * len(nets))))].copy()
-    n_loops, _, _ = _trace.find_loops(
-        chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status
-    )
+    n_loops = _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status)
     if n_loops < 0:
         raise IncompleteSearch(f"this pose's loops need more than {_CAPACITY} rows or 256 loops")
     if status[-1] > 0:
