@@ -415,6 +415,66 @@ def test_the_search_over_the_limits_box_finds_every_loop_through_it(make, tmp_pa
     assert through_total >= 6  # every pose made inside the limits has a loop through the box
 
 
+# a configuration of the URDF-limited K-1207 whose box search has a seed exactly on q6's limit (a root on
+# the grid line q6 = −1.2), from which the loop's arc ends at that very row
+LIMIT_SEED_POSE = [0.9857010732370504, 0.6639717523057853, 0.040752658397931185, -0.1863992835395969,
+                   -1.2158336157297096, -0.9631672584811857, -2.2477307490901284]  # fmt: skip
+
+
+def _traced_from(monkeypatch, chain, sew, T, q0):
+    """The loop through q0 as trace_loops returns it, its search replaced by the one trace from q0."""
+    from k1207.solutions import _trace, loops
+    from k1207.solutions.loops import GRID, trace_loops
+
+    def one(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status):
+        n, st = _trace.trace(chain, sew, Tt, q0, max_step, P, PSI, G, TAN, S)
+        starts[0], starts[1], status[0], status[-1] = 0, n, st, 0
+        return 1
+
+    with monkeypatch.context() as m:
+        m.setattr(loops, "_search_loops", one)
+        (loop,) = trace_loops(chain, sew, T, GRID, MAX_STEP)
+    return loop
+
+
+@pytest.mark.parametrize("seed", [None, 3, 4])
+def test_a_loops_feasible_psi_does_not_depend_on_where_its_trace_starts(seed, tmp_path, monkeypatch):
+    """Traced from each seed of the limits box's grid that needs no traced loop (domain edges, dips, islands:
+    seeds on a grid line at a limit among them, so a first row exactly on the limit), a loop covers the
+    same ψ inside the limits as the same loop of the whole-torus search, to 1e-9 rad (the ends' bisection)."""
+    from k1207.solutions._search import grid_residuals
+    from k1207.solutions._trace import side_seeds
+    from k1207.solutions.every import limit_margins
+    from k1207.solutions.intervals import feasible_psi, merge_intervals
+    from k1207.solutions.loops import GRID, grid_axes, kernel_data, limits_box
+
+    arm = _k1207_limited(tmp_path)
+    chain, sew = kernel_data(arm)
+    limits = JointLimits.of(arm)
+    if seed is None:
+        T = arm.fk(np.array(LIMIT_SEED_POSE))
+    else:
+        _, T = _random_pose(arm, np.random.default_rng(seed), inside_limits=True)
+    whole = arm.self_motion_loops(T)
+    gx, n2, n6 = grid_axes(GRID, limits_box(arm))
+    E, D = np.empty((n2, n6, 4)), np.empty((n2, n6, 3))
+    grid_residuals(chain, T, gx, E, D, 0, n2)
+    Q, k = side_seeds(chain, sew, T, gx, E, D, np.empty((0, 7)))
+    assert k >= 1
+    on_limit = 0
+    for q0 in Q[:k]:
+        loop = _traced_from(monkeypatch, chain, sew, T, q0)
+        on_limit += bool(np.any(limit_margins(loop.q, limits)[0] == 0.0))
+        (same,) = [lp for lp in whole if np.linalg.norm(_wrap(lp.q - q0), axis=1).min() < NEAR]
+        got = merge_intervals(feasible_psi(chain, sew, T, loop, limits))
+        want = merge_intervals(feasible_psi(chain, sew, T, same, limits))
+        assert len(got) == len(want), (got, want)
+        if got:
+            np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-9)
+    if seed is None:
+        assert on_limit  # the case this pose is here for
+
+
 def test_the_search_on_two_threads_traces_the_loops_it_traces_on_one(tmp_path):
     """Called from the main thread, the search finds the seeds that need no traced loop on a second thread
     while it traces; called from any other thread (a pool's), it runs on that thread alone. The loops

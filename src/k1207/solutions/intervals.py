@@ -50,13 +50,16 @@ def _limit_crossing(
         lo, hi = limits.lower[j], limits.upper[j]
         target = lo if abs(wrap(qo - lo)) < abs(wrap(qo - hi)) else hi
         fa, fb = wrap(float(loop.q[k, j] - target)), wrap(float(loop.q[k2, j] - target))
-        if (fa > 0) == (fb > 0):
+        if fa == 0.0 or fb == 0.0:  # the inside row lies on the limit (a seed on a box grid's edge line)
+            sigma, psi = (0.0, float(loop.psi[k])) if fa == 0.0 else (float(h), float(loop.psi[k2]))
+        elif (fa > 0) == (fb > 0):
             continue
-        ok, sigma, psi = _trace.segment_root(
-            chain, sew, Tt, loop.q[k], loop.tangent[k], 0.0, h, 1, j, target, fa, fb, q
-        )
-        if not ok:
-            continue
+        else:
+            ok, sigma, psi = _trace.segment_root(
+                chain, sew, Tt, loop.q[k], loop.tangent[k], 0.0, h, 1, j, target, fa, fb, q
+            )
+            if not ok:
+                continue
         # the arc ends at the crossing nearest its inside end
         if best_sigma is None or (sigma < best_sigma if inside_a else sigma > best_sigma):
             best_sigma, best_psi = sigma, psi
