@@ -10,7 +10,8 @@ call is timed per pose after a warm-up call (numba kernels loaded); the table gi
 and the 90th percentile over the poses, and the median as a multiple of one Pinocchio
 ``forwardKinematics`` and of one compiled ``arm.ik`` (both timed in the same run, on the same
 machine), so the numbers read as ratios too. The map rows are poses per second of
-``feasible_fraction_map`` over the same poses on one thread and on the pool.
+``feasible_fraction_map`` over the same poses one pose at a time (``threads=False``: each pose's
+search still finds its side seeds on a second thread) and on the pool (one pose per thread).
 """
 
 from __future__ import annotations
@@ -135,7 +136,7 @@ def run(n: int, seed: int) -> None:
             t = time.perf_counter()
             feasible_fraction_map(arm, Ts, incomplete=True, threads=threads)
             rates.append(len(Ts) / (time.perf_counter() - t))
-        rows.append([name, "feasible_fraction_map", f"{rates[0]:.0f} poses/s (1 thread)",
+        rows.append([name, "feasible_fraction_map", f"{rates[0]:.0f} poses/s (one at a time)",
                      f"{rates[1]:.0f} poses/s (pool, ×{rates[1] / rates[0]:.2f})", "", "", ""])  # fmt: skip
         rows.append(
             [name, "reference", f"forwardKinematics {fk * 1e6:.2f} µs", f"arm.ik {ik * 1e6:.1f} µs", "", "", ""]
