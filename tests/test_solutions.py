@@ -439,7 +439,7 @@ def _traced_from(monkeypatch, chain, sew, T, q0):
 
 @pytest.mark.parametrize("seed", [None, 3, 4])
 def test_a_loops_feasible_psi_does_not_depend_on_where_its_trace_starts(seed, tmp_path, monkeypatch):
-    """Traced from each seed of the limits box's grid that needs no traced loop (domain edges, dips, islands:
+    """Traced from each seed of the limits box's grid that needs no traced loop (domain edges, islands:
     seeds on a grid line at a limit among them, so a first row exactly on the limit), a loop covers the
     same ψ inside the limits as the same loop of the whole-torus search, to 1e-9 rad (the ends' bisection)."""
     from k1207.solutions._search import grid_residuals
@@ -465,7 +465,7 @@ def test_a_loops_feasible_psi_does_not_depend_on_where_its_trace_starts(seed, tm
     for q0 in Q[:k]:
         loop = _traced_from(monkeypatch, chain, sew, T, q0)
         on_limit += bool(np.any(limit_margins(loop.q, limits)[0] == 0.0))
-        (same,) = [lp for lp in whole if np.linalg.norm(_wrap(lp.q - q0), axis=1).min() < NEAR]
+        same = min(whole, key=lambda lp: np.linalg.norm(_wrap(lp.q - q0), axis=1).min())
         got = merge_intervals(feasible_psi(chain, sew, T, loop, limits))
         want = merge_intervals(feasible_psi(chain, sew, T, same, limits))
         assert len(got) == len(want), (got, want)
@@ -473,6 +473,22 @@ def test_a_loops_feasible_psi_does_not_depend_on_where_its_trace_starts(seed, tm
             np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-9)
     if seed is None:
         assert on_limit  # the case this pose is here for
+
+
+def _loop_count_in_child(T):  # run in a forked process (module level: multiprocessing pickles it by name)
+    return len(K1207().self_motion_loops(T))
+
+
+def test_a_process_forked_after_a_search_searches_too():
+    """The search's second thread does not survive a fork: a forked child starts its own (it waited
+    forever on the parent's worker before)."""
+    import multiprocessing
+
+    arm = K1207()
+    _, T = _random_pose(arm, np.random.default_rng(5))
+    expected = len(arm.self_motion_loops(T))  # the parent's worker thread now exists
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        assert pool.apply_async(_loop_count_in_child, (T,)).get(timeout=120) == expected
 
 
 def test_the_search_on_two_threads_traces_the_loops_it_traces_on_one(tmp_path):

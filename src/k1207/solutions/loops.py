@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import threading
-from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -337,6 +338,7 @@ def grid_axes(
 
 
 _SIDE: list[ThreadPoolExecutor] = []  # one worker for the search's independent half (_search_loops)
+os.register_at_fork(after_in_child=_SIDE.clear)  # a forked child has no worker thread: it starts its own
 
 
 def _side() -> ThreadPoolExecutor | None:
@@ -347,6 +349,16 @@ def _side() -> ThreadPoolExecutor | None:
     if not _SIDE:
         _SIDE.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="k1207-search"))
     return _SIDE[0]
+
+
+def _start(side: ThreadPoolExecutor | None, fn: Callable[..., Any], *args: Any) -> Future[Any] | None:
+    """fn(*args) on the side thread, or None when there is none (or the interpreter is shutting down)."""
+    if side is None:
+        return None
+    try:
+        return side.submit(fn, *args)
+    except RuntimeError:  # "cannot schedule new futures after interpreter shutdown"
+        return None
 
 
 def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
@@ -363,13 +375,11 @@ def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, T
     E, D = np.empty((n2, n6, 4)), np.empty((n2, n6, 3))
     side = _side()
     half = n2 // 2
-    if side is None:
-        grid_residuals(chain, Tt, gx, E, D, 0, n2)
-    else:
-        other = side.submit(grid_residuals, chain, Tt, gx, E, D, half, n2)
-        grid_residuals(chain, Tt, gx, E, D, 0, half)
+    other = _start(side, grid_residuals, chain, Tt, gx, E, D, half, n2)
+    grid_residuals(chain, Tt, gx, E, D, 0, n2 if other is None else half)
+    if other is not None:
         other.result()
-    seeds = None if side is None else side.submit(_trace.side_seeds, chain, sew, Tt, gx, E, D, nets)
+    seeds = _start(side, _trace.side_seeds, chain, sew, Tt, gx, E, D, nets)
     head, nxt = np.full(grid * grid, -1, dtype=np.int64), np.full(P.shape[0], -1, dtype=np.int64)
     buffers = (P, PSI, G, TAN, S, starts, status, head, nxt)
     loops, rows = _trace.grid_loops(chain, sew, Tt, gx, grid, max_step, E, *buffers)
