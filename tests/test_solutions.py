@@ -475,6 +475,45 @@ def test_a_loops_feasible_psi_does_not_depend_on_where_its_trace_starts(seed, tm
         assert on_limit  # the case this pose is here for
 
 
+def test_an_arc_ending_at_a_row_within_rounding_past_a_limit_ends_there(monkeypatch):
+    """A row up to LIMIT_TOL past an upper limit counts as inside (inside_limits): where such a row is an
+    arc's end, entering or leaving, the arc ends at it. With q6's upper limit set an ulp below q6 at a row
+    where q6 falls along the loop (the arc enters there) and at one where it rises (the arc leaves), the
+    loop traced from that row covers the ψ of the loop traced from elsewhere, to 1e-9 rad."""
+    from k1207.solutions.intervals import feasible_psi, merge_intervals
+    from k1207.solutions.loops import kernel_data
+
+    arm = K1207()
+    chain, sew = kernel_data(arm)
+    _, T = _random_pose(arm, np.random.default_rng(31))
+    loop = max(arm.self_motion_loops(T), key=len)
+    dq6 = np.diff(loop.q[:, 5], append=loop.q[0, 5])
+    dpsi = np.diff(np.unwrap(loop.psi), append=np.unwrap(loop.psi)[0] + 2 * np.pi * loop.winding)
+    K = len(loop.q)
+    for falls in (True, False):
+        # a row where q6 and ψ move steadily (its neighbours on the sides their order along the loop says)
+        r = next(
+            r
+            for r in range(K)
+            if all(
+                (dq6[(r + d) % K] < 0) == falls and abs(dq6[(r + d) % K]) > 1e-3 and dpsi[(r + d) % K] * dpsi[r] > 0
+                for d in (-1, 0)
+            )
+        )
+        hi = np.nextafter(loop.q[r, 5], -np.inf)  # row r: one ulp past the upper limit
+        lower, upper = np.full(7, -np.pi), np.full(7, np.pi)
+        lower[5], upper[5] = hi - 0.05, hi  # a narrow band: the arc through row r is short, its ψ range ends at r
+        limits = JointLimits(lower, upper, np.ones(7, dtype=bool), np.zeros(7, dtype=bool))
+        limits.wrap[5], limits.clamp[5] = False, True
+        far = (r + K // 2) % K
+        got = merge_intervals(feasible_psi(chain, sew, T, _traced_from(monkeypatch, chain, sew, T, loop.q[r]), limits))
+        want = merge_intervals(
+            feasible_psi(chain, sew, T, _traced_from(monkeypatch, chain, sew, T, loop.q[far]), limits)
+        )
+        assert len(got) == len(want) >= 1, (falls, got, want)
+        np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-9)
+
+
 def _loop_count_in_child(T):  # run in a forked process (module level: multiprocessing pickles it by name)
     return len(K1207().self_motion_loops(T))
 

@@ -147,11 +147,12 @@ def into_limits(Q: Array, limits: JointLimits) -> Array:
 
 def limit_margins(Q: Array, limits: JointLimits) -> Array:
     """Per joint of Q (…, 7), the signed distance inside its limits (< 0 outside: minus the distance to the
-    nearer limit, going either way round), modulo 2π; +inf when the joint is unbounded."""
+    nearer limit, going either way round), modulo 2π; +inf when the joint is unbounded. A joint that
+    :func:`inside_limits` takes as inside (up to :data:`LIMIT_TOL` past a limit) has a margin ≥ 0."""
     bounded = limits.wrap | limits.clamp
     lo, hi = limits.lower, limits.upper
     rep = _representative(Q, limits)
-    inside = np.minimum(rep - lo, hi - rep)
+    inside = np.maximum(np.minimum(rep - lo, hi - rep), 0.0)  # up to LIMIT_TOL past hi: on it (inside_limits)
     outside = -np.minimum(rep - hi, lo + 2 * np.pi - rep)
     return np.where(bounded, np.where(rep <= hi + LIMIT_TOL, inside, outside), np.inf)
 

@@ -20,7 +20,7 @@ from ..angles import wrap, wrap_angles
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .every import inside_limits, limit_margins
+from .every import LIMIT_TOL, inside_limits, limit_margins
 from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, pose_loops
 
 if TYPE_CHECKING:
@@ -50,8 +50,9 @@ def _limit_crossing(
         lo, hi = limits.lower[j], limits.upper[j]
         target = lo if abs(wrap(qo - lo)) < abs(wrap(qo - hi)) else hi
         fa, fb = wrap(float(loop.q[k, j] - target)), wrap(float(loop.q[k2, j] - target))
-        if fa == 0.0 or fb == 0.0:  # the inside row lies on the limit (a seed on a box grid's edge line)
-            sigma, psi = (0.0, float(loop.psi[k])) if fa == 0.0 else (float(h), float(loop.psi[k2]))
+        if abs(fa if inside_a else fb) <= LIMIT_TOL:  # the inside row lies on the limit (as inside_limits
+            # takes it: a seed on a box grid's line at the limit, to rounding): the arc ends at that row
+            sigma, psi = (0.0, float(loop.psi[k])) if inside_a else (float(h), float(loop.psi[k2]))
         elif (fa > 0) == (fb > 0):
             continue
         else:
