@@ -503,8 +503,8 @@ def test_an_arc_ending_at_a_row_within_rounding_past_a_limit_ends_there(monkeypa
         hi = np.nextafter(loop.q[r, 5], -np.inf)  # row r: one ulp past the upper limit
         lower, upper = np.full(7, -np.pi), np.full(7, np.pi)
         lower[5], upper[5] = hi - 0.05, hi  # a narrow band: the arc through row r is short, its ψ range ends at r
-        limits = JointLimits(lower, upper, np.ones(7, dtype=bool), np.zeros(7, dtype=bool))
-        limits.wrap[5], limits.clamp[5] = False, True
+        clamp = np.arange(7) == 5  # q6 clamped into the band, the other joints wrapped
+        limits = JointLimits(lower, upper, ~clamp, clamp)
         far = (r + K // 2) % K
         got = merge_intervals(feasible_psi(chain, sew, T, _traced_from(monkeypatch, chain, sew, T, loop.q[r]), limits))
         want = merge_intervals(
