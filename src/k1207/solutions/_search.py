@@ -32,6 +32,7 @@ __all__ = [
     "col_data",
     "e_at",
     "dip",
+    "edge_ends",
     "edge_point",
     "domain_values",
     "grid_residuals",
@@ -463,6 +464,15 @@ def down(i, n):  # type: ignore[no-untyped-def]
 
 
 @inline
+def edge_ends(E, gx, i, j, along, b):  # type: ignore[no-untyped-def]
+    """(is an edge, e_b at node (i, j), e_b at the next node along q2 (0) or q6 (1)): on an axis over an
+    arc the last node is the pad, and the step from it to the arc's other end is not an edge."""
+    n2, n6 = E.shape[0], E.shape[1]
+    pad = (i == n2 - 1 and along == 0 and gx[2] == 0.0) or (j == n6 - 1 and along == 1 and gx[5] == 0.0)
+    return not pad, E[i, j, b], (E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b])
+
+
+@inline
 def edge_point(chain, Tt, E, gx, i, j, along, b, exact, r, c, q):  # type: ignore[no-untyped-def]
     """The configuration where e = 0 on the edge from node (i, j) along q2 (0) or q6 (1), branch b.
 
@@ -470,11 +480,9 @@ def edge_point(chain, Tt, E, gx, i, j, along, b, exact, r, c, q):  # type: ignor
     otherwise the linear interpolation of e (an estimate, to tell whether a loop is known).
     Returns False when the branch is undefined somewhere on the way.
     """
-    n2, n6 = E.shape[0], E.shape[1]
     h = gx[1] if along == 0 else gx[4]
     q2, q6 = node_at(gx, 0, i), node_at(gx, 1, j)
-    ea = E[i, j, b]
-    eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
+    _, ea, eb = edge_ends(E, gx, i, j, along, b)
     return _edge_root(chain, Tt, q2, q6, along, h, b, ea, eb, exact, r, c, q)
 
 
@@ -606,8 +614,7 @@ def boundary_point(chain, Tt, E, D, gx, i, j, along, b, r, c, q):  # type: ignor
     n2, n6 = E.shape[0], E.shape[1]
     h = gx[1] if along == 0 else gx[4]
     q2, q6 = node_at(gx, 0, i), node_at(gx, 1, j)
-    ea = E[i, j, b]
-    eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
+    _, ea, eb = edge_ends(E, gx, i, j, along, b)
     forward = np.isnan(eb)
     ia, ja = (i, j) if forward else ((up(i, n2), j) if along == 0 else (i, up(j, n6)))
     fi, fj = (i, j) if not forward else ((up(i, n2), j) if along == 0 else (i, up(j, n6)))

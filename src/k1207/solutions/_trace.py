@@ -23,11 +23,11 @@ from ._search import (
     col_data,
     crest,
     dip,
+    edge_ends,
     edge_point,
     island,
     node,
     row_data,
-    up,
 )
 
 __all__ = [
@@ -422,12 +422,9 @@ def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, 
     for i in range(n2):
         for j in range(n6):
             for b in range(4):
-                ea = E[i, j, b]
                 for along in range(2):
-                    if (i == n2 - 1 and along == 0 and gx[2] == 0.0) or (j == n6 - 1 and along == 1 and gx[5] == 0.0):
-                        continue  # from the pad to the arc's other end: not an edge
-                    eb = E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b]
-                    if np.isnan(ea) or np.isnan(eb) or (ea > 0.0) == (eb > 0.0):
+                    edge, ea, eb = edge_ends(E, gx, i, j, along, b)
+                    if not edge or np.isnan(ea) or np.isnan(eb) or (ea > 0.0) == (eb > 0.0):
                         continue
                     if edge_point(chain, Tt, E, gx, i, j, along, b, False, r, c, q) and _known(
                         q, P, head, nxt, nb, nb, reach, 0.75 * h_max
@@ -474,12 +471,11 @@ def side_seeds(chain, sew, Tt, gx, E, D, starts_q):  # type: ignore[no-untyped-d
     the island's shore; each branch's configuration at the island's top (:func:`~._search.island`; on
     the pose but for e) projected onto the pose by Newton lands on such a loop, and is kept also when
     it lands outside a grid over arcs (its loop may still pass through them; the caller keeps what it
-    needs). Last, as a safety net for loops the grid cannot
-    see (inside one cell next to a branch's domain edge, near a singular pose, where axes 5, 7 turn
-    parallel), each row of ``starts_q`` (S, 7) projected onto the pose by Newton, kept when it lands
-    among the grid's nodes (:func:`_on_grid`: otherwise its loop enters the grid across the outer
-    lines' edges, where an edge seed finds it unless it crosses each edge it meets an even number of
-    times).
+    needs). Last, as a safety net for loops the grid cannot see (inside one cell next to a branch's
+    domain edge, near a singular pose, where axes 5, 7 turn parallel), each row of ``starts_q`` (S, 7)
+    projected onto the pose by Newton, kept when it lands among the grid's nodes (:func:`_on_grid`:
+    otherwise its loop enters the grid across the outer lines' edges, where an edge seed finds it
+    unless it crosses each edge it meets an even number of times).
     """
     n2, n6 = E.shape[0], E.shape[1]
     r, c, q = np.empty(ROW), np.empty(COL), np.empty(7)
@@ -490,11 +486,10 @@ def side_seeds(chain, sew, Tt, gx, E, D, starts_q):  # type: ignore[no-untyped-d
         for j in range(n6):
             for b in range(4):
                 for along in range(2):
-                    if (i == n2 - 1 and along == 0 and gx[2] == 0.0) or (j == n6 - 1 and along == 1 and gx[5] == 0.0):
+                    edge, ea, eb = edge_ends(E, gx, i, j, along, b)
+                    if not edge or np.isnan(ea) == np.isnan(eb):  # a domain edge has one end defined
                         continue
-                    nan_a = np.isnan(E[i, j, b])
-                    nan_b = np.isnan(E[up(i, n2), j, b] if along == 0 else E[i, up(j, n6), b])
-                    if nan_a != nan_b and boundary_point(chain, Tt, E, D, gx, i, j, along, b, r, c, q):
+                    if boundary_point(chain, Tt, E, D, gx, i, j, along, b, r, c, q):
                         Q = _append(Q, k, q)
                         k += 1
     for i in range(n2):

@@ -29,6 +29,7 @@ from ..ik.task import rigid_transform
 from ..sew import sew_geometry
 from ..sew.base import CASES
 from . import _trace
+from ._search import grid_residuals
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -370,8 +371,6 @@ def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, T
     compiled calls release the GIL); the seeds are taken in the same order either way, so the loops
     are the same bit for bit.
     """
-    from ._search import grid_residuals
-
     E, D = np.empty((n2, n6, 4)), np.empty((n2, n6, 3))
     side = _side()
     half = n2 // 2
