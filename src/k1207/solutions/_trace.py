@@ -400,9 +400,8 @@ def _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt,
 
 @jit_nogil
 def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, status, head, nxt):  # type: ignore[no-untyped-def]
-    """The loops of the pose Tt through a sign change of e on an edge of the grid ``gx``, then through a
-    dip of e at a node (a loop crossing no edge: :func:`~._search.dip`), from the grid's residuals E
-    (:func:`~._search.grid_residuals`: the whole torus, or an arc on an axis).
+    """The loops of the pose Tt through a sign change of e on an edge of the grid ``gx``, from the grid's
+    residuals E (:func:`~._search.grid_residuals`: the whole torus, or an arc on an axis).
 
     Traced rows are bucketed on an n_grid × n_grid grid over the torus (``head`` (n_grid², ) and ``nxt``
     (rows,), all −1 at first), to tell whether a seed lies on a known loop: an edge's root is
@@ -437,15 +436,6 @@ def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, 
                     )
                     if loops < 0:
                         return loops, rows
-    for i in range(n2):  # then dips of e at nodes: loops crossing no edge
-        for j in range(n6):
-            for b in range(4):
-                if not np.isnan(E[i, j, b]) and dip(chain, Tt, E, gx, i, j, b, r, c, q):
-                    loops, rows = _add(
-                        chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows
-                    )
-                    if loops < 0:
-                        return loops, rows
     return loops, rows
 
 
@@ -465,8 +455,9 @@ def side_seeds(chain, sew, Tt, gx, E, D, starts_q):  # type: ignore[no-untyped-d
     """The seeds on the pose Tt that need no traced loop to be found (so they are found on another
     thread while :func:`grid_loops` traces): (Q (K, 7), K), in the order :func:`add_seeds` takes them.
 
-    In order: roots of e between a defined node and the edge of its branch's domain (loops near a
-    workspace boundary, which may cross no edge with both ends defined). Then the islands of a branch
+    In order: dips of e at nodes (a loop crossing no edge: :func:`~._search.dip`). Roots of e between a
+    defined node and the edge of its branch's domain (loops near a workspace boundary, which may cross
+    no edge with both ends defined). Then the islands of a branch
     domain between the nodes: a loop there lies where e is small on the pair of branches glued along
     the island's shore; each branch's configuration at the island's top (:func:`~._search.island`; on
     the pose but for e) projected onto the pose by Newton lands on such a loop, and is kept also when
@@ -482,6 +473,12 @@ def side_seeds(chain, sew, Tt, gx, E, D, starts_q):  # type: ignore[no-untyped-d
     Tsc, JA, M, e, rv, W, piv, dq, _ = _scratch()
     Q = np.empty((64 + starts_q.shape[0], 7))
     k = 0
+    for i in range(n2):  # dips of e at nodes: loops crossing no edge
+        for j in range(n6):
+            for b in range(4):
+                if not np.isnan(E[i, j, b]) and dip(chain, Tt, E, gx, i, j, b, r, c, q):
+                    Q = _append(Q, k, q)
+                    k += 1
     for i in range(n2):
         for j in range(n6):
             for b in range(4):

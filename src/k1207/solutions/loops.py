@@ -365,9 +365,9 @@ def _start(side: ThreadPoolExecutor | None, fn: Callable[..., Any], *args: Any) 
 def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
     """The compiled search (:mod:`._trace`) into the tracer's buffers; returns its loop count (−1: full).
 
-    The grid's two halves of rows are computed at once, and the seeds that need no traced loop (domain
-    edges, islands, safety net: :func:`~._trace.side_seeds`) are found while the loops through the
-    grid's sign changes and dips are traced, on a second thread when :func:`_side` gives one (the
+    The grid's two halves of rows are computed at once, and the seeds that need no traced loop (dips,
+    domain edges, islands, safety net: :func:`~._trace.side_seeds`) are found while the loops through
+    the grid's sign changes are traced, on a second thread when :func:`_side` gives one (the
     compiled calls release the GIL); the seeds are taken in the same order either way, so the loops
     are the same bit for bit.
     """
