@@ -356,6 +356,37 @@ def test_loops_given_once_serve_every_psi_of_the_pose(tmp_path):
         np.testing.assert_allclose(arm.ik_all(T, psi, loops=loops), arm.ik_all(T, psi), rtol=0, atol=1e-12)
 
 
+# a K-1207 pose whose first loop through a sign change of the grid has winding 0 (7 of its 8 loops wind)
+WINDING_ZERO_FIRST = [2.269879434669421, -2.113071908835192, 1.1914339354171286, -1.5746800240034216,
+                      -2.7295229095827165, -1.932163912795935, 1.1179441845404252]  # fmt: skip
+
+
+@pytest.mark.parametrize("zero_offset", [False, True], ids=["k1207", "zero-offset"])
+def test_psi_intervals_of_an_arm_whose_joints_turn_fully_end_the_search_at_a_winding_loop(zero_offset):
+    """Where every joint turns fully, psi_intervals stops the search at the first loop along which ψ winds:
+    the same intervals as the union over every loop of the whole search, from fewer loops traced; a first
+    loop that does not wind does not stop it."""
+    from k1207.ik.task import rigid_transform
+    from k1207.solutions.intervals import feasible_psi, merge_intervals
+    from k1207.solutions.loops import kernel_data, pose_loops
+
+    arm = K1207(zero_offset=zero_offset)
+    chain, sew = kernel_data(arm)
+    limits = JointLimits.of(arm)
+    rng = np.random.default_rng(21)
+    configurations = [*rng.uniform(-np.pi, np.pi, (6, 7))] + ([] if zero_offset else [np.array(WINDING_ZERO_FIRST)])
+    for q in configurations:
+        T = rigid_transform(arm.fk(q))
+        every = arm.self_motion_loops(T)
+        union = merge_intervals([p for lp in every for p in feasible_psi(chain, sew, T, lp, limits)])
+        assert arm.psi_intervals(T) == union
+        traced = pose_loops(arm, T, within_limits=True, until_turn=True)
+        assert [lp.winding for lp in traced[:-1]] == [0] * (len(traced) - 1) and traced[-1].winding != 0
+        assert len(traced) < len(every)
+    if not zero_offset:  # the last pose: its first loop does not wind, and the search goes on to the next
+        assert len(traced) == 2 and traced[0].winding == 0
+
+
 def _in_box(q, box):
     """Rows of q (K, 7) whose q2 and q6 lie in the arcs of box (modulo 2π)."""
     ok = np.ones(len(q), dtype=bool)
@@ -426,7 +457,7 @@ def _traced_from(monkeypatch, chain, sew, T, q0):
     from k1207.solutions import _trace, loops
     from k1207.solutions.loops import GRID, trace_loops
 
-    def one(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status):
+    def one(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status, until_turn):
         n, st = _trace.trace(chain, sew, Tt, q0, max_step, P, PSI, G, TAN, S)
         starts[0], starts[1], status[0], status[-1] = 0, n, st, 0
         return 1

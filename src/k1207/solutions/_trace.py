@@ -398,8 +398,17 @@ def _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt,
     return loops, rows
 
 
+@inline
+def _turns_fully(PSI, a, b):  # type: ignore[no-untyped-def]
+    """Whether ψ winds along the closed loop of rows a … b − 1 (its wrapped increments sum to ±2π or more)."""
+    total = 0.0
+    for k in range(a, b):
+        total += wrap_angle(PSI[k + 1 if k + 1 < b else a] - PSI[k])
+    return abs(total) > np.pi  # the sum is 2π times the winding number, to rounding
+
+
 @jit_nogil
-def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, status, head, nxt):  # type: ignore[no-untyped-def]
+def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, status, head, nxt, until_turn):  # type: ignore[no-untyped-def]
     """The loops of the pose Tt through a sign change of e on an edge of the grid ``gx``, from the grid's
     residuals E (:func:`~._search.grid_residuals`: the whole torus, or an arc on an axis).
 
@@ -408,8 +417,10 @@ def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, 
     estimated first, and found exactly only when no traced row is near the estimate. Loops go one
     after another into P, PSI, G, TAN, S (rows starts[k] … starts[k + 1] − 1, status of loop k in
     status[k]; the last entry of status counts seeds on the pose where ψ is undefined, whose loops
-    could not be traced). Returns (loops, rows); loops is −1 when the arrays filled up.
+    could not be traced). Returns (loops, rows, turned); loops is −1 when the arrays filled up.
     :func:`add_seeds` then traces the loops through the seeds of :func:`side_seeds` not on these.
+    With ``until_turn`` the search stops at the first loop along which ψ winds (``turned``): on an arm
+    whose joints all turn fully, every ψ of the pose is then reachable, whatever the other loops are.
     """
     n2, n6 = E.shape[0], E.shape[1]
     nb = n_grid
@@ -431,12 +442,16 @@ def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, 
                         continue
                     if not edge_point(chain, Tt, E, gx, i, j, along, b, True, r, c, q):
                         continue
+                    before = loops
                     loops, rows = _add(
                         chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt, nb, nb, loops, rows
                     )
                     if loops < 0:
-                        return loops, rows
-    return loops, rows
+                        return loops, rows, False
+                    closed = until_turn and loops > before and status[before] == CLOSED
+                    if closed and _turns_fully(PSI, starts[before], rows):
+                        return loops, rows, True
+    return loops, rows, False
 
 
 @inline

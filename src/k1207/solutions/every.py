@@ -41,6 +41,7 @@ __all__ = [
     "complete_ik",
     "crossings",
     "crossings_on",
+    "cuts_nothing",
     "ik_all",
     "inside_limits",
     "into_limits",
@@ -157,12 +158,22 @@ def limit_margins(Q: Array, limits: JointLimits) -> Array:
     return np.where(bounded, np.where(rep <= hi + LIMIT_TOL, inside, outside), np.inf)
 
 
+def _narrow(limits: JointLimits) -> NDArray[np.bool_]:
+    """The joints whose limits span less than a full turn."""
+    return (limits.wrap | limits.clamp) & (limits.upper - limits.lower < 2 * np.pi)
+
+
+def cuts_nothing(limits: JointLimits) -> bool:
+    """Whether every configuration lies inside the limits (modulo 2π): every joint turns fully."""
+    return not _narrow(limits).any()
+
+
 def may_enter_limits(loop: SelfMotionLoop, limits: JointLimits) -> bool:
     """Whether a point of the loop can lie inside the limits: some row is within two of its longest
     segments of every limit (a joint moves along a segment by at most the segment's arc length, which
     the tracer keeps within a few percent of the step between its rows)."""
     width = limits.upper - limits.lower
-    narrow = (limits.wrap | limits.clamp) & (width < 2 * np.pi)
+    narrow = _narrow(limits)
     if not narrow.any():  # every joint turns fully: every point is inside
         return True
     reach = 2.0 * float(np.max(np.diff(loop.s), initial=loop.length - float(loop.s[-1])))  # the closing segment too

@@ -20,7 +20,7 @@ from ..angles import wrap, wrap_angles
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _trace
-from .every import LIMIT_TOL, inside_limits, limit_margins
+from .every import LIMIT_TOL, cuts_nothing, inside_limits, limit_margins
 from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, pose_loops
 
 if TYPE_CHECKING:
@@ -150,6 +150,9 @@ def psi_intervals(
     chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
     pieces: list[tuple[float, float]] = []
-    for loop in pose_loops(arm, Tt, grid, max_step, loops, within_limits=True):
+    # where every configuration is inside the limits, a loop along which ψ winds covers every ψ: the
+    # search may stop there, whatever the pose's other loops are
+    found = pose_loops(arm, Tt, grid, max_step, loops, within_limits=True, until_turn=cuts_nothing(limits))
+    for loop in found:
         pieces += feasible_psi(chain, sew, Tt, loop, limits)
     return merge_intervals(pieces)

@@ -253,12 +253,14 @@ def pose_loops(
     max_step: float = MAX_STEP,
     loops: Sequence[SelfMotionLoop] | None = None,
     within_limits: bool = False,
+    until_turn: bool = False,
 ) -> list[SelfMotionLoop]:
     """The loops of the pose Tt (a rigid transform): ``loops`` when given, checked to be of this pose
     (their first rows, by the arm's forward kinematics; an empty list is the answer for a pose out of
     reach), else traced (:func:`trace_loops`): every loop, or with ``within_limits`` every loop that
     passes through the box of q2's and q6's limits (:func:`limits_box`; all that configurations inside
-    the limits need) and possibly some others near it."""
+    the limits need) and possibly some others near it; with ``until_turn`` the search may stop at the
+    first loop along which ψ winds (all that the ψ reachable on an arm whose joints turn fully needs)."""
     if not (isinstance(grid, (int, np.integer)) and 8 <= grid <= 1024):
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
@@ -267,7 +269,7 @@ def pose_loops(
         chain, sew = kernel_data(arm)
         check_psi_defined(arm, chain, Tt)
         box = limits_box(arm) if within_limits else None
-        return trace_loops(chain, sew, Tt, int(grid), float(max_step), box=box)
+        return trace_loops(chain, sew, Tt, int(grid), float(max_step), box=box, until_turn=until_turn)
     try:
         given = list(loops)  # traced for this pose (checked below), so its ψ and structure checks were passed then
     except TypeError:
@@ -362,14 +364,16 @@ def _start(side: ThreadPoolExecutor | None, fn: Callable[..., Any], *args: Any) 
         return None
 
 
-def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status):  # type: ignore[no-untyped-def]
+def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status, until_turn):  # type: ignore[no-untyped-def]
     """The compiled search (:mod:`._trace`) into the tracer's buffers; returns its loop count (−1: full).
 
     The grid's two halves of rows are computed at once, and the seeds that need no traced loop (dips,
     domain edges, islands, safety net: :func:`~._trace.side_seeds`) are found while the loops through
     the grid's sign changes are traced, on a second thread when :func:`_side` gives one (the
     compiled calls release the GIL); the seeds are taken in the same order either way, so the loops
-    are the same bit for bit.
+    are the same bit for bit. With ``until_turn`` the search stops at the first loop through a sign
+    change along which ψ winds (:func:`~._trace.grid_loops`), and finds the other seeds only when none
+    does (the side thread would otherwise be left busy with seeds no one takes).
     """
     E, D = np.empty((n2, n6, 4)), np.empty((n2, n6, 3))
     side = _side()
@@ -378,10 +382,12 @@ def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, T
     grid_residuals(chain, Tt, gx, E, D, 0, n2 if other is None else half)
     if other is not None:
         other.result()
-    seeds = _start(side, _trace.side_seeds, chain, sew, Tt, gx, E, D, nets)
+    seeds = None if until_turn else _start(side, _trace.side_seeds, chain, sew, Tt, gx, E, D, nets)
     head, nxt = np.full(grid * grid, -1, dtype=np.int64), np.full(P.shape[0], -1, dtype=np.int64)
     buffers = (P, PSI, G, TAN, S, starts, status, head, nxt)
-    loops, rows = _trace.grid_loops(chain, sew, Tt, gx, grid, max_step, E, *buffers)
+    loops, rows, turned = _trace.grid_loops(chain, sew, Tt, gx, grid, max_step, E, *buffers, until_turn)
+    if turned:
+        return int(loops)
     Q, n_seeds = _trace.side_seeds(chain, sew, Tt, gx, E, D, nets) if seeds is None else seeds.result()
     if loops < 0:
         return loops
@@ -397,9 +403,11 @@ def trace_loops(
     max_step: float,
     safety_starts: Array = _STARTS,
     box: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None,
+    until_turn: bool = False,
 ) -> list[SelfMotionLoop]:
     """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm; with ``box``
-    (:func:`limits_box`), every loop through it.
+    (:func:`limits_box`), every loop through it; with ``until_turn``, only the loops up to the first
+    along which ψ winds, when one does (:func:`_search_loops`).
 
     ``safety_starts`` (S, 7): the safety net's configurations (tests pass none to check the grid's
     own seeds). Over a box they are spread over its arcs of q2, q6, and the first of them are used,
@@ -414,7 +422,9 @@ def trace_loops(
     fraction = box_fraction(box, grid)
     if fraction < 1.0:
         nets = nets[: max(min(BOX_SAFETY_STARTS, len(nets)), int(np.ceil(fraction * len(nets))))].copy()
-    n_loops = _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status)
+    n_loops = _search_loops(
+        chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status, until_turn
+    )
     if n_loops < 0:
         raise IncompleteSearch(f"this pose's loops need more than {_CAPACITY} rows or 256 loops")
     if status[-1] > 0:
