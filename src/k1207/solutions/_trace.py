@@ -1,12 +1,13 @@
 """Tracing whole self-motion loops, compiled: arc-length continuation from every grid seed.
 
 A loop is the null curve of J^ee at a fixed pose. From a point, the predictor steps h along the
-unit null vector t (kept continuous: t_new · t > 0); the corrector is Newton on the pose with t as
-the seventh row (so t · (q − q_pred) stays 0: pseudo-arc-length); a step is refused and halved
-when Newton does not reach :data:`TOL` or t turns by more than acos :data:`TURN_COS`. A loop is
-closed when the start lies ahead within one step. :func:`grid_loops`, :func:`side_seeds` and
-:func:`add_seeds` run the grid search of :mod:`._search` and trace a loop from every seed that is not
-already on a traced loop.
+unit null vector t (kept continuous: t_new · t > 0), bent by the change of t over the last step
+(q + h t + h²/2 dt/ds: second order, so the corrector needs a Newton step fewer); the corrector
+is Newton on the pose with t as the seventh row (so t · (q − q_pred) stays 0: pseudo-arc-length);
+a step is refused and halved when Newton does not reach :data:`TOL` or t turns by more than
+acos :data:`TURN_COS`. A loop is closed when the start lies ahead within one step.
+:func:`grid_loops`, :func:`side_seeds` and :func:`add_seeds` run the grid search of :mod:`._search`
+and trace a loop from every seed that is not already on a traced loop.
 """
 
 from __future__ import annotations
@@ -160,9 +161,10 @@ def trace(chain, sew, Tt, q0, h_max, P, PSI, G, TAN, S):  # type: ignore[no-unty
     h = h_max
     arc = 0.0
     qp = np.empty(7)
+    bend = np.zeros(7)  # dt/ds over the last step: the predictor's second-order term (one Newton step fewer)
     while n < cap:
         for j in range(7):
-            qp[j] = q[j] + h * t[j]
+            qp[j] = q[j] + h * t[j] + 0.5 * h * h * bend[j]
         ok, psi, its = _correct(chain, sew, Tt, qp, t, T, JA, M, e, rv, W, piv, dq, jpsi)
         if ok:
             ok = _tangent(JA, t, tn, W, piv, rhs) and np.dot(tn, t) >= TURN_COS
@@ -185,6 +187,8 @@ def trace(chain, sew, Tt, q0, h_max, P, PSI, G, TAN, S):  # type: ignore[no-unty
         PSI[n], G[n], S[n] = psi, np.dot(jpsi, tn), arc
         TAN[n] = tn
         n += 1
+        for j in range(7):
+            bend[j] = (tn[j] - t[j]) / h
         q[:] = qp
         t[:] = tn
         if its <= 2:
