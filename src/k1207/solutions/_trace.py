@@ -330,9 +330,16 @@ def _within(q, P, k, near2):  # type: ignore[no-untyped-def]
 
 
 @inline
-def _known(q, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def]
-    """Whether a traced point lies within ``near`` of q (wrapped), looking ``reach`` cells around."""
+def _reach(near, n):  # type: ignore[no-untyped-def]
+    """The bucket cells each way that hold every row within ``near`` of a point (|Δq2|, |Δq6| ≤ near)."""
+    return int(np.ceil(near * n / (2.0 * np.pi)))
+
+
+@inline
+def _known(q, P, head, nxt, n2, n6, near):  # type: ignore[no-untyped-def]
+    """Whether a traced point lies within ``near`` of q (wrapped)."""
     i, j = _cell(q, n2, n6)
+    reach = _reach(near, n2)
     near2 = near * near
     for di in range(-reach, reach + 1):
         row = _wrapped(i + di, n2) * n6
@@ -346,9 +353,10 @@ def _known(q, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def
 
 
 @inline
-def _crowded(q, k, first, P, head, nxt, n2, n6, reach, near):  # type: ignore[no-untyped-def]
+def _crowded(q, k, first, P, head, nxt, n2, n6, near):  # type: ignore[no-untyped-def]
     """Whether a bucketed row other than row k's neighbours on its own loop (rows first …) lies within near."""
     i, j = _cell(q, n2, n6)
+    reach = _reach(near, n2)
     near2 = near * near
     for di in range(-reach, reach + 1):
         row = _wrapped(i + di, n2) * n6
@@ -370,8 +378,7 @@ def _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt,
     loops that nearly touch (a near-singular pose): it is dropped and traced again with a quarter of
     the step, twice at most.
     """
-    reach = int(np.ceil(h_max * n2 / (2.0 * np.pi)))
-    if _known(q, P, head, nxt, n2, n6, reach, 0.75 * h_max):
+    if _known(q, P, head, nxt, n2, n6, 0.75 * h_max):
         return loops, rows
     if loops + 1 >= starts.shape[0] or rows >= P.shape[0]:
         return -1, rows
@@ -384,7 +391,7 @@ def _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt,
             return loops, rows
         clean = True
         for k in range(rows, rows + n):
-            if attempt < 2 and _crowded(P[k], k, rows, P, head, nxt, n2, n6, reach, 0.3 * h):
+            if attempt < 2 and _crowded(P[k], k, rows, P, head, nxt, n2, n6, 0.3 * h):
                 clean = False
             ci, cj = _cell(P[k], n2, n6)
             nxt[k] = head[ci * n6 + cj]
@@ -432,7 +439,6 @@ def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, 
     loops, rows = 0, 0
     starts[0] = 0
     status[status.shape[0] - 1] = 0
-    reach = int(np.ceil(h_max * nb / (2.0 * np.pi)))
     for i in range(n2):
         for j in range(n6):
             for b in range(4):
@@ -441,7 +447,7 @@ def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, 
                     if not edge or np.isnan(ea) or np.isnan(eb) or (ea > 0.0) == (eb > 0.0):
                         continue
                     if edge_point(chain, Tt, E, gx, i, j, along, b, False, r, c, q) and _known(
-                        q, P, head, nxt, nb, nb, reach, 0.75 * h_max
+                        q, P, head, nxt, nb, nb, 0.75 * h_max
                     ):
                         continue
                     if not edge_point(chain, Tt, E, gx, i, j, along, b, True, r, c, q):
