@@ -45,6 +45,17 @@ def _k1207_limited(tmp_path) -> SEWArm:
     return limited
 
 
+# Two ik_all answers found from other rows are the same solutions to this (rad). Each root is polished by
+# Newton on J^A until its residuals stop falling (~1e-14), but next to a fold J^A is nearly singular
+# (σ_min ~ 1e-3 there), so two such roots of one solution differ by up to residual / σ_min ~ 1e-11 in q.
+SAME_SOLUTION_TOL = 1e-10
+
+
+def _assert_same_solutions(A, B) -> None:
+    assert A.shape == B.shape
+    np.testing.assert_allclose(A, B, rtol=0, atol=SAME_SOLUTION_TOL)
+
+
 def _pose_residual(arm, q, T) -> float:
     """max |Δ| of Pinocchio's 0T_ee(q) against T (the independent FK)."""
     data = arm.model.createData()
@@ -125,6 +136,21 @@ def test_loops_complete_against_brute_force(make):
                 d = np.linalg.norm(_wrap(loops[a].q[::5, None, :] - loops[b].q[None, ::5, :]), axis=2)
                 assert d.min() > NEAR / 2
         assert _brute_force_hits(arm, T, loops, rng, 150) > 25  # not vacuous: 47–150 of 150 converge on these poses
+
+
+@pytest.mark.parametrize("make", list(ARMS.values()), ids=list(ARMS))
+def test_each_row_lies_at_its_step_along_the_previous_rows_tangent(make):
+    """Row k + 1 of a loop lies on the plane t_k · (q − q_k) = s_{k+1} − s_k: the plane on which segment_root
+    finds its point at the segment's end, so that the ψ, dψ/ds and joint values a root is bracketed with
+    there are the next row's (crossings, folds and limit ends are all found between rows). To 1e-12: each
+    corrector step keeps t_k · Δq = 0 to the rounding of a 7×7 solve (≈ 1e-15 here)."""
+    arm = make()
+    rng = np.random.default_rng(12)
+    for _ in range(5):
+        _, T = _random_pose(arm, rng)
+        for lp in arm.self_motion_loops(T):
+            along = np.einsum("ij,ij->i", lp.tangent[:-1], np.diff(lp.q, axis=0))
+            np.testing.assert_allclose(along, np.diff(lp.s), rtol=0, atol=1e-12)
 
 
 # Configurations whose poses carry loops that hardly move q2 and q6 (q1, q3 turn while the S–W line nearly
@@ -344,6 +370,34 @@ def test_psi_intervals_k1207_limits_from_urdf(tmp_path):
     assert proper >= 1  # the limits do cut ψ somewhere
 
 
+# configurations of the URDF-limited K-1207 whose poses have a loop along which ψ turns fast near a fold,
+# and a solution of ik_all there next to a row: a bracket taken with a wrong ψ at a segment's end lost it
+FAST_PSI_NEAR_A_ROW = [
+    [0.21516864377309997, 1.4176665279329064, -1.423712285288816, -0.31014589528482306, 1.7942092652591723,
+     -0.3187576953306013, 0.4760787032448368],
+    [-0.5323328770450559, 1.4423730744534722, 0.3826840380600123, -0.8154894897946492, 2.8582974500862894,
+     0.7816415589702315, -1.6577597746016752],
+]  # fmt: skip
+
+
+def test_ik_all_has_solutions_at_every_psi_inside_psi_intervals_and_none_outside(tmp_path):
+    """Over 240 ψ (those within 1e-6 of an interval end left out), ik_all(T, ψ) has a solution exactly where
+    ψ lies in psi_intervals(T): the two are found apart (crossings of ψ, arcs inside the limits)."""
+    arm = _k1207_limited(tmp_path)
+    rng = np.random.default_rng(24)
+    configurations = [np.array(q) for q in FAST_PSI_NEAR_A_ROW] + [_random_pose(arm, rng, True)[0] for _ in range(2)]
+    for q in configurations:
+        T = arm.fk(q)
+        loops = arm.self_motion_loops(T)
+        intervals = arm.psi_intervals(T, loops=loops)
+        ends = np.array([end for pair in intervals for end in pair])
+        for psi in np.linspace(-np.pi, np.pi, 240, endpoint=False) + 0.0123:
+            if len(ends) and np.min(np.abs(ends - psi)) < 1e-6:
+                continue
+            inside = any(lo <= psi <= hi for lo, hi in intervals)
+            assert (len(arm.ik_all(T, psi, loops=loops)) > 0) == inside, f"ψ = {psi} at q = {q.tolist()}"
+
+
 def test_loops_given_once_serve_every_psi_of_the_pose(tmp_path):
     # the loops of arm.self_motion_loops(T) passed back give exactly what the call finds by itself
     arm = _k1207_limited(tmp_path)
@@ -352,8 +406,8 @@ def test_loops_given_once_serve_every_psi_of_the_pose(tmp_path):
     assert arm.psi_intervals(T, loops=loops) == arm.psi_intervals(T)
     for psi in (arm.elbow_angle(q), -2.0, 0.5, 3.0):
         # the call by itself traces only the loops through the limits' box, from other seeds: the same
-        # solutions to the corrector's rounding (each is Newton-converged to ~1e-15)
-        np.testing.assert_allclose(arm.ik_all(T, psi, loops=loops), arm.ik_all(T, psi), rtol=0, atol=1e-12)
+        # solutions (SAME_SOLUTION_TOL)
+        _assert_same_solutions(arm.ik_all(T, psi, loops=loops), arm.ik_all(T, psi))
 
 
 # a K-1207 pose whose first loop through a sign change of the grid has winding 0 (7 of its 8 loops wind)
@@ -442,7 +496,7 @@ def test_the_search_over_the_limits_box_finds_every_loop_through_it(make, tmp_pa
         assert len(intervals) == len(expected)
         np.testing.assert_allclose(np.array(intervals), np.array(expected), rtol=0, atol=1e-12)
         for psi in (arm.elbow_angle(q), rng.uniform(-np.pi, np.pi)):
-            np.testing.assert_allclose(arm.ik_all(T, psi), arm.ik_all(T, psi, loops=full), rtol=0, atol=1e-12)
+            _assert_same_solutions(arm.ik_all(T, psi), arm.ik_all(T, psi, loops=full))
     assert through_total >= 6  # every pose made inside the limits has a loop through the box
 
 

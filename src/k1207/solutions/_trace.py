@@ -2,10 +2,11 @@
 
 A loop is the null curve of J^ee at a fixed pose. From a point, the predictor steps h along the
 unit null vector t (kept continuous: t_new · t > 0), bent by the change of t over the last step
-(q + h t + h²/2 dt/ds: second order, so the corrector needs a Newton step fewer); the corrector
-is Newton on the pose with t as the seventh row (so t · (q − q_pred) stays 0: pseudo-arc-length);
-a step is refused and halved when Newton does not reach :data:`TOL` or t turns by more than
-acos :data:`TURN_COS`. A loop is closed when the start lies ahead within one step.
+(q + h t + h²/2 dt/ds, dt/ds taken across t: second order, so the corrector needs a Newton step
+fewer); the corrector is Newton on the pose with t as the seventh row, so that the new point q'
+keeps t · (q' − q) = h (pseudo-arc-length: the plane on which :func:`segment_root` finds its point
+at σ = h); a step is refused and halved when Newton does not reach :data:`TOL` or t turns by more
+than acos :data:`TURN_COS`. A loop is closed when the start lies ahead within one step.
 :func:`grid_loops`, :func:`side_seeds` and :func:`add_seeds` run the grid search of :mod:`._search`
 and trace a loop from every seed that is not already on a traced loop.
 """
@@ -163,8 +164,11 @@ def trace(chain, sew, Tt, q0, h_max, P, PSI, G, TAN, S):  # type: ignore[no-unty
     qp = np.empty(7)
     bend = np.zeros(7)  # dt/ds over the last step: the predictor's second-order term (one Newton step fewer)
     while n < cap:
+        # the bend is taken across t only, so that the corrector's plane is the one at h along t, as it
+        # is for segment_root's points (its point at σ = h is the next row)
+        along = np.dot(bend, t)
         for j in range(7):
-            qp[j] = q[j] + h * t[j] + 0.5 * h * h * bend[j]
+            qp[j] = q[j] + h * t[j] + 0.5 * h * h * (bend[j] - along * t[j])
         ok, psi, its = _correct(chain, sew, Tt, qp, t, T, JA, M, e, rv, W, piv, dq, jpsi)
         if ok:
             ok = _tangent(JA, t, tn, W, piv, rhs) and np.dot(tn, t) >= TURN_COS
