@@ -46,8 +46,10 @@ def _k1207_limited(tmp_path) -> SEWArm:
 
 
 # Two ik_all answers found from other rows are the same solutions to this (rad). Each root is polished by
-# Newton on J^A until its residuals stop falling (~1e-14), but next to a fold J^A is nearly singular
-# (σ_min ~ 1e-3 there), so two such roots of one solution differ by up to residual / σ_min ~ 1e-11 in q.
+# Newton on J^A until its residuals stop falling (1e-15 to 2e-14), but next to a fold J^A is nearly
+# singular: on a Panda pose of test_the_search_over_the_limits_box_finds_every_loop_through_it, σ_min(J^A)
+# = 7.4e-4 at a solution with residuals 1.4e-14 and 1.9e-14 from the two searches, which differ by 5e-12
+# in q (residual / σ_min ≈ 2e-11 at most). Ten times that bound; ik_all tells solutions apart at 1e-9.
 SAME_SOLUTION_TOL = 1e-10
 
 
@@ -138,19 +140,43 @@ def test_loops_complete_against_brute_force(make):
         assert _brute_force_hits(arm, T, loops, rng, 150) > 25  # not vacuous: 47–150 of 150 converge on these poses
 
 
+def _on_plane(arm, T, q_k, t_k, sigma, iters=20):
+    """The point of the pose T on the plane t_k · (q − q_k) = sigma, by Newton from q_k + sigma t_k on
+    Pinocchio's log6 with the plane as a seventh row (not the tracer's corrector); None if it fails."""
+    model, data = arm.model, arm.model.createData()
+    target = pin.SE3(T[:3, :3], T[:3, 3])
+    q = q_k + sigma * t_k
+    for _ in range(iters):
+        pin.framesForwardKinematics(model, data, q)
+        M = data.oMf[arm._ee_id]
+        err = np.append(pin.log6(M.actInv(target)).vector, sigma - t_k @ (q - q_k))
+        if np.max(np.abs(err)) < 1e-14:
+            return q
+        J = pin.Jlog6(M.actInv(target)) @ pin.computeFrameJacobian(model, data, q, arm._ee_id, pin.LOCAL)
+        q = q + np.linalg.solve(np.vstack((J, t_k)), err)
+    return None
+
+
 @pytest.mark.parametrize("make", list(ARMS.values()), ids=list(ARMS))
-def test_each_row_lies_at_its_step_along_the_previous_rows_tangent(make):
-    """Row k + 1 of a loop lies on the plane t_k · (q − q_k) = s_{k+1} − s_k: the plane on which segment_root
-    finds its point at the segment's end, so that the ψ, dψ/ds and joint values a root is bracketed with
-    there are the next row's (crossings, folds and limit ends are all found between rows). To 1e-12: each
-    corrector step keeps t_k · Δq = 0 to the rounding of a 7×7 solve (≈ 1e-15 here)."""
+def test_a_segments_end_on_its_plane_is_the_next_row(make):
+    """The point of the pose on the plane t_k · (q − q_k) = segment_length(k) — where segment_root finds its
+    point at the segment's end — is row k + 1 (row 0 after the last row), so the ψ, dψ/ds and joint values a
+    root is bracketed with there are that row's (crossings, folds and limit ends are all found between
+    rows). Every row on its plane to 1e-12 (each corrector step keeps t_k · Δq = 0 to the rounding of a 7×7
+    solve, ≈ 1e-15 here); on the closing segment and 5 others per loop, the point found by an independent
+    Newton within 1e-9 rad of the row (the rows' own pose residuals are ≤ 1e-13)."""
     arm = make()
     rng = np.random.default_rng(12)
-    for _ in range(5):
+    for _ in range(4):
         _, T = _random_pose(arm, rng)
         for lp in arm.self_motion_loops(T):
             along = np.einsum("ij,ij->i", lp.tangent[:-1], np.diff(lp.q, axis=0))
             np.testing.assert_allclose(along, np.diff(lp.s), rtol=0, atol=1e-12)
+            for k in [len(lp) - 1, *rng.choice(len(lp) - 1, 5, replace=False)]:
+                q_end = _on_plane(arm, T, lp.q[k], lp.tangent[k], lp.segment_length(k))
+                assert q_end is not None
+                following = lp.q[(k + 1) % len(lp)]
+                assert np.max(np.abs(_wrap(q_end - following))) < 1e-9, f"segment {k} of {len(lp)}"
 
 
 # Configurations whose poses carry loops that hardly move q2 and q6 (q1, q3 turn while the S–W line nearly
@@ -370,8 +396,9 @@ def test_psi_intervals_k1207_limits_from_urdf(tmp_path):
     assert proper >= 1  # the limits do cut ψ somewhere
 
 
-# configurations of the URDF-limited K-1207 whose poses have a loop along which ψ turns fast near a fold,
-# and a solution of ik_all there next to a row: a bracket taken with a wrong ψ at a segment's end lost it
+# configurations of the URDF-limited K-1207 whose poses have a loop along which ψ turns fast next to a fold,
+# with solutions of ik_all there close to a row: where a root's bracket depends on the row's ψ being the
+# value at the segment's end (test_a_segments_end_on_its_plane_is_the_next_row)
 FAST_PSI_NEAR_A_ROW = [
     [0.21516864377309997, 1.4176665279329064, -1.423712285288816, -0.31014589528482306, 1.7942092652591723,
      -0.3187576953306013, 0.4760787032448368],
@@ -410,16 +437,21 @@ def test_loops_given_once_serve_every_psi_of_the_pose(tmp_path):
         _assert_same_solutions(arm.ik_all(T, psi, loops=loops), arm.ik_all(T, psi))
 
 
-# a K-1207 pose whose first loop through a sign change of the grid has winding 0 (7 of its 8 loops wind)
-WINDING_ZERO_FIRST = [2.269879434669421, -2.113071908835192, 1.1914339354171286, -1.5746800240034216,
-                      -2.7295229095827165, -1.932163912795935, 1.1179441845404252]  # fmt: skip
+# a K-1207 configuration whose pose's first loop through a sign change of the grid has winding 0 (7 of its
+# 8 loops wind), and a zero-offset one whose pose's grid has no sign change (its 8 loops lie by a domain
+# edge, found by the side seeds): the search goes on past the first, and to the side seeds for the second
+FIRST_LOOP_DOES_NOT_WIND = [2.269879434669421, -2.113071908835192, 1.1914339354171286, -1.5746800240034216,
+                            -2.7295229095827165, -1.932163912795935, 1.1179441845404252]  # fmt: skip
+NO_SIGN_CHANGE = [2.498682104261955, 2.1628673977784247, -0.6760414321727777, -0.0438376661931823,
+                  1.1101719393600389, -2.7595579408950774, 0.34932070497252754]  # fmt: skip
 
 
 @pytest.mark.parametrize("zero_offset", [False, True], ids=["k1207", "zero-offset"])
 def test_psi_intervals_of_an_arm_whose_joints_turn_fully_end_the_search_at_a_winding_loop(zero_offset):
-    """Where every joint turns fully, psi_intervals stops the search at the first loop along which ψ winds:
-    the same intervals as the union over every loop of the whole search, from fewer loops traced; a first
-    loop that does not wind does not stop it."""
+    """Where every joint turns fully, psi_intervals stops the search at the first loop through a sign change
+    along which ψ winds: the same intervals as the union over every loop of the whole search, from fewer
+    loops traced on random poses; a first loop that does not wind does not stop it, and without a sign
+    change the side seeds' loops are all traced."""
     from k1207.ik.task import rigid_transform
     from k1207.solutions.intervals import feasible_psi, merge_intervals
     from k1207.solutions.loops import kernel_data, pose_loops
@@ -428,17 +460,21 @@ def test_psi_intervals_of_an_arm_whose_joints_turn_fully_end_the_search_at_a_win
     chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
     rng = np.random.default_rng(21)
-    configurations = [*rng.uniform(-np.pi, np.pi, (6, 7))] + ([] if zero_offset else [np.array(WINDING_ZERO_FIRST)])
-    for q in configurations:
+    special = np.array(NO_SIGN_CHANGE if zero_offset else FIRST_LOOP_DOES_NOT_WIND)
+    for q in [*rng.uniform(-np.pi, np.pi, (6, 7)), special]:
         T = rigid_transform(arm.fk(q))
         every = arm.self_motion_loops(T)
         union = merge_intervals([p for lp in every for p in feasible_psi(chain, sew, T, lp, limits)])
         assert arm.psi_intervals(T) == union
-        traced = pose_loops(arm, T, within_limits=True, until_turn=True)
+        traced = pose_loops(arm, T, within_limits=True, until_winding=True)
+        if q is special:
+            break
         assert [lp.winding for lp in traced[:-1]] == [0] * (len(traced) - 1) and traced[-1].winding != 0
-        assert len(traced) < len(every)
-    if not zero_offset:  # the last pose: its first loop does not wind, and the search goes on to the next
-        assert len(traced) == 2 and traced[0].winding == 0
+        assert len(traced) < len(every)  # the search did stop early
+    if zero_offset:
+        assert len(traced) == len(every) == 8
+    else:
+        assert [lp.winding for lp in traced] == [0, 1]
 
 
 def _in_box(q, box):
@@ -511,7 +547,7 @@ def _traced_from(monkeypatch, chain, sew, T, q0):
     from k1207.solutions import _trace, loops
     from k1207.solutions.loops import GRID, trace_loops
 
-    def one(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status, until_turn):
+    def one(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status, until_winding):
         n, st = _trace.trace(chain, sew, Tt, q0, max_step, P, PSI, G, TAN, S)
         starts[0], starts[1], status[0], status[-1] = 0, n, st, 0
         return 1
@@ -524,7 +560,7 @@ def _traced_from(monkeypatch, chain, sew, T, q0):
 
 @pytest.mark.parametrize("seed", [None, 3, 4])
 def test_a_loops_feasible_psi_does_not_depend_on_where_its_trace_starts(seed, tmp_path, monkeypatch):
-    """Traced from each seed of the limits box's grid that needs no traced loop (domain edges, islands:
+    """Traced from each seed of the limits box's grid that needs no traced loop (dips, domain edges, islands:
     seeds on a grid line at a limit among them, so a first row exactly on the limit), a loop covers the
     same ψ inside the limits as the same loop of the whole-torus search, to 1e-9 rad (the ends' bisection)."""
     from k1207.solutions._search import grid_residuals

@@ -47,6 +47,7 @@ __all__ = [
     "polish",
     "segment_root",
     "trace",
+    "winding",
 ]
 
 TOL = 1e-13  # pose residual (rad, m) of every traced point (Newton reaches ~1e-15)
@@ -335,7 +336,8 @@ def _within(q, P, k, near2):  # type: ignore[no-untyped-def]
 
 @inline
 def _reach(near, n):  # type: ignore[no-untyped-def]
-    """The bucket cells each way that hold every row within ``near`` of a point (|Δq2|, |Δq6| ≤ near)."""
+    """The bucket cells each way along an axis of n cells that hold every row within ``near`` of a point
+    (|Δq2|, |Δq6| ≤ near)."""
     return int(np.ceil(near * n / (2.0 * np.pi)))
 
 
@@ -343,11 +345,11 @@ def _reach(near, n):  # type: ignore[no-untyped-def]
 def _known(q, P, head, nxt, n2, n6, near):  # type: ignore[no-untyped-def]
     """Whether a traced point lies within ``near`` of q (wrapped)."""
     i, j = _cell(q, n2, n6)
-    reach = _reach(near, n2)
+    reach2, reach6 = _reach(near, n2), _reach(near, n6)
     near2 = near * near
-    for di in range(-reach, reach + 1):
+    for di in range(-reach2, reach2 + 1):
         row = _wrapped(i + di, n2) * n6
-        for dj in range(-reach, reach + 1):
+        for dj in range(-reach6, reach6 + 1):
             k = head[row + _wrapped(j + dj, n6)]
             while k >= 0:
                 if _within(q, P, k, near2):
@@ -360,11 +362,11 @@ def _known(q, P, head, nxt, n2, n6, near):  # type: ignore[no-untyped-def]
 def _crowded(q, k, first, P, head, nxt, n2, n6, near):  # type: ignore[no-untyped-def]
     """Whether a bucketed row other than row k's neighbours on its own loop (rows first …) lies within near."""
     i, j = _cell(q, n2, n6)
-    reach = _reach(near, n2)
+    reach2, reach6 = _reach(near, n2), _reach(near, n6)
     near2 = near * near
-    for di in range(-reach, reach + 1):
+    for di in range(-reach2, reach2 + 1):
         row = _wrapped(i + di, n2) * n6
-        for dj in range(-reach, reach + 1):
+        for dj in range(-reach6, reach6 + 1):
             m = head[row + _wrapped(j + dj, n6)]
             while m >= 0:
                 own = m >= first
@@ -413,17 +415,18 @@ def _add(chain, sew, Tt, q, h_max, P, PSI, G, TAN, S, starts, status, head, nxt,
     return loops, rows
 
 
-@inline
-def _turns_fully(PSI, a, b):  # type: ignore[no-untyped-def]
-    """Whether ψ winds along the closed loop of rows a … b − 1 (its wrapped increments sum to ±2π or more)."""
+@jit_nogil
+def winding(PSI, a, b):  # type: ignore[no-untyped-def]
+    """The winding number in ψ of the closed loop of rows a … b − 1: its wrapped ψ increments, the
+    closing one included, sum to 2π times it (to rounding)."""
     total = 0.0
     for k in range(a, b):
         total += wrap_angle(PSI[k + 1 if k + 1 < b else a] - PSI[k])
-    return abs(total) > np.pi  # the sum is 2π times the winding number, to rounding
+    return int(np.rint(total / (2.0 * np.pi)))
 
 
 @jit_nogil
-def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, status, head, nxt, until_turn):  # type: ignore[no-untyped-def]
+def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, status, head, nxt, until_winding):  # type: ignore[no-untyped-def]
     """The loops of the pose Tt through a sign change of e on an edge of the grid ``gx``, from the grid's
     residuals E (:func:`~._search.grid_residuals`: the whole torus, or an arc on an axis).
 
@@ -432,10 +435,10 @@ def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, 
     estimated first, and found exactly only when no traced row is near the estimate. Loops go one
     after another into P, PSI, G, TAN, S (rows starts[k] … starts[k + 1] − 1, status of loop k in
     status[k]; the last entry of status counts seeds on the pose where ψ is undefined, whose loops
-    could not be traced). Returns (loops, rows, turned); loops is −1 when the arrays filled up.
+    could not be traced). Returns (loops, rows, wound); loops is −1 when the arrays filled up.
     :func:`add_seeds` then traces the loops through the seeds of :func:`side_seeds` not on these.
-    With ``until_turn`` the search stops at the first loop along which ψ winds (``turned``): on an arm
-    whose joints all turn fully, every ψ of the pose is then reachable, whatever the other loops are.
+    With ``until_winding`` the search stops at the first closed loop along which ψ winds (``wound``): on
+    an arm whose joints all turn fully, every ψ of the pose is then reachable, whatever the other loops are.
     """
     n2, n6 = E.shape[0], E.shape[1]
     nb = n_grid
@@ -462,8 +465,8 @@ def grid_loops(chain, sew, Tt, gx, n_grid, h_max, E, P, PSI, G, TAN, S, starts, 
                     )
                     if loops < 0:
                         return loops, rows, False
-                    closed = until_turn and loops > before and status[before] == CLOSED
-                    if closed and _turns_fully(PSI, starts[before], rows):
+                    new_closed = until_winding and loops > before and status[before] == CLOSED
+                    if new_closed and winding(PSI, starts[before], rows) != 0:
                         return loops, rows, True
     return loops, rows, False
 

@@ -145,14 +145,16 @@ def psi_intervals(
     """Every ψ for which a configuration of pose T inside the joint limits exists: sorted, merged
     (lo, hi) with −π ≤ lo < hi ≤ π (an interval across ±π is split in two); ends exact to 1e-9 rad
     (joint-limit crossings and folds bisected on the loop). Empty when T is out of reach.
-    ``loops``: the pose's loops from ``arm.self_motion_loops(T)``, not traced again (as in :func:`ik_all`)."""
+    ``loops``: the pose's loops from ``arm.self_motion_loops(T)``, not traced again (as in :func:`ik_all`).
+    On an arm whose joints all turn fully the search stops at the first loop along which ψ winds (every
+    ψ is then reachable), so a pose where a later loop could not be traced may still get an answer."""
     Tt = rigid_transform(T)
     chain, sew = kernel_data(arm)
     limits = JointLimits.of(arm)
     pieces: list[tuple[float, float]] = []
     # where every configuration is inside the limits, a loop along which ψ winds covers every ψ: the
     # search may stop there, whatever the pose's other loops are
-    found = pose_loops(arm, Tt, grid, max_step, loops, within_limits=True, until_turn=cuts_nothing(limits))
+    found = pose_loops(arm, Tt, grid, max_step, loops, within_limits=True, until_winding=cuts_nothing(limits))
     for loop in found:
         pieces += feasible_psi(chain, sew, Tt, loop, limits)
     return merge_intervals(pieces)

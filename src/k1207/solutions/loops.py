@@ -88,8 +88,9 @@ class SelfMotionLoop:
     """One connected self-motion loop of a pose.
 
     ``q`` (K, 7): configurations along the closed loop by arc length ``s`` (K,) (joint-space metric,
-    rad; ``q`` is continuous along the loop, so a joint that turns fully drifts by 2π), ``length``
-    the arc length of the whole loop; ``psi`` (K,) ψ along it; ``folds`` (F,) ψ at its folds (ψ
+    rad: the pseudo-arc length, each row's step along the previous row's tangent, within a few percent
+    of the arc; ``q`` is continuous along the loop, so a joint that turns fully drifts by 2π), ``length``
+    that of the whole loop; ``psi`` (K,) ψ along it; ``folds`` (F,) ψ at its folds (ψ
     extrema: det J^A = 0 with J^ee of full rank) and ``fold_q`` (F, 7) the configurations there;
     ``fold_s`` (F,) their arc lengths; ``winding`` how many times ψ turns around along the loop
     (signed, in the direction of ``q``); ``tangent`` (K, 7) the unit null vector of J^ee at each row.
@@ -109,7 +110,8 @@ class SelfMotionLoop:
         return len(self.q)
 
     def segment_length(self, k: int) -> float:
-        """Arc length of the segment from row k to the next (the last row's closes the loop)."""
+        """The step from row k to the next along row k's tangent: the next row lies on the plane
+        t_k · (q − q_k) = this (the last row's segment closes the loop on the first row)."""
         return (float(self.s[k + 1]) if k + 1 < len(self.s) else self.length) - float(self.s[k])
 
     def fold_segments(self) -> dict[int, list[tuple[float, float]]]:
@@ -253,13 +255,13 @@ def pose_loops(
     max_step: float = MAX_STEP,
     loops: Sequence[SelfMotionLoop] | None = None,
     within_limits: bool = False,
-    until_turn: bool = False,
+    until_winding: bool = False,
 ) -> list[SelfMotionLoop]:
     """The loops of the pose Tt (a rigid transform): ``loops`` when given, checked to be of this pose
     (their first rows, by the arm's forward kinematics; an empty list is the answer for a pose out of
     reach), else traced (:func:`trace_loops`): every loop, or with ``within_limits`` every loop that
     passes through the box of q2's and q6's limits (:func:`limits_box`; all that configurations inside
-    the limits need) and possibly some others near it; with ``until_turn`` the search may stop at the
+    the limits need) and possibly some others near it; with ``until_winding`` the search may stop at the
     first loop along which ψ winds (all that the ψ reachable on an arm whose joints turn fully needs)."""
     if not (isinstance(grid, (int, np.integer)) and 8 <= grid <= 1024):
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
@@ -269,7 +271,7 @@ def pose_loops(
         chain, sew = kernel_data(arm)
         check_psi_defined(arm, chain, Tt)
         box = limits_box(arm) if within_limits else None
-        return trace_loops(chain, sew, Tt, int(grid), float(max_step), box=box, until_turn=until_turn)
+        return trace_loops(chain, sew, Tt, int(grid), float(max_step), box=box, until_winding=until_winding)
     try:
         given = list(loops)  # traced for this pose (checked below), so its ψ and structure checks were passed then
     except TypeError:
@@ -364,14 +366,14 @@ def _start(side: ThreadPoolExecutor | None, fn: Callable[..., Any], *args: Any) 
         return None
 
 
-def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status, until_turn):  # type: ignore[no-untyped-def]
+def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status, until_winding):  # type: ignore[no-untyped-def]
     """The compiled search (:mod:`._trace`) into the tracer's buffers; returns its loop count (−1: full).
 
     The grid's two halves of rows are computed at once, and the seeds that need no traced loop (dips,
     domain edges, islands, safety net: :func:`~._trace.side_seeds`) are found while the loops through
     the grid's sign changes are traced, on a second thread when :func:`_side` gives one (the
     compiled calls release the GIL); the seeds are taken in the same order either way, so the loops
-    are the same bit for bit. With ``until_turn`` the search stops at the first loop through a sign
+    are the same bit for bit. With ``until_winding`` the search stops at the first loop through a sign
     change along which ψ winds (:func:`~._trace.grid_loops`), and finds the other seeds only when none
     does (the side thread would otherwise be left busy with seeds no one takes).
     """
@@ -382,11 +384,11 @@ def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, T
     grid_residuals(chain, Tt, gx, E, D, 0, n2 if other is None else half)
     if other is not None:
         other.result()
-    seeds = None if until_turn else _start(side, _trace.side_seeds, chain, sew, Tt, gx, E, D, nets)
+    seeds = None if until_winding else _start(side, _trace.side_seeds, chain, sew, Tt, gx, E, D, nets)
     head, nxt = np.full(grid * grid, -1, dtype=np.int64), np.full(P.shape[0], -1, dtype=np.int64)
     buffers = (P, PSI, G, TAN, S, starts, status, head, nxt)
-    loops, rows, turned = _trace.grid_loops(chain, sew, Tt, gx, grid, max_step, E, *buffers, until_turn)
-    if turned:
+    loops, rows, wound = _trace.grid_loops(chain, sew, Tt, gx, grid, max_step, E, *buffers, until_winding)
+    if wound:
         return int(loops)
     Q, n_seeds = _trace.side_seeds(chain, sew, Tt, gx, E, D, nets) if seeds is None else seeds.result()
     if loops < 0:
@@ -403,11 +405,11 @@ def trace_loops(
     max_step: float,
     safety_starts: Array = _STARTS,
     box: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None,
-    until_turn: bool = False,
+    until_winding: bool = False,
 ) -> list[SelfMotionLoop]:
     """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm; with ``box``
-    (:func:`limits_box`), every loop through it; with ``until_turn``, only the loops up to the first
-    along which ψ winds, when one does (:func:`_search_loops`).
+    (:func:`limits_box`), every loop through it; with ``until_winding``, only the loops up to the first
+    through a sign change of the grid along which ψ winds, when one does (:func:`_search_loops`).
 
     ``safety_starts`` (S, 7): the safety net's configurations (tests pass none to check the grid's
     own seeds). Over a box they are spread over its arcs of q2, q6, and the first of them are used,
@@ -423,7 +425,7 @@ def trace_loops(
     if fraction < 1.0:
         nets = nets[: max(min(BOX_SAFETY_STARTS, len(nets)), int(np.ceil(fraction * len(nets))))].copy()
     n_loops = _search_loops(
-        chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status, until_turn
+        chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, TAN, S, starts, status, until_winding
     )
     if n_loops < 0:
         raise IncompleteSearch(f"this pose's loops need more than {_CAPACITY} rows or 256 loops")
@@ -445,13 +447,14 @@ def trace_loops(
     first, ends = starts[:n_loops].copy(), starts[1 : n_loops + 1].copy()
     n_rows = int(ends[-1])
     after = stacked_successors(first, ends)
-    closing = [np.remainder(P[first[k]] - P[ends[k] - 1] + np.pi, 2 * np.pi) - np.pi for k in range(n_loops)]
-    lengths = np.array([S[ends[k] - 1] + np.linalg.norm(closing[k]) for k in range(n_loops)])  # back to the first row
+    # the closing segment ends where the first row lies along the last row's tangent: on that plane the
+    # corrector's point at the segment's end is the first row (as every other segment's is the next row)
+    closing = np.remainder(P[first] - P[ends - 1] + np.pi, 2 * np.pi) - np.pi
+    lengths = S[ends - 1] + np.einsum("ij,ij->i", TAN[ends - 1], closing)
     pos = G[:n_rows] > 0.0
     changes = np.flatnonzero(pos != pos[after])  # the rows after which dψ/ds changes sign
     loop_of = np.searchsorted(ends, changes, side="right")
-    dpsi = np.remainder(PSI[after] - PSI[:n_rows] + np.pi, 2 * np.pi) - np.pi
-    windings = np.rint(np.add.reduceat(dpsi, first) / (2 * np.pi)).astype(np.int64)
+    windings = [_trace.winding(PSI, int(first[k]), int(ends[k])) for k in range(n_loops)]
     loops = []
     for k in range(n_loops):
         a, b = first[k], ends[k]
