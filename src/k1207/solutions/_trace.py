@@ -489,16 +489,16 @@ def side_seeds(chain, sew, Tt, gx, E, D, starts_q):  # type: ignore[no-untyped-d
 
     In order: dips of e at nodes (a loop crossing no edge: :func:`~._search.dip`). Roots of e between a
     defined node and the edge of its branch's domain (loops near a workspace boundary, which may cross
-    no edge with both ends defined). Then the islands of a branch
-    domain between the nodes: a loop there lies where e is small on the pair of branches glued along
-    the island's shore; each branch's configuration at the island's top (:func:`~._search.island`; on
-    the pose but for e) projected onto the pose by Newton lands on such a loop, and is kept also when
-    it lands outside a grid over arcs (its loop may still pass through them; the caller keeps what it
-    needs). Last, as a safety net for loops the grid cannot see (inside one cell next to a branch's
-    domain edge, near a singular pose, where axes 5, 7 turn parallel), each row of ``starts_q`` (S, 7)
-    projected onto the pose by Newton, kept when it lands among the grid's nodes (:func:`_on_grid`:
-    otherwise its loop enters the grid across the outer lines' edges, where an edge seed finds it
-    unless it crosses each edge it meets an even number of times).
+    no edge with both ends defined). Then the islands of a branch domain between the nodes: a loop
+    there lies where e is small on the pair of branches glued along the island's shore; each branch's
+    configuration at the island's top (:func:`~._search.island`; on the pose but for e) projected onto
+    the pose by Newton lands on such a loop, and is kept also when it lands outside a grid over arcs
+    (its loop may still pass through them; the caller keeps what it needs). Last, as a safety net for
+    loops the grid cannot see (inside one cell next to a branch's domain edge, near a singular pose,
+    where axes 5, 7 turn parallel), each row of ``starts_q`` (S, 7) projected onto the pose by Newton,
+    kept when it lands among the grid's nodes (:func:`_on_grid`: otherwise its loop enters the grid
+    across the outer lines' edges, where an edge seed finds it unless it crosses each edge it meets an
+    even number of times).
     """
     n2, n6 = E.shape[0], E.shape[1]
     r, c, q = np.empty(ROW), np.empty(COL), np.empty(7)

@@ -262,7 +262,7 @@ def pose_loops(
     reach), else traced (:func:`trace_loops`): every loop, or with ``within_limits`` every loop that
     passes through the box of q2's and q6's limits (:func:`limits_box`; all that configurations inside
     the limits need) and possibly some others near it; with ``until_winding`` the search may stop at the
-    first loop along which ψ winds (all that the ψ reachable on an arm whose joints turn fully needs)."""
+    first loop along which ψ winds (enough to tell the ψ reachable on an arm whose joints all turn fully)."""
     if not (isinstance(grid, (int, np.integer)) and 8 <= grid <= 1024):
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
