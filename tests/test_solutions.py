@@ -826,3 +826,25 @@ def test_limit_margins_are_the_distances_to_the_limits_modulo_two_pi(q, lower, w
         expected = -float(np.min(np.minimum(np.abs(reps - lower), np.abs(reps - upper))))
     got = limit_margins(np.full((1, 7), q), limits)
     assert np.all(np.abs(got - expected) <= 1e-12 * (1 + abs(q))), (got[0, 0], expected)
+
+
+@pytest.mark.parametrize("side", [-1.0, 1.0], ids=["below the lower limit", "above the upper limit"])
+def test_a_joint_within_rounding_past_either_limit_is_inside_and_put_on_it(side):
+    # a bisected arc end or an ik_all root on a limit lands on either side of it by rounding: up to
+    # LIMIT_TOL past the lower limit counts as on it just as past the upper one does; farther is outside
+    from k1207.solutions.every import LIMIT_TOL, inside_limits, into_limits, limit_margins
+
+    lower, upper = -1.0, 1.0
+    limits = JointLimits(
+        np.array([lower, *[-np.pi] * 6]), np.array([upper, *[np.pi] * 6]), np.arange(7) > 0, np.arange(7) == 0
+    )
+    limit = upper if side > 0 else lower
+    for past, inside in ((0.1 * LIMIT_TOL, True), (0.9 * LIMIT_TOL, True), (10 * LIMIT_TOL, False)):
+        Q = np.zeros((1, 7))
+        Q[0, 0] = limit + side * past
+        assert bool(inside_limits(Q, limits)[0]) is inside
+        margin = float(limit_margins(Q, limits)[0, 0])
+        if inside:
+            assert margin == 0.0 and into_limits(Q, limits)[0, 0] == limit
+        else:
+            assert margin == pytest.approx(-10 * LIMIT_TOL, rel=1e-3)

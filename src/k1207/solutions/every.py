@@ -126,24 +126,26 @@ def _by_loop(rows: NDArray[np.int64], ends: NDArray[np.int64]) -> tuple[list[int
 
 
 def _representative(Q: Array, limits: JointLimits, joints: NDArray[np.bool_] | None = None) -> Array:
-    """Each joint of Q (…, 7), or only the ``joints`` (a mask), moved by a multiple of 2π into [lower, lower + 2π)."""
-    if joints is None:
-        return limits.lower + np.remainder(Q - limits.lower, 2 * np.pi)
-    lower = limits.lower[joints]
-    return lower + np.remainder(Q[..., joints] - lower, 2 * np.pi)
+    """Each joint of Q (…, 7), or only the ``joints`` (a mask), moved by a multiple of 2π into
+    [lower − LIMIT_TOL, lower − LIMIT_TOL + 2π): a joint up to LIMIT_TOL below its lower limit stays by it,
+    as one up to LIMIT_TOL above its upper limit does."""
+    start = limits.lower - LIMIT_TOL if joints is None else limits.lower[joints] - LIMIT_TOL
+    return start + np.remainder((Q if joints is None else Q[..., joints]) - start, 2 * np.pi)
 
 
 def inside_limits(Q: Array, limits: JointLimits) -> NDArray[np.bool_]:
-    """For each row of Q (…, 7): can every joint be moved by a multiple of 2π into its limits?"""
+    """For each row of Q (…, 7): can every joint be moved by a multiple of 2π into its limits (to
+    :data:`LIMIT_TOL` past either, the rounding of a bisected end)?"""
     bounded = limits.wrap | limits.clamp
     return np.all(~bounded | (_representative(Q, limits) <= limits.upper + LIMIT_TOL), axis=-1)
 
 
 def into_limits(Q: Array, limits: JointLimits) -> Array:
     """Each row of Q (…, 7) with every joint moved by a multiple of 2π into its limits (rows that
-    :func:`inside_limits` accepts; unlimited joints wrapped into (−π, π])."""
+    :func:`inside_limits` accepts, a joint past a limit by rounding put on it; unlimited joints wrapped
+    into (−π, π])."""
     bounded = limits.wrap | limits.clamp
-    return np.where(bounded, np.minimum(_representative(Q, limits), limits.upper), wrap_angles(Q))
+    return np.where(bounded, np.clip(_representative(Q, limits), limits.lower, limits.upper), wrap_angles(Q))
 
 
 def limit_margins(Q: Array, limits: JointLimits) -> Array:
@@ -153,7 +155,7 @@ def limit_margins(Q: Array, limits: JointLimits) -> Array:
     bounded = limits.wrap | limits.clamp
     lo, hi = limits.lower, limits.upper
     rep = _representative(Q, limits)
-    inside = np.maximum(np.minimum(rep - lo, hi - rep), 0.0)  # up to LIMIT_TOL past hi: on it (inside_limits)
+    inside = np.maximum(np.minimum(rep - lo, hi - rep), 0.0)  # up to LIMIT_TOL past a limit: on it (inside_limits)
     outside = -np.minimum(rep - hi, lo + 2 * np.pi - rep)
     return np.where(bounded, np.where(rep <= hi + LIMIT_TOL, inside, outside), np.inf)
 
@@ -180,7 +182,7 @@ def may_enter_limits(loop: SelfMotionLoop, limits: JointLimits) -> bool:
     narrow &= width + reach < 2 * np.pi  # the joints whose gap a row can miss
     if not narrow.any():
         return True
-    rep = _representative(loop.q, limits, narrow) - limits.lower[narrow]  # in [0, 2π) from the lower limit
+    rep = _representative(loop.q, limits, narrow) - limits.lower[narrow]  # in [−LIMIT_TOL, 2π − LIMIT_TOL)
     near = (rep <= width[narrow] + reach) | (rep >= 2 * np.pi - reach)
     return bool(near.all(axis=1).any())
 
