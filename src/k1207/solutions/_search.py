@@ -497,7 +497,8 @@ def e_at(chain, Tt, q2, q6, b, r, c, q):  # type: ignore[no-untyped-def]
 
 @inline
 def _line(E, i, j, along, b):  # type: ignore[no-untyped-def]
-    """e at the nodes before and after (i, j) along q2 (0) or q6 (1) on branch b."""
+    """e at the nodes before and after (i, j) along q2 (0) or q6 (1) on branch b (or any grid of values
+    with a last index, such as the domain values D and their kind)."""
     n2, n6 = E.shape[0], E.shape[1]
     if along == 0:
         return E[down(i, n2), j, b], E[up(i, n2), j, b]
@@ -684,14 +685,10 @@ def crest(D, i, j, along, kind):  # type: ignore[no-untyped-def]
 
     The scan over every node asks this first: out of :func:`island` the test is a few loads (inside it,
     the scan took ≈ 1 ms of a K-1207 search, twenty times as long)."""
-    n2, n6 = D.shape[0], D.shape[1]
     v = D[i, j, kind]
     if not v < 0.0 or (kind > 0 and not D[i, j, 0] >= 0.0):
         return False
-    if along == 0:
-        em, ep = D[down(i, n2), j, kind], D[up(i, n2), j, kind]
-    else:
-        em, ep = D[i, down(j, n6), kind], D[i, up(j, n6), kind]
+    em, ep = _line(D, i, j, along, kind)
     if not (em <= v and ep <= v):  # also NaN
         return False
     c2 = em - 2.0 * v + ep
@@ -714,10 +711,7 @@ def island(chain, Tt, D, gx, i, j, along, kind, r, c):  # type: ignore[no-untype
     if not crest(D, i, j, along, kind):
         return False, 0.0, 0.0
     v = D[i, j, kind]
-    if along == 0:
-        em, ep = D[down(i, n2), j, kind], D[up(i, n2), j, kind]
-    else:
-        em, ep = D[i, down(j, n6), kind], D[i, up(j, n6), kind]
+    em, ep = _line(D, i, j, along, kind)
     h2, h6 = gx[1], gx[4]
     h = h2 if along == 0 else h6
     c2 = em - 2.0 * v + ep

@@ -129,8 +129,9 @@ def _representative(Q: Array, limits: JointLimits, joints: NDArray[np.bool_] | N
     """Each joint of Q (…, 7), or only the ``joints`` (a mask), moved by a multiple of 2π into
     [lower − LIMIT_TOL, lower − LIMIT_TOL + 2π): a joint up to LIMIT_TOL below its lower limit stays by it,
     as one up to LIMIT_TOL above its upper limit does."""
-    start = limits.lower - LIMIT_TOL if joints is None else limits.lower[joints] - LIMIT_TOL
-    return start + np.remainder((Q if joints is None else Q[..., joints]) - start, 2 * np.pi)
+    lower, X = (limits.lower, Q) if joints is None else (limits.lower[joints], Q[..., joints])
+    start = lower - LIMIT_TOL
+    return start + np.remainder(X - start, 2 * np.pi)
 
 
 def inside_limits(Q: Array, limits: JointLimits) -> NDArray[np.bool_]:

@@ -388,11 +388,9 @@ def _search_loops(chain, sew, Tt, gx, n2, n6, grid, max_step, nets, P, PSI, G, T
     head, nxt = np.full(grid * grid, -1, dtype=np.int64), np.full(P.shape[0], -1, dtype=np.int64)
     buffers = (P, PSI, G, TAN, S, starts, status, head, nxt)
     loops, rows, wound = _trace.grid_loops(chain, sew, Tt, gx, grid, max_step, E, *buffers, until_winding)
-    if wound:
+    if wound or loops < 0:
         return int(loops)
     Q, n_seeds = _trace.side_seeds(chain, sew, Tt, gx, E, D, nets) if seeds is None else seeds.result()
-    if loops < 0:
-        return loops
     loops, rows = _trace.add_seeds(chain, sew, Tt, grid, max_step, Q, n_seeds, *buffers, loops, rows)
     return int(loops)
 
