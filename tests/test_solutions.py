@@ -766,16 +766,6 @@ def test_loops_of_another_pose_are_refused():
         arm.ik_all(arm.fk(q), 0.1, loops=other[0])
 
 
-def test_the_scalar_wrap_of_crossings_is_wrap_angles_bit_for_bit():
-    # crossings brackets ψ with a per-angle wrap; it must be the array function's (the same bracket values)
-    from k1207.angles import wrap_angles
-    from k1207.solutions.every import _wrap
-
-    x = np.concatenate((np.random.default_rng(0).uniform(-20, 20, 20_000), [np.pi, -np.pi, 3 * np.pi, -3 * np.pi, 0.0]))
-    w = np.array([_wrap(float(v)) for v in x])
-    assert np.array_equal(w, wrap_angles(x)) and np.array_equal(np.signbit(w), np.signbit(wrap_angles(x)))
-
-
 @pytest.mark.parametrize("make", list(LIMITED.values()), ids=list(LIMITED))
 def test_loops_passed_over_by_the_limits_hold_no_solution(make, tmp_path, monkeypatch):
     """solutions_at skips a loop none of whose rows comes within two segments of every limit

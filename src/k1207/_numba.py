@@ -41,6 +41,7 @@ _SOURCES = (
     "ik/reach.py",
     "solutions/_search.py",
     "solutions/_trace.py",
+    "solutions/_walk.py",
 )
 _warned = False
 

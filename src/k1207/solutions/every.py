@@ -3,24 +3,23 @@
 Each loop of :func:`~k1207.solutions.loops.self_motion_loops` meets ψ = ψ_t where ψ along it
 crosses ψ_t; between two rows ψ is monotone once the loop's folds are inserted, so every crossing
 lies in one segment and is found there by the tracer's own corrector (Illinois on σ), then polished
-by Newton on (pose, ψ) to rounding.
+by Newton on (pose, ψ) to rounding: one compiled walk over all the loops (:func:`~._walk.crossings`).
 """
 
 from __future__ import annotations
 
-import itertools
-import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..angles import wrap_angles
+from ..angles import wrap, wrap_angles
 from ..exceptions import IncompleteSearch, ModelNotSupported
 from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
-from . import _trace
+from . import _walk
+from ._walk import LIMIT_TOL
 from .loops import (
     GRID,
     MAX_STEP,
@@ -29,7 +28,7 @@ from .loops import (
     kernel_data,
     limits_box,
     pose_loops,
-    stacked_successors,
+    stack,
 )
 
 if TYPE_CHECKING:
@@ -56,24 +55,6 @@ Array = NDArray[np.float64]
 
 CHEAP_FRACTION = 0.25  # the search over a (q2, q6) box of at most this part of the torus: ≲ 4 ms (search_is_cheap)
 DUPLICATE_TOL = 1e-9  # rad: two solutions closer than this (modulo 2π per joint) are one
-LIMIT_TOL = 1e-12  # rad: a joint this far past a limit (rounding of a bisected end) counts as at it
-
-
-def _wrap(a: float) -> float:
-    """One angle wrapped into (−π, π] as :func:`~k1207.angles.wrap_angles` does (the same operations:
-    Python's float % is numpy's remainder), without an array per call."""
-    w = (a + math.pi) % (2 * math.pi) - math.pi
-    return math.pi if w == -math.pi else w
-
-
-def _pieces(
-    loop: SelfMotionLoop, k: int, folds: dict[int, list[tuple[float, float]]]
-) -> list[tuple[float, float, float, float]]:
-    """(σ_a, σ_b, ψ_a, ψ_b) of the monotone pieces of ψ in the segment from row k (``folds``: the loop's
-    :meth:`~.loops.SelfMotionLoop.fold_segments`)."""
-    end = (loop.segment_length(k), float(loop.psi[(k + 1) % len(loop.q)]))
-    cuts = [(0.0, float(loop.psi[k])), *sorted(folds.get(k, [])), end]
-    return [(sa, sb, pa, pb) for (sa, pa), (sb, pb) in itertools.pairwise(cuts)]
 
 
 def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: float) -> list[Array]:
@@ -82,47 +63,18 @@ def crossings(chain: Array, sew: Array, Tt: Array, loop: SelfMotionLoop, psi: fl
 
 
 def crossings_on(chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotionLoop], psi: float) -> list[Array]:
-    """Every configuration with ψ = psi on the loops, loop after loop (as :func:`crossings` of each): the
-    segments where ψ crosses psi are found over all the loops' rows at once (stacked, loop after loop)."""
+    """Every configuration with ψ = psi on the loops, loop after loop (as :func:`crossings` of each), found
+    over all of them in one compiled walk (:func:`~._walk.crossings`)."""
     if not loops:
         return []
-    sizes = np.array([len(lp.q) for lp in loops])
-    ends = np.cumsum(sizes)  # each loop's rows are ends[i] − sizes[i] … ends[i] − 1 of the stack
-    f = wrap_angles(np.concatenate([lp.psi for lp in loops]) - psi)
-    f_next = f[stacked_successors(ends - sizes, ends)]
-    change = ((f > 0.0) != (f_next > 0.0)) & (np.abs(f - f_next) < np.pi)  # not at the ±π seam
-    folds: dict[int, dict[int, list[tuple[float, float]]]] = {}
-    for i, lp in enumerate(loops):
-        if len(lp.folds):
-            folds[i] = lp.fold_segments()
-            change[[int(ends[i] - sizes[i]) + k for k in folds[i]]] = True  # ψ may cross and come back there
-    stacked = np.flatnonzero(change | (f == 0.0))
-    out: list[Array] = []
-    if not len(stacked):
-        return out
-    q = np.empty(7)
-    for i, rows in zip(*_by_loop(stacked, ends), strict=True):
-        loop, base = loops[i], int(ends[i] - sizes[i])
-        out += [loop.q[r - base].copy() for r in rows if f[r] == 0.0]
-        for k in (r - base for r in rows if change[r]):  # the loop's own row index
-            for sa, sb, pa, pb in _pieces(loop, k, folds.get(i, {})):
-                fa, fb = _wrap(pa - psi), _wrap(pb - psi)
-                if (fa > 0.0) == (fb > 0.0) or fa == 0.0 or fb == 0.0 or abs(fa - fb) > np.pi:
-                    continue
-                ok, _, _ = _trace.segment_root(chain, sew, Tt, loop.q[k], loop.tangent[k], sa, sb, 2, 0, psi, fa, fb, q)
-                if ok:
-                    _trace.polish(chain, sew, Tt, psi, q)  # exact in σ; ψ to rounding
-                    out.append(q.copy())
-    return out
-
-
-def _by_loop(rows: NDArray[np.int64], ends: NDArray[np.int64]) -> tuple[list[int], list[list[int]]]:
-    """(loops, their rows): the stacked row indices ``rows`` (sorted) grouped by loop (``ends``: each loop's
-    exclusive end in the stack, the cumulative row counts)."""
-    loop_of = np.searchsorted(ends, rows, side="right")
-    ids, first = np.unique(loop_of, return_index=True)
-    groups = np.split(rows, first[1:])
-    return ids.tolist(), [g.tolist() for g in groups]
+    st = stack(loops)
+    Q = np.empty((2 * len(st.S) + len(st.fold_s), 7))  # a row at psi, or a crossing per piece of a segment
+    n = _walk.crossings(
+        chain, sew, Tt, st.P, st.PSI, st.TAN, st.S, st.first, st.lengths, st.fold_s, st.fold_psi, st.fold_first, psi, Q
+    )
+    if n < 0:  # −2: not a loop of the tracer (it puts one fold at most in a segment)
+        raise ValueError("a segment of these loops has more than 16 folds")
+    return list(Q[:n])
 
 
 def _representative(Q: Array, limits: JointLimits, joints: NDArray[np.bool_] | None = None) -> Array:
@@ -204,7 +156,9 @@ def _solutions_on(
         return np.empty((0, 7))
     Q = np.array(found)
     Q = into_limits(Q[inside_limits(Q, limits)], limits)
-    Q = Q[_residuals(arm, Q, Tt, psi) <= tol]
+    res = np.empty(len(Q))
+    _walk.residuals(chain, sew, Tt, psi, Q, res)  # of the rows as returned (moved into the limits)
+    Q = Q[res <= tol]
     # distinct modulo 2π: a row is kept unless an earlier kept row lies within DUPLICATE_TOL of it
     near = np.max(np.abs(wrap_angles(Q[:, None, :] - Q[None, :, :])), axis=2) <= DUPLICATE_TOL
     keep = np.zeros(len(Q), dtype=bool)
@@ -212,22 +166,6 @@ def _solutions_on(
         keep[i] = not np.any(near[i, :i] & keep[:i])
     Q = Q[keep]
     return Q[np.lexsort(Q.T[::-1])]
-
-
-def _residuals(arm: SEWArm, Q: Array, Tt: Array, psi: float) -> Array:
-    """max(orientation rad, position m, |Δψ| rad) of each row of Q (M, 7) against (Tt, ψ), evaluated by the arm."""
-    if not len(Q):
-        return np.empty(0)
-    T = arm.fk(Q).reshape(-1, 4, 4)
-    R = np.einsum("ji,mjk->mik", Tt[:3, :3], T[:, :3, :3])  # R_tᵀ R
-    ori = np.arccos(np.clip(0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0), -1.0, 1.0))
-    skew = 0.5 * np.linalg.norm(
-        np.stack((R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]), axis=1), axis=1
-    )
-    ori = np.where(ori < 1e-6, skew, ori)  # arccos loses digits near 0: the skew part is exact there
-    pos = np.linalg.norm(T[:, :3, 3] - Tt[:3, 3], axis=1)
-    dpsi = np.abs(wrap_angles(np.asarray(arm.elbow_angle(Q), dtype=np.float64).reshape(-1) - psi))
-    return np.maximum(np.maximum(ori, pos), dpsi)
 
 
 def ik_all(
@@ -309,9 +247,9 @@ def complete_ik(
     shown = ", ".join(f"[{lo:.6f}, {hi:.6f}]" for lo, hi in intervals)
     why = f"psi = {psi_w:.6f} rad is outside the feasible psi range of this pose inside the joint limits: {shown}"
     # the best configuration: one at the feasible ψ nearest the target ψ (just inside its interval end)
-    ends = [(abs(_wrap(end - psi_w)), end + 1e-9 * into) for lo, hi in intervals for end, into in ((lo, 1), (hi, -1))]
+    ends = [(abs(wrap(end - psi_w)), end + 1e-9 * into) for lo, hi in intervals for end, into in ((lo, 1), (hi, -1))]
     for _, end in sorted(ends):
-        Q = _solutions_on(arm, loops, limits, target, _wrap(end), 1e-9)
+        Q = _solutions_on(arm, loops, limits, target, wrap(end), 1e-9)
         if len(Q):
             q, (pos, ori, _) = _nearest(arm, Q, target, psi_w, q0)
             return q, (pos, ori, abs(float(wrap_angles(arm.elbow_angle(q) - psi_w)))), why

@@ -16,7 +16,7 @@ import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,6 +38,7 @@ __all__ = [
     "GIVEN_LOOP_TOL",
     "GRID",
     "MAX_STEP",
+    "LoopStack",
     "SelfMotionLoop",
     "box_fraction",
     "check_psi_defined",
@@ -46,6 +47,7 @@ __all__ = [
     "limits_box",
     "pose_loops",
     "self_motion_loops",
+    "stack",
     "stacked_successors",
     "trace_loops",
 ]
@@ -204,6 +206,49 @@ def _fixed_points(chain_bytes: bytes) -> tuple[Array, Array] | None:
     S, w_ee = (P1 @ X_s if p_s == 1 else X_s)[:3, 3].copy(), (np.linalg.inv(X_e) @ X_w)[:3, 3].copy()
     S.flags.writeable = w_ee.flags.writeable = False  # shared by every call (cached)
     return S, w_ee
+
+
+class LoopStack(NamedTuple):
+    """Loops stacked one after another for the compiled walks (:mod:`._walk`): rows ``P`` (N, 7), ``PSI``,
+    ``TAN``, ``S``; loop i is rows ``first[i]`` … ``first[i + 1] − 1``, ``lengths[i]`` long, winding
+    ``winding[i]``; its folds (arc length ``fold_s``, ψ ``fold_psi``) are ``fold_first[i]`` …
+    ``fold_first[i + 1] − 1``."""
+
+    P: Array
+    PSI: Array
+    TAN: Array
+    S: Array
+    first: NDArray[np.int64]
+    lengths: Array
+    winding: NDArray[np.int64]
+    fold_s: Array
+    fold_psi: Array
+    fold_first: NDArray[np.int64]
+
+
+def stack(loops: Sequence[SelfMotionLoop]) -> LoopStack:
+    """The loops as one :class:`LoopStack` (rows and folds concatenated, loop after loop)."""
+
+    def offsets(sizes: list[int]) -> NDArray[np.int64]:
+        return np.concatenate(([0], np.cumsum(sizes, dtype=np.int64))).astype(np.int64)
+
+    def joined(parts: list[Array], width: int = 0) -> Array:
+        if parts:
+            return np.ascontiguousarray(np.concatenate(parts), dtype=np.float64)
+        return np.empty((0, width) if width else 0)
+
+    return LoopStack(
+        joined([lp.q for lp in loops], 7),
+        joined([lp.psi for lp in loops]),
+        joined([lp.tangent for lp in loops], 7),
+        joined([lp.s for lp in loops]),
+        offsets([len(lp.q) for lp in loops]),
+        np.array([lp.length for lp in loops], dtype=np.float64),
+        np.array([lp.winding for lp in loops], dtype=np.int64),
+        joined([lp.fold_s for lp in loops]),
+        joined([lp.folds for lp in loops]),
+        offsets([len(lp.folds) for lp in loops]),
+    )
 
 
 def stacked_successors(first: NDArray[np.int64], ends: NDArray[np.int64]) -> NDArray[np.int64]:
