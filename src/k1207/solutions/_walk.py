@@ -1,5 +1,6 @@
 """Walking traced loops, compiled: the crossings of ψ (:func:`crossings`) and the ψ covered inside the
-joint limits (:func:`feasible_arcs`), over every loop of a pose at once.
+joint limits (:func:`feasible_arcs`), over every loop of a pose at once; where configurations lie
+against the joint limits (:func:`representatives`, :func:`limit_margins`, :func:`entering`).
 
 The loops come stacked, one after another, as :func:`~.loops.stack` gives them: rows P, ψ, tangents,
 arc lengths; loop i is rows ``first[i]`` … ``first[i + 1] − 1``, its folds ``fold_first[i]`` …
@@ -16,10 +17,73 @@ from ..angles import wrap_angle
 from ..ik.compiled import evaluate_task
 from ._trace import polish, segment_root
 
-__all__ = ["LIMIT_TOL", "crossings", "feasible_arcs", "residuals"]
+__all__ = ["LIMIT_TOL", "crossings", "entering", "feasible_arcs", "limit_margins", "representatives", "residuals"]
 
 LIMIT_TOL = 1e-12  # rad: a joint this far past a limit (rounding of a bisected end) counts as at it
 _CUTS = 18  # the ends of a segment's monotone pieces of ψ: its two rows and up to 16 folds
+
+
+@inline
+def _representative(x, lower):  # type: ignore[no-untyped-def]
+    """x moved by a multiple of 2π into [lower − LIMIT_TOL, lower − LIMIT_TOL + 2π): a joint up to
+    LIMIT_TOL below its lower limit stays by it, as one up to LIMIT_TOL above its upper limit does."""
+    start = lower - LIMIT_TOL
+    return start + (x - start) % (2.0 * np.pi)
+
+
+@jit_nogil
+def representatives(Q, lower, bounded, out):  # type: ignore[no-untyped-def]
+    """Each bounded joint of Q (M, 7) moved by a multiple of 2π next to its lower limit (as
+    :func:`_representative`) into out (M, 7); the others copied."""
+    for m in range(Q.shape[0]):
+        for j in range(7):
+            out[m, j] = _representative(Q[m, j], lower[j]) if bounded[j] else Q[m, j]
+
+
+@jit_nogil
+def limit_margins(Q, lower, upper, bounded, out):  # type: ignore[no-untyped-def]
+    """Per joint of Q (M, 7) into out: the signed distance inside its limits (< 0 outside: minus the
+    distance to the nearer limit, going either way round), modulo 2π; ≥ 0 up to LIMIT_TOL past a limit
+    (on it); +inf when the joint is not bounded; NaN for a NaN joint."""
+    for m in range(Q.shape[0]):
+        for j in range(7):
+            if not bounded[j]:
+                out[m, j] = np.inf
+                continue
+            rep = _representative(Q[m, j], lower[j])
+            if rep <= upper[j] + LIMIT_TOL:
+                out[m, j] = max(min(rep - lower[j], upper[j] - rep), 0.0)
+            elif rep > upper[j] + LIMIT_TOL:
+                out[m, j] = -min(rep - upper[j], lower[j] + 2.0 * np.pi - rep)
+            else:
+                out[m, j] = np.nan
+
+
+@jit_nogil
+def entering(P, S, first, lengths, lower, upper, narrow, out):  # type: ignore[no-untyped-def]
+    """Whether a point of each stacked loop can lie inside the limits, into out (loops,): some row is within
+    two of the loop's longest segments of every ``narrow`` limit (a joint moves along a segment by at most
+    the segment's arc length, which the tracer keeps within a few percent of the step between its rows)."""
+    for i in range(first.shape[0] - 1):
+        a, b = first[i], first[i + 1]
+        reach = lengths[i] - S[b - 1]  # the closing segment too
+        for r in range(a, b - 1):
+            reach = max(reach, S[r + 1] - S[r])
+        reach *= 2.0
+        out[i] = False
+        for r in range(a, b):
+            near = True
+            for j in range(7):
+                width = upper[j] - lower[j]
+                if not narrow[j] or width + reach >= 2.0 * np.pi:  # a gap no row can miss
+                    continue
+                rep = _representative(P[r, j], lower[j]) - lower[j]  # in [−LIMIT_TOL, 2π − LIMIT_TOL)
+                if not (rep <= width + reach or rep >= 2.0 * np.pi - reach):
+                    near = False
+                    break
+            if near:
+                out[i] = True
+                break
 
 
 @inline

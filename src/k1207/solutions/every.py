@@ -23,6 +23,7 @@ from ._walk import LIMIT_TOL
 from .loops import (
     GRID,
     MAX_STEP,
+    LoopStack,
     SelfMotionLoop,
     box_fraction,
     kernel_data,
@@ -77,45 +78,46 @@ def crossings_on(chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotion
     return list(Q[:n])
 
 
-def _representative(Q: Array, limits: JointLimits, joints: NDArray[np.bool_] | None = None) -> Array:
-    """Each joint of Q (…, 7), or only the ``joints`` (a mask), moved by a multiple of 2π into
-    [lower − LIMIT_TOL, lower − LIMIT_TOL + 2π): a joint up to LIMIT_TOL below its lower limit stays by it,
-    as one up to LIMIT_TOL above its upper limit does."""
-    lower, X = (limits.lower, Q) if joints is None else (limits.lower[joints], Q[..., joints])
-    start = lower - LIMIT_TOL
-    return start + np.remainder(X - start, 2 * np.pi)
+def _rows(Q: Array) -> Array:
+    """Q (…, 7) as float64 rows (M, 7), C-contiguous, for the compiled limit kernels."""
+    return np.ascontiguousarray(np.asarray(Q, dtype=np.float64).reshape(-1, 7))
+
+
+def _bounded(limits: JointLimits) -> NDArray[np.bool_]:
+    return limits.wrap | limits.clamp
 
 
 def inside_limits(Q: Array, limits: JointLimits) -> NDArray[np.bool_]:
     """For each row of Q (…, 7): can every joint be moved by a multiple of 2π into its limits (to
-    :data:`LIMIT_TOL` past either, the rounding of a bisected end)?"""
-    bounded = limits.wrap | limits.clamp
-    return np.all(~bounded | (_representative(Q, limits) <= limits.upper + LIMIT_TOL), axis=-1)
+    :data:`LIMIT_TOL` past either, the rounding of a bisected end)? (Every :func:`limit_margins` ≥ 0.)"""
+    return np.all(limit_margins(Q, limits) >= 0.0, axis=-1)
 
 
 def into_limits(Q: Array, limits: JointLimits) -> Array:
     """Each row of Q (…, 7) with every joint moved by a multiple of 2π into its limits (rows that
     :func:`inside_limits` accepts, a joint past a limit by rounding put on it; unlimited joints wrapped
     into (−π, π])."""
-    bounded = limits.wrap | limits.clamp
-    return np.where(bounded, np.clip(_representative(Q, limits), limits.lower, limits.upper), wrap_angles(Q))
+    rows = _rows(Q)
+    rep = np.empty_like(rows)
+    bounded = _bounded(limits)
+    _walk.representatives(rows, limits.lower, bounded, rep)
+    out = np.where(bounded, np.clip(rep, limits.lower, limits.upper), wrap_angles(rows))
+    return out.reshape(np.shape(Q))
 
 
 def limit_margins(Q: Array, limits: JointLimits) -> Array:
     """Per joint of Q (…, 7), the signed distance inside its limits (< 0 outside: minus the distance to the
     nearer limit, going either way round), modulo 2π; +inf when the joint is unbounded. A joint that
     :func:`inside_limits` takes as inside (up to :data:`LIMIT_TOL` past a limit) has a margin ≥ 0."""
-    bounded = limits.wrap | limits.clamp
-    lo, hi = limits.lower, limits.upper
-    rep = _representative(Q, limits)
-    inside = np.maximum(np.minimum(rep - lo, hi - rep), 0.0)  # up to LIMIT_TOL past a limit: on it (inside_limits)
-    outside = -np.minimum(rep - hi, lo + 2 * np.pi - rep)
-    return np.where(bounded, np.where(rep <= hi + LIMIT_TOL, inside, outside), np.inf)
+    rows = _rows(Q)
+    out = np.empty_like(rows)
+    _walk.limit_margins(rows, limits.lower, limits.upper, _bounded(limits), out)
+    return out.reshape(np.shape(Q))
 
 
 def _narrow(limits: JointLimits) -> NDArray[np.bool_]:
     """The joints whose limits span less than a full turn."""
-    return (limits.wrap | limits.clamp) & (limits.upper - limits.lower < 2 * np.pi)
+    return _bounded(limits) & (limits.upper - limits.lower < 2 * np.pi)
 
 
 def cuts_nothing(limits: JointLimits) -> bool:
@@ -124,26 +126,30 @@ def cuts_nothing(limits: JointLimits) -> bool:
 
 
 def may_enter_limits(loop: SelfMotionLoop, limits: JointLimits) -> bool:
-    """Whether a point of the loop can lie inside the limits: some row is within two of its longest
-    segments of every limit (a joint moves along a segment by at most the segment's arc length, which
-    the tracer keeps within a few percent of the step between its rows)."""
-    width = limits.upper - limits.lower
+    """Whether a point of the loop can lie inside the limits (:func:`~._walk.entering`)."""
+    return bool(_entering(stack([loop]), limits)[0])
+
+
+def _entering(st: LoopStack, limits: JointLimits) -> NDArray[np.bool_]:
+    """:func:`may_enter_limits` of each stacked loop."""
+    out = np.ones(len(st.first) - 1, dtype=bool)
     narrow = _narrow(limits)
-    if not narrow.any():  # every joint turns fully: every point is inside
-        return True
-    reach = 2.0 * float(np.max(np.diff(loop.s), initial=loop.length - float(loop.s[-1])))  # the closing segment too
-    narrow &= width + reach < 2 * np.pi  # the joints whose gap a row can miss
-    if not narrow.any():
-        return True
-    rep = _representative(loop.q, limits, narrow) - limits.lower[narrow]  # in [−LIMIT_TOL, 2π − LIMIT_TOL)
-    near = (rep <= width[narrow] + reach) | (rep >= 2 * np.pi - reach)
-    return bool(near.all(axis=1).any())
+    if narrow.any():  # else every joint turns fully: every point is inside
+        _walk.entering(st.P, st.S, st.first, st.lengths, limits.lower, limits.upper, narrow, out)
+    return out
 
 
 def solutions_at(arm: SEWArm, loops: list[SelfMotionLoop], Tt: Array, psi: float, tol: float) -> Array:
     """Distinct configurations in the joint limits with ψ = psi over ``loops``, sorted, (M, 7)."""
     limits = JointLimits.of(arm)
-    return _solutions_on(arm, [lp for lp in loops if may_enter_limits(lp, limits)], limits, Tt, psi, tol)
+    return _solutions_on(arm, _screened(loops, limits), limits, Tt, psi, tol)
+
+
+def _screened(loops: Sequence[SelfMotionLoop], limits: JointLimits) -> list[SelfMotionLoop]:
+    """The loops that :func:`may_enter_limits`."""
+    if not loops or cuts_nothing(limits):
+        return list(loops)
+    return [lp for lp, keep in zip(loops, _entering(stack(loops), limits), strict=True) if keep]
 
 
 def _solutions_on(
@@ -234,7 +240,7 @@ def complete_ik(
         return None  # no loop at all: let the Python solver say why (reach, orientation)
     psi_w = float(wrap_angles(psi))
     limits = JointLimits.of(arm)
-    loops = [lp for lp in loops if may_enter_limits(lp, limits)]  # the others have no row inside the limits
+    loops = _screened(loops, limits)  # the others have no row inside the limits
     Q = _solutions_on(arm, loops, limits, target, psi_w, tol)
     if len(Q):
         q, res = _nearest(arm, Q, target, psi_w, q0)
