@@ -124,3 +124,33 @@ def test_residuals_are_pinocchios_pose_error_and_the_arms_psi_error():
         pos = np.linalg.norm(M.translation - T[:3, 3])
         dpsi = abs(np.remainder(arm.elbow_angle(q) - psi + np.pi, 2 * np.pi) - np.pi)
         assert g == pytest.approx(max(ori, pos, dpsi), abs=1e-12)
+
+
+def test_loops_whose_folds_are_out_of_order_are_refused():
+    """The walks take each loop's folds in order along it (as the tracer gives them): a loop with its folds
+    reversed would put them in the wrong segments, so it is refused by name."""
+    arm = K1207()
+    rng = np.random.default_rng(9)
+    for _ in range(40):
+        T = rigid_transform(arm.fk(rng.uniform(-np.pi, np.pi, 7)))
+        loops = arm.self_motion_loops(T)
+        if any(len(lp.folds) >= 2 for lp in loops):
+            break
+    else:
+        raise AssertionError("no pose with two folds on a loop in 40 random ones")
+    k = next(i for i, lp in enumerate(loops) if len(lp.folds) >= 2)
+    lp = loops[k]
+    flipped = dataclasses.replace(lp, folds=lp.folds[::-1].copy(), fold_s=lp.fold_s[::-1].copy())
+    chain, sew = kernel_data(arm)
+    with pytest.raises(ValueError, match=rf"loops\[{k}\]'s folds are not in order"):
+        crossings_on(chain, sew, T, [*loops[:k], flipped, *loops[k + 1 :]], 0.0)
+
+
+@pytest.mark.parametrize("shape", [(2, 14), (6,), ()])
+def test_limit_helpers_refuse_rows_without_seven_joints(shape):
+    from k1207.solutions.every import inside_limits, into_limits, limit_margins
+
+    limits = JointLimits.of(K1207())
+    for helper in (inside_limits, into_limits, limit_margins):
+        with pytest.raises(ValueError, match="7 joint values"):
+            helper(np.zeros(shape), limits)

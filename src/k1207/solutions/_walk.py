@@ -1,6 +1,7 @@
-"""Walking traced loops, compiled: the crossings of ψ (:func:`crossings`) and the ψ covered inside the
-joint limits (:func:`feasible_arcs`), over every loop of a pose at once; where configurations lie
-against the joint limits (:func:`representatives`, :func:`limit_margins`, :func:`entering`).
+"""Walking traced loops, compiled: their folds (:func:`folds`), the crossings of ψ (:func:`crossings`)
+and the ψ covered inside the joint limits (:func:`feasible_arcs`), over every loop of a pose at once;
+where configurations lie against the joint limits (:func:`representatives`, :func:`limit_margins`,
+:func:`entering`).
 
 The loops come stacked, one after another, as :func:`~.loops.stack` gives them: rows P, ψ, tangents,
 arc lengths; loop i is rows ``first[i]`` … ``first[i + 1] − 1``, its folds ``fold_first[i]`` …
@@ -17,7 +18,16 @@ from ..angles import wrap_angle
 from ..ik.compiled import evaluate_task
 from ._trace import polish, segment_root
 
-__all__ = ["LIMIT_TOL", "crossings", "entering", "feasible_arcs", "limit_margins", "representatives", "residuals"]
+__all__ = [
+    "LIMIT_TOL",
+    "crossings",
+    "entering",
+    "feasible_arcs",
+    "folds",
+    "limit_margins",
+    "representatives",
+    "residuals",
+]
 
 LIMIT_TOL = 1e-12  # rad: a joint this far past a limit (rounding of a bisected end) counts as at it
 _CUTS = 18  # the ends of a segment's monotone pieces of ψ: its two rows and up to 16 folds
@@ -96,6 +106,31 @@ def _segment(S, first, last, length, r):  # type: ignore[no-untyped-def]
 
 
 @jit_nogil
+def folds(chain, sew, Tt, P, G, TAN, S, first, lengths, fold_psi, fold_q, fold_s, fold_first):  # type: ignore[no-untyped-def]
+    """The folds of each stacked loop (rows and arc lengths, no folds yet): where dψ/ds (G) changes sign
+    in a segment, bisected on it by :func:`~._trace.segment_root` so that its ψ is the extremum; ψ, q and
+    arc length into fold_psi, fold_q, fold_s (rows: one per segment at most), loop i's folds at
+    fold_first[i] … fold_first[i + 1] − 1; returns their count."""
+    n = 0
+    q = np.empty(7)
+    for i in range(first.shape[0] - 1):
+        a, b = first[i], first[i + 1]
+        fold_first[i] = n
+        for r in range(a, b):
+            r2, h = _segment(S, a, b - 1, lengths[i], r)
+            if (G[r] > 0.0) == (G[r2] > 0.0):
+                continue
+            ok, sigma, psi = segment_root(chain, sew, Tt, P[r], TAN[r], 0.0, h, 0, 0, 0.0, G[r], G[r2], q)
+            if ok:
+                fold_psi[n] = psi
+                fold_q[n] = q
+                fold_s[n] = S[r] + sigma
+                n += 1
+    fold_first[first.shape[0] - 1] = n
+    return n
+
+
+@jit_nogil
 def crossings(chain, sew, Tt, P, PSI, TAN, S, first, lengths, fold_s, fold_psi, fold_first, psi, Q):  # type: ignore[no-untyped-def]
     """Every configuration of the stacked loops with ψ = psi into Q (any joint values: limits not applied),
     loop after loop: its rows at psi, then its crossings in order along it. Returns their count (−1 when
@@ -145,7 +180,7 @@ def crossings(chain, sew, Tt, P, PSI, TAN, S, first, lengths, fold_s, fold_psi, 
 @jit_nogil
 def residuals(chain, sew, Tt, psi, Q, out):  # type: ignore[no-untyped-def]
     """max(orientation angle rad, position m, |Δψ| rad) of each row of Q (M, 7) against (Tt, psi), into
-    out (M,); inf where ψ is undefined."""
+    out (M,); inf where a joint is not finite or ψ is undefined."""
     T, JA, M, e, rv = np.empty((4, 4)), np.empty((7, 7)), np.empty((3, 3)), np.empty(7), np.empty(3)
     for m in range(Q.shape[0]):
         ok, _f, ori, pos, dpsi = evaluate_task(chain, sew, Q[m], Tt, psi, T, JA, M, e, rv)

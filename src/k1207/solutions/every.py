@@ -73,14 +73,19 @@ def crossings_on(chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotion
     n = _walk.crossings(
         chain, sew, Tt, st.P, st.PSI, st.TAN, st.S, st.first, st.lengths, st.fold_s, st.fold_psi, st.fold_first, psi, Q
     )
-    if n < 0:  # −2: not a loop of the tracer (it puts one fold at most in a segment)
+    if n == -2:  # not a loop of the tracer (it puts one fold at most in a segment)
         raise ValueError("a segment of these loops has more than 16 folds")
+    if n < 0:  # the buffer holds a row or a crossing per piece of every segment: cannot happen
+        raise RuntimeError("more crossings of psi than the loops' segments have pieces")
     return list(Q[:n])
 
 
 def _rows(Q: Array) -> Array:
     """Q (…, 7) as float64 rows (M, 7), C-contiguous, for the compiled limit kernels."""
-    return np.ascontiguousarray(np.asarray(Q, dtype=np.float64).reshape(-1, 7))
+    X = np.asarray(Q, dtype=np.float64)
+    if X.ndim == 0 or X.shape[-1] != 7:
+        raise ValueError(f"configurations must have 7 joint values in their last axis, got shape {X.shape}")
+    return np.ascontiguousarray(X.reshape(-1, 7))
 
 
 def _bounded(limits: JointLimits) -> NDArray[np.bool_]:

@@ -28,7 +28,7 @@ from ..ik.native import compiled_data
 from ..ik.task import rigid_transform
 from ..sew import sew_geometry
 from ..sew.base import CASES
-from . import _trace
+from . import _trace, _walk
 from ._search import grid_residuals
 
 if TYPE_CHECKING:
@@ -48,7 +48,6 @@ __all__ = [
     "pose_loops",
     "self_motion_loops",
     "stack",
-    "stacked_successors",
     "trace_loops",
 ]
 
@@ -227,7 +226,13 @@ class LoopStack(NamedTuple):
 
 
 def stack(loops: Sequence[SelfMotionLoop]) -> LoopStack:
-    """The loops as one :class:`LoopStack` (rows and folds concatenated, loop after loop)."""
+    """The loops as one :class:`LoopStack` (rows and folds concatenated, loop after loop). Raises
+    ``ValueError`` for a loop whose folds are not in order along it (as the tracer gives them)."""
+    for k, lp in enumerate(loops):
+        if len(lp.fold_s) and not (
+            np.all(np.diff(lp.fold_s) >= 0.0) and 0.0 <= lp.fold_s[0] and lp.fold_s[-1] <= lp.length
+        ):
+            raise ValueError(f"loops[{k}]'s folds are not in order along it (fold_s must rise from 0 to its length)")
 
     def offsets(sizes: list[int]) -> NDArray[np.int64]:
         return np.concatenate(([0], np.cumsum(sizes, dtype=np.int64))).astype(np.int64)
@@ -248,35 +253,6 @@ def stack(loops: Sequence[SelfMotionLoop]) -> LoopStack:
         joined([lp.fold_s for lp in loops]),
         joined([lp.folds for lp in loops]),
         offsets([len(lp.folds) for lp in loops]),
-    )
-
-
-def stacked_successors(first: NDArray[np.int64], ends: NDArray[np.int64]) -> NDArray[np.int64]:
-    """For loops' rows stacked one loop after another (loop i: rows first[i] … ends[i] − 1), the stacked
-    index of the row after each row along its loop (a loop's last row is followed by its first)."""
-    after = np.arange(1, int(ends[-1]) + 1)
-    after[ends - 1] = first
-    return after
-
-
-def _folds(chain, sew, T, rows, first_row, length, P, G, TAN, S, after):  # type: ignore[no-untyped-def]
-    """(ψ, q, arc length) of one loop's folds: where dψ/ds changes sign in the segments from its stacked
-    ``rows`` (bisected by _trace.segment_root). The loop starts at stacked row ``first_row`` and is
-    ``length`` long; P, G, TAN, S are the tracer's buffers and ``after`` the stacked row after each row."""
-    psi_f, q_f, s_f = [], [], []
-    out = np.empty(7)
-    for k in rows.tolist():
-        k2 = int(after[k])
-        hi = (S[k2] if k2 != first_row else length) - S[k]
-        ok, sigma, psi = _trace.segment_root(chain, sew, T, P[k], TAN[k], 0.0, hi, 0, 0, 0.0, G[k], G[k2], out)
-        if ok:
-            psi_f.append(psi)
-            q_f.append(out.copy())
-            s_f.append(S[k] + sigma)
-    return (
-        np.array(psi_f, dtype=np.float64),
-        np.array(q_f, dtype=np.float64).reshape(-1, 7),
-        np.array(s_f, dtype=np.float64),
     )
 
 
@@ -487,21 +463,22 @@ def trace_loops(
     if n_loops == 0:
         return []
     # the loops' rows lie one after another in the buffers: what is per row is computed for all at once
-    first, ends = starts[:n_loops].copy(), starts[1 : n_loops + 1].copy()
-    n_rows = int(ends[-1])
-    after = stacked_successors(first, ends)
+    bounds = starts[: n_loops + 1].copy()
+    first, ends = bounds[:-1], bounds[1:]
     # the closing segment ends where the first row lies along the last row's tangent: on that plane the
     # corrector's point at the segment's end is the first row (as every other segment's is the next row)
     closing = np.remainder(P[first] - P[ends - 1] + np.pi, 2 * np.pi) - np.pi
     lengths = S[ends - 1] + np.einsum("ij,ij->i", TAN[ends - 1], closing)
-    pos = G[:n_rows] > 0.0
-    changes = np.flatnonzero(pos != pos[after])  # the rows after which dψ/ds changes sign
-    loop_of = np.searchsorted(ends, changes, side="right")
-    windings = [_trace.winding(PSI, int(first[k]), int(ends[k])) for k in range(n_loops)]
+    n_rows = int(ends[-1])
+    fold_psi, fold_s, fold_q = np.empty(n_rows), np.empty(n_rows), np.empty((n_rows, 7))
+    fold_first = np.empty(n_loops + 1, dtype=np.int64)
+    _walk.folds(chain, sew, Tt, P, G, TAN, S, bounds, lengths, fold_psi, fold_q, fold_s, fold_first)
     loops = []
     for k in range(n_loops):
         a, b = first[k], ends[k]
-        folds, fold_q, fold_s = _folds(chain, sew, Tt, changes[loop_of == k], a, lengths[k], P, G, TAN, S, after)
+        f0, f1 = fold_first[k], fold_first[k + 1]
         q, psi, tan, s = P[a:b].copy(), PSI[a:b].copy(), TAN[a:b].copy(), S[a:b].copy()
-        loops.append(SelfMotionLoop(q, psi, s, float(lengths[k]), folds, fold_q, int(windings[k]), fold_s, tan))
+        folds, fold_qk, fold_sk = fold_psi[f0:f1].copy(), fold_q[f0:f1].copy(), fold_s[f0:f1].copy()
+        winding = _trace.winding(PSI, int(a), int(b))
+        loops.append(SelfMotionLoop(q, psi, s, float(lengths[k]), folds, fold_qk, int(winding), fold_sk, tan))
     return loops
