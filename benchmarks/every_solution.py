@@ -1,6 +1,6 @@
 """Benchmark of the every-solution calls (k1207.solutions) on the K-1207, its zero-offset arm and the Panda.
 
-    python benchmarks/every_solution.py              # N = 100 random reachable poses per arm, about 1 min
+    python benchmarks/every_solution.py              # N = 100 random reachable poses per arm, about 20 s
     python benchmarks/every_solution.py --n 300      # more poses
 
 Poses are 0T_ee(q) of random q (uniform in [−π, π]⁷ for the K-1207 arms, inside the limits of the
