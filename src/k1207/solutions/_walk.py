@@ -131,18 +131,20 @@ def folds(chain, sew, Tt, P, G, TAN, S, first, lengths, fold_psi, fold_q, fold_s
 
 
 @jit_nogil
-def crossings(chain, sew, Tt, P, PSI, TAN, S, first, lengths, fold_s, fold_psi, fold_first, psi, Q):  # type: ignore[no-untyped-def]
-    """Every configuration of the stacked loops with ψ = psi into Q (any joint values: limits not applied),
-    loop after loop: its rows at psi, then its crossings in order along it. Returns their count (−1 when
-    Q is full, −2 when a segment has more folds than it can split at). A segment is split at its folds
-    into pieces along which ψ is monotone; each piece whose ends lie on both sides of psi (not across
-    the ±π seam) holds one crossing, found by Illinois on the arc length σ and polished by Newton on
-    (pose, ψ) to rounding."""
+def crossings(chain, sew, Tt, P, PSI, TAN, S, first, lengths, fold_s, fold_psi, fold_first, walk, psi, Q):  # type: ignore[no-untyped-def]
+    """Every configuration of the stacked loops i with ``walk[i]`` where ψ = psi into Q (any joint values:
+    limits not applied), loop after loop: its rows at psi, then its crossings in order along it. Returns
+    their count (−1 when Q is full, −2 when a segment has more folds than it can split at). A segment is
+    split at its folds into pieces along which ψ is monotone; each piece whose ends lie on both sides of
+    psi (not across the ±π seam) holds one crossing, found by Illinois on the arc length σ and polished
+    by Newton on (pose, ψ) to rounding."""
     n = 0
     cap = Q.shape[0]
     q = np.empty(7)
     cut_s, cut_psi = np.empty(_CUTS), np.empty(_CUTS)
     for i in range(first.shape[0] - 1):
+        if not walk[i]:
+            continue
         a, b = first[i], first[i + 1]
         for r in range(a, b):
             if wrap_angle(PSI[r] - psi) == 0.0:

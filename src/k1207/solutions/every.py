@@ -29,6 +29,7 @@ from .loops import (
     kernel_data,
     limits_box,
     pose_loops,
+    pose_stack,
     stack,
 )
 
@@ -68,16 +69,22 @@ def crossings_on(chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotion
     over all of them in one compiled walk (:func:`~._walk.crossings`)."""
     if not loops:
         return []
-    st = stack(loops)
+    return list(_crossings(chain, sew, Tt, stack(loops), None, psi))
+
+
+def _crossings(chain: Array, sew: Array, Tt: Array, st: LoopStack, walk: NDArray[np.bool_] | None, psi: float) -> Array:
+    """(M, 7): every configuration with ψ = psi on the stacked loops i with walk[i] (None: all of them)."""
     Q = np.empty((2 * len(st.S) + len(st.fold_s), 7))  # a row at psi, or a crossing per piece of a segment
+    walk = np.ones(len(st), dtype=bool) if walk is None else walk
     n = _walk.crossings(
-        chain, sew, Tt, st.P, st.PSI, st.TAN, st.S, st.first, st.lengths, st.fold_s, st.fold_psi, st.fold_first, psi, Q
-    )
+        chain, sew, Tt, st.P, st.PSI, st.TAN, st.S, st.first, st.lengths, st.fold_s, st.fold_psi, st.fold_first,
+        walk, psi, Q,
+    )  # fmt: skip
     if n == -2:  # not a loop of the tracer (it puts one fold at most in a segment)
         raise ValueError("a segment of these loops has more than 16 folds")
     if n < 0:  # the buffer holds a row or a crossing per piece of every segment: cannot happen
         raise RuntimeError("more crossings of psi than the loops' segments have pieces")
-    return list(Q[:n])
+    return Q[:n]
 
 
 def _rows(Q: Array) -> Array:
@@ -137,7 +144,7 @@ def may_enter_limits(loop: SelfMotionLoop, limits: JointLimits) -> bool:
 
 def _entering(st: LoopStack, limits: JointLimits) -> NDArray[np.bool_]:
     """:func:`may_enter_limits` of each stacked loop."""
-    out = np.ones(len(st.first) - 1, dtype=bool)
+    out = np.ones(len(st), dtype=bool)
     narrow = _narrow(limits)
     if narrow.any():  # else every joint turns fully: every point is inside
         _walk.entering(st.P, st.S, st.first, st.lengths, limits.lower, limits.upper, narrow, out)
@@ -147,7 +154,8 @@ def _entering(st: LoopStack, limits: JointLimits) -> NDArray[np.bool_]:
 def solutions_at(arm: SEWArm, loops: list[SelfMotionLoop], Tt: Array, psi: float, tol: float) -> Array:
     """Distinct configurations in the joint limits with ψ = psi over ``loops``, sorted, (M, 7)."""
     limits = JointLimits.of(arm)
-    return _solutions_on(arm, _screened(loops, limits), limits, Tt, psi, tol)
+    st = stack(loops)
+    return _solutions(arm, st, _entering(st, limits), limits, Tt, psi, tol)
 
 
 def _screened(loops: Sequence[SelfMotionLoop], limits: JointLimits) -> list[SelfMotionLoop]:
@@ -161,11 +169,23 @@ def _solutions_on(
     arm: SEWArm, loops: list[SelfMotionLoop], limits: JointLimits, Tt: Array, psi: float, tol: float
 ) -> Array:
     """:func:`solutions_at` over loops already screened by :func:`may_enter_limits`."""
+    return _solutions(arm, stack(loops), None, limits, Tt, psi, tol)
+
+
+def _solutions(
+    arm: SEWArm,
+    st: LoopStack,
+    walk: NDArray[np.bool_] | None,
+    limits: JointLimits,
+    Tt: Array,
+    psi: float,
+    tol: float,
+) -> Array:
+    """:func:`solutions_at` over the stacked loops i with walk[i] (None: all of them)."""
     chain, sew = kernel_data(arm)
-    found = crossings_on(chain, sew, Tt, loops, psi)
-    if not found:
+    Q = _crossings(chain, sew, Tt, st, walk, psi)
+    if not len(Q):
         return np.empty((0, 7))
-    Q = np.array(found)
     Q = into_limits(Q[inside_limits(Q, limits)], limits)
     res = np.empty(len(Q))
     _walk.residuals(chain, sew, Tt, psi, Q, res)  # of the rows as returned (moved into the limits)
@@ -202,8 +222,9 @@ def ik_all(
         raise ValueError(f"psi must be a finite angle in radians, got {psi!r}")
     if not (isinstance(tol, (int, float)) and 0 < tol < 1e-3):
         raise ValueError(f"tol must be in (0, 1e-3), got {tol!r}")
-    found = pose_loops(arm, Tt, grid, max_step, loops, within_limits=True)
-    return solutions_at(arm, found, Tt, float(wrap_angles(psi_t)), float(tol))
+    st = pose_stack(arm, Tt, grid, max_step, loops, within_limits=True)
+    limits = JointLimits.of(arm)
+    return _solutions(arm, st, _entering(st, limits), limits, Tt, float(wrap_angles(psi_t)), float(tol))
 
 
 def takes_arm(arm: SEWArm) -> bool:

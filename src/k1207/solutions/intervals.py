@@ -21,7 +21,7 @@ from ..ik.limits import JointLimits
 from ..ik.task import rigid_transform
 from . import _walk
 from .every import cuts_nothing, limit_margins
-from .loops import GRID, MAX_STEP, SelfMotionLoop, kernel_data, pose_loops, stack
+from .loops import GRID, MAX_STEP, LoopStack, SelfMotionLoop, kernel_data, pose_stack, stack
 
 if TYPE_CHECKING:
     from ..arm import SEWArm
@@ -44,10 +44,12 @@ def feasible_pieces(
     chain: Array, sew: Array, Tt: Array, loops: Sequence[SelfMotionLoop], limits: JointLimits
 ) -> list[tuple[float, float]]:
     """:func:`feasible_psi` of each loop, loop after loop, in one compiled walk (:func:`~._walk.feasible_arcs`)."""
-    if not loops:
-        return []
-    st = stack(loops)
-    out = np.empty((len(st.S) // 2 + len(loops), 2))  # each arc has an outside row after it
+    return _feasible(chain, sew, Tt, stack(loops), limits) if loops else []
+
+
+def _feasible(chain: Array, sew: Array, Tt: Array, st: LoopStack, limits: JointLimits) -> list[tuple[float, float]]:
+    """:func:`feasible_pieces` of the stacked loops."""
+    out = np.empty((len(st.S) // 2 + len(st), 2))  # each arc has an outside row after it
     n = _walk.feasible_arcs(
         chain, sew, Tt, st.P, st.PSI, st.TAN, st.S, st.first, st.lengths, st.winding,
         st.fold_s, st.fold_psi, st.fold_first, limit_margins(st.P, limits), limits.lower, limits.upper, out,
@@ -98,5 +100,5 @@ def psi_intervals(
     limits = JointLimits.of(arm)
     # where every configuration is inside the limits, a loop along which ψ winds covers every ψ: the
     # search may stop there, whatever the pose's other loops are
-    found = pose_loops(arm, Tt, grid, max_step, loops, within_limits=True, until_winding=cuts_nothing(limits))
-    return merge_intervals(feasible_pieces(chain, sew, Tt, found, limits))
+    st = pose_stack(arm, Tt, grid, max_step, loops, within_limits=True, until_winding=cuts_nothing(limits))
+    return merge_intervals(_feasible(chain, sew, Tt, st, limits))

@@ -45,10 +45,13 @@ __all__ = [
     "grid_axes",
     "kernel_data",
     "limits_box",
+    "loops_of",
     "pose_loops",
+    "pose_stack",
     "self_motion_loops",
     "stack",
     "trace_loops",
+    "trace_stack",
 ]
 
 Array = NDArray[np.float64]
@@ -210,8 +213,8 @@ def _fixed_points(chain_bytes: bytes) -> tuple[Array, Array] | None:
 class LoopStack(NamedTuple):
     """Loops stacked one after another for the compiled walks (:mod:`._walk`): rows ``P`` (N, 7), ``PSI``,
     ``TAN``, ``S``; loop i is rows ``first[i]`` … ``first[i + 1] − 1``, ``lengths[i]`` long, winding
-    ``winding[i]``; its folds (arc length ``fold_s``, ψ ``fold_psi``) are ``fold_first[i]`` …
-    ``fold_first[i + 1] − 1``."""
+    ``winding[i]``; its folds (arc length ``fold_s``, ψ ``fold_psi``, configuration ``fold_q``) are
+    ``fold_first[i]`` … ``fold_first[i + 1] − 1``."""
 
     P: Array
     PSI: Array
@@ -222,7 +225,12 @@ class LoopStack(NamedTuple):
     winding: NDArray[np.int64]
     fold_s: Array
     fold_psi: Array
+    fold_q: Array
     fold_first: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        """The number of loops."""
+        return len(self.first) - 1
 
 
 def stack(loops: Sequence[SelfMotionLoop]) -> LoopStack:
@@ -252,8 +260,30 @@ def stack(loops: Sequence[SelfMotionLoop]) -> LoopStack:
         np.array([lp.winding for lp in loops], dtype=np.int64),
         joined([lp.fold_s for lp in loops]),
         joined([lp.folds for lp in loops]),
+        joined([lp.fold_q for lp in loops], 7),
         offsets([len(lp.folds) for lp in loops]),
     )
+
+
+def loops_of(st: LoopStack) -> list[SelfMotionLoop]:
+    """The stacked loops as :class:`SelfMotionLoop` (their arrays are views of the stack's)."""
+    out = []
+    for i in range(len(st)):
+        a, b = int(st.first[i]), int(st.first[i + 1])
+        f0, f1 = int(st.fold_first[i]), int(st.fold_first[i + 1])
+        loop = SelfMotionLoop(
+            q=st.P[a:b],
+            psi=st.PSI[a:b],
+            s=st.S[a:b],
+            length=float(st.lengths[i]),
+            folds=st.fold_psi[f0:f1],
+            fold_q=st.fold_q[f0:f1],
+            winding=int(st.winding[i]),
+            fold_s=st.fold_s[f0:f1],
+            tangent=st.TAN[a:b],
+        )
+        out.append(loop)
+    return out
 
 
 def self_motion_loops(arm: SEWArm, T: ArrayLike, grid: int = GRID, max_step: float = MAX_STEP) -> list[SelfMotionLoop]:
@@ -284,15 +314,41 @@ def pose_loops(
     passes through the box of q2's and q6's limits (:func:`limits_box`; all that configurations inside
     the limits need) and possibly some others near it; with ``until_winding`` the search may stop at the
     first loop along which ψ winds (enough to tell the ψ reachable on an arm whose joints all turn fully)."""
+    if loops is None:
+        return loops_of(pose_stack(arm, Tt, grid, max_step, None, within_limits, until_winding))
+    _check_search(grid, max_step)
+    return _given(arm, Tt, loops)
+
+
+def pose_stack(
+    arm: SEWArm,
+    Tt: Array,
+    grid: int = GRID,
+    max_step: float = MAX_STEP,
+    loops: Sequence[SelfMotionLoop] | None = None,
+    within_limits: bool = False,
+    until_winding: bool = False,
+) -> LoopStack:
+    """:func:`pose_loops` stacked (:class:`LoopStack`), for the compiled walks: a search's loops are
+    stacked as traced, without a :class:`SelfMotionLoop` each."""
+    _check_search(grid, max_step)
+    if loops is not None:
+        return stack(_given(arm, Tt, loops))
+    chain, sew = kernel_data(arm)
+    check_psi_defined(arm, chain, Tt)
+    box = limits_box(arm) if within_limits else None
+    return trace_stack(chain, sew, Tt, int(grid), float(max_step), box=box, until_winding=until_winding)
+
+
+def _check_search(grid: int, max_step: float) -> None:
     if not (isinstance(grid, (int, np.integer)) and 8 <= grid <= 1024):
         raise ValueError(f"grid must be an integer in [8, 1024], got {grid!r}")
     if not (isinstance(max_step, (int, float)) and 1e-3 <= max_step <= 0.5):
         raise ValueError(f"max_step must be in [0.001, 0.5] rad, got {max_step!r}")
-    if loops is None:
-        chain, sew = kernel_data(arm)
-        check_psi_defined(arm, chain, Tt)
-        box = limits_box(arm) if within_limits else None
-        return trace_loops(chain, sew, Tt, int(grid), float(max_step), box=box, until_winding=until_winding)
+
+
+def _given(arm: SEWArm, Tt: Array, loops: Sequence[SelfMotionLoop]) -> list[SelfMotionLoop]:
+    """``loops`` as a list, checked to be :class:`SelfMotionLoop` of the pose Tt (their first rows)."""
     try:
         given = list(loops)  # traced for this pose (checked below), so its ψ and structure checks were passed then
     except TypeError:
@@ -426,7 +482,21 @@ def trace_loops(
     box: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None,
     until_winding: bool = False,
 ) -> list[SelfMotionLoop]:
-    """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm; with ``box``
+    """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm (:func:`trace_stack`)."""
+    return loops_of(trace_stack(chain, sew, Tt, grid, max_step, safety_starts, box, until_winding))
+
+
+def trace_stack(
+    chain: Array,
+    sew: Array,
+    Tt: Array,
+    grid: int,
+    max_step: float,
+    safety_starts: Array = _STARTS,
+    box: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None,
+    until_winding: bool = False,
+) -> LoopStack:
+    """Every loop of the pose Tt (a rigid transform) from the kernel vectors of an arm, stacked; with ``box``
     (:func:`limits_box`), every loop through it; with ``until_winding``, only the loops up to the first
     through a sign change of the grid along which ψ winds, when one does (:func:`_search_loops`).
 
@@ -461,7 +531,7 @@ def trace_loops(
                 f"after {starts[k + 1] - starts[k]} rows from q = {np.round(P[starts[k]], 4).tolist()})"
             )
     if n_loops == 0:
-        return []
+        return stack([])
     # the loops' rows lie one after another in the buffers: what is per row is computed for all at once
     bounds = starts[: n_loops + 1].copy()
     first, ends = bounds[:-1], bounds[1:]
@@ -473,12 +543,18 @@ def trace_loops(
     fold_psi, fold_s, fold_q = np.empty(n_rows), np.empty(n_rows), np.empty((n_rows, 7))
     fold_first = np.empty(n_loops + 1, dtype=np.int64)
     _walk.folds(chain, sew, Tt, P, G, TAN, S, bounds, lengths, fold_psi, fold_q, fold_s, fold_first)
-    loops = []
-    for k in range(n_loops):
-        a, b = first[k], ends[k]
-        f0, f1 = fold_first[k], fold_first[k + 1]
-        q, psi, tan, s = P[a:b].copy(), PSI[a:b].copy(), TAN[a:b].copy(), S[a:b].copy()
-        folds, fold_qk, fold_sk = fold_psi[f0:f1].copy(), fold_q[f0:f1].copy(), fold_s[f0:f1].copy()
-        winding = _trace.winding(PSI, int(a), int(b))
-        loops.append(SelfMotionLoop(q, psi, s, float(lengths[k]), folds, fold_qk, int(winding), fold_sk, tan))
-    return loops
+    windings = np.array([_trace.winding(PSI, int(a), int(b)) for a, b in zip(first, ends, strict=True)])
+    n_folds = int(fold_first[-1])
+    return LoopStack(
+        P=P[:n_rows].copy(),
+        PSI=PSI[:n_rows].copy(),
+        TAN=TAN[:n_rows].copy(),
+        S=S[:n_rows].copy(),
+        first=bounds,
+        lengths=lengths,
+        winding=windings.astype(np.int64),
+        fold_s=fold_s[:n_folds],
+        fold_psi=fold_psi[:n_folds],
+        fold_q=fold_q[:n_folds],
+        fold_first=fold_first,
+    )
