@@ -118,14 +118,6 @@ class SelfMotionLoop:
         t_k · (q − q_k) = this (the last row's segment closes the loop on the first row)."""
         return (float(self.s[k + 1]) if k + 1 < len(self.s) else self.length) - float(self.s[k])
 
-    def fold_segments(self) -> dict[int, list[tuple[float, float]]]:
-        """{row k: [(σ past row k, ψ) of each fold in the segment from row k]}."""
-        at: dict[int, list[tuple[float, float]]] = {}
-        for s_f, psi_f in zip(self.fold_s, self.folds, strict=True):
-            k = int(np.searchsorted(self.s, s_f, side="right")) - 1
-            at.setdefault(k, []).append((float(s_f - self.s[k]), float(psi_f)))
-        return at
-
 
 def kernel_data(arm: SEWArm) -> tuple[Array, Array]:
     """(chain, sew) vectors of the arm for the compiled search; refuses arms it cannot take."""
